@@ -249,28 +249,22 @@ def _wall_scene():
 
 
 def test_shield_replaces_an_action_that_cannot_stop_before_an_obstacle() -> None:
-    from nanonav.agents.planner import Shield, _position_decoder
+    from nanonav.agents.acting import Shield
     from nanonav.world.physics import ACTION_DIRECTIONS, NOOP_ACTION, PhysicsParams
 
     scene = _wall_scene()
-    layout = {"goal": slice(0, 3), "velocity": slice(3, 6), "d_obs": slice(6, 7)}
     shield = Shield([scene], PhysicsParams(), interval=4, sensing_range_mm=20.0)
-    decode = _position_decoder(layout, [scene])
 
-    def obs_at(x: float, vx: float) -> np.ndarray:
-        p = np.array([x, 50.0, 50.0])
-        o = np.zeros((1, 7), dtype=np.float32)
-        o[0, :3] = (scene.goal_array - p) / 100.0
-        o[0, 3] = vx
-        o[0, 6] = min(30.0 - x, 20.0) / 20.0
-        return o
+    def at(x: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (np.array([[x, 50.0, 50.0]]), np.array([[1.0, 0.0, 0.0]]),
+                np.array([min(30.0 - x, 20.0)]))
 
     q = np.zeros((1, 27))
     q[0, NOOP_ACTION] = 1.0  # the policy wants to keep flying at +1 mm/s into the slab
-    actions, replaced = shield.choose(np.array([0]), obs_at(26.0, 1.0), q, layout, decode)
+    actions, replaced = shield.choose(np.array([0]), *at(26.0)[:2], q, at(26.0)[2])
     assert replaced == 1 and actions[0] != NOOP_ACTION
     assert ACTION_DIRECTIONS[actions[0]][0] == -1  # it brakes along x
-    far, replaced = shield.choose(np.array([0]), obs_at(5.0, 1.0), q, layout, decode)
+    far, replaced = shield.choose(np.array([0]), *at(5.0)[:2], q, at(5.0)[2])
     assert replaced == 0 and far[0] == NOOP_ACTION  # nothing near: the policy's choice
 
 

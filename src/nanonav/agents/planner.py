@@ -5,8 +5,9 @@ the given scenes (the same observation, physics and decision interval as in trai
 episode ends, and the rollout is both the plan and its :class:`Execution`. ``plan_many`` flies
 many scenes at once, one sub-env each, so the network runs once per decision for all of them.
 
-The registered planners fly with the :class:`Shield` on (``make_planner("idqn",
-shield=False)`` gives the bare policy).
+The registered planners fly with the collision shield and the near-greedy goal tie-break of
+:mod:`nanonav.agents.acting` (``make_planner("idqn", shield=False, tolerance=0)`` gives the
+bare greedy policy).
 
 The env is built with one physics step per env step and the chosen action is repeated for the
 decision interval here, so the trajectory has one point per physics step (the robot's
@@ -30,12 +31,12 @@ from typing import Any
 import numpy as np
 import torch
 
+from nanonav.agents.acting import SHIELD_DEFAULT, TOLERANCE_DEFAULT, Shield, prefer_goal
 from nanonav.agents.checkpoints import CheckpointError, load_checkpoint
 from nanonav.agents.networks import NetworkConfig, build_network
 from nanonav.agents.train import EnvSettings, layout_from_json, make_vector_env
 from nanonav.planners.base import Execution, PlanResult, register_planner
-from nanonav.world.geometry import pack_obstacles
-from nanonav.world.physics import N_ACTIONS, NOOP_ACTION, PhysicsParams
+from nanonav.world.physics import NOOP_ACTION, PhysicsParams
 from nanonav.world.scenes import Scene
 
 SHIPPED = ("dqn", "idqn")
@@ -70,15 +71,23 @@ class LearnedPlanner:
         threads: torch threads while planning (None: leave torch's setting). One is fastest
             here: these networks are small and the cores are shared with the simulator.
         shield: veto actions after which the robot could not avoid a collision (see
-            :class:`Shield`); the policy's own choice among the remaining ones.
+            :class:`~nanonav.agents.acting.Shield`); the policy's own choice among the
+            remaining ones.
+        tolerance: near-greedy goal tie-break (reward units; 0: plain argmax): among the
+            actions within ``tolerance`` of the best Q-value, the one ending its decision
+            nearest the goal (see :mod:`nanonav.agents.acting`).
     """
 
     closed_loop = True
 
     def __init__(self, name: str, network: torch.nn.Module, env: EnvSettings, *,
                  physics: PhysicsParams | None = None, max_batch: int = 256,
-                 gamma: float = 0.99, threads: int | None = 1, shield: bool = False) -> None:
+                 gamma: float = 0.99, threads: int | None = 1, shield: bool = False,
+                 tolerance: float = 0.0) -> None:
+        if not (math.isfinite(tolerance) and tolerance >= 0.0):
+            raise ValueError(f"tolerance: must be a finite number >= 0 (Q units), got {tolerance}")
         self.name = name
+        self.tolerance = float(tolerance)
         self.threads = threads
         self.shield = shield
         self.network = network.eval()
@@ -90,7 +99,7 @@ class LearnedPlanner:
     @staticmethod
     def from_checkpoint(spec: str | os.PathLike[str], *, name: str | None = None,
                         physics: PhysicsParams | None = None,
-                        shield: bool = False) -> LearnedPlanner:
+                        shield: bool = False, tolerance: float = 0.0) -> LearnedPlanner:
         """Load a model (``model.pt`` or a training ``checkpoint.pt``) or a shipped name."""
         path = resolve_checkpoint(spec)
         ck = load_checkpoint(path)
@@ -107,7 +116,7 @@ class LearnedPlanner:
                                   f"agent ({first})") from None
         return LearnedPlanner(name or str(cfg.get("algo", "agent")), network, env,
                               physics=physics, gamma=float(cfg.get("gamma", 0.99)),
-                              shield=shield)
+                              shield=shield, tolerance=tolerance)
 
     # ----------------------------------------------------------------- planning
     def plan(self, scene: Scene, *, seed: int | None = None,
@@ -137,6 +146,8 @@ class LearnedPlanner:
         obs, _ = env.reset(seed=seed_list)
         layout = env.observation_layout
         decode = _position_decoder(layout, scenes)
+        goals = np.stack([s.goal_array for s in scenes])
+        d_obs = layout["d_obs"].start if "d_obs" in layout else None
         shield = (Shield(scenes, self.physics, settings.decision_interval,
                          settings.sensing_range_mm) if self.shield else None)
         vetoed = 0
@@ -151,8 +162,15 @@ class LearnedPlanner:
                 t = time.perf_counter()
                 rows = np.flatnonzero(running)  # only robots still flying need a decision
                 q = self.network(torch.as_tensor(obs[rows])).numpy()
+                if self.tolerance > 0.0 or shield is not None:
+                    pos, vel = env.positions[rows], env.velocities[rows]
+                if self.tolerance > 0.0:
+                    q = prefer_goal(q, goals[rows] - pos, vel, self.physics,
+                                    settings.decision_interval, self.tolerance)
                 if shield is not None:
-                    actions[rows], replaced = shield.choose(rows, obs[rows], q, layout, decode)
+                    sensed = (obs[rows, d_obs].astype(np.float64) * settings.sensing_range_mm
+                              if d_obs is not None else None)
+                    actions[rows], replaced = shield.choose(rows, pos, vel, q, sensed)
                     vetoed += replaced
                 else:
                     actions[rows] = q.argmax(axis=1)
@@ -195,93 +213,6 @@ class LearnedPlanner:
             planning_time_s=think, nodes=decisions, waypoints=count_turns(traj),
             info={"execution": execution, "rollout_time_s": rollout, "batch_size": batch,
                   "decision_interval": self.env_settings.decision_interval})
-
-
-class Shield:
-    """One-decision look-ahead that keeps the robot able to stop before any obstacle.
-
-    An action is *safe* when the decision's physics steps (predicted noise-free: the
-    Brownian displacement is about 4e-3 mm per step), followed by the fastest braking
-    sequence (each velocity axis pushed towards zero), keep every predicted point half a
-    step's length plus ``margin`` from every obstacle and wall (so the segments between the
-    points are clear too). The policy's greedy action is kept when safe; otherwise the
-    safe action with the highest Q-value replaces it (none safe: the action with the most
-    clearance to spare). The braking model is idealised (a real decision repeats one action,
-    so the robot cannot always stop exactly), so the shield makes collisions rare, not
-    impossible.
-    Only robots whose sensed clearance is within the look-ahead's reach (about 9 mm, well
-    inside the 20 mm sensing range) are checked: it uses what a perfect range sensor would
-    report, not the map beyond it.
-    """
-
-    def __init__(self, scenes: Sequence[Scene], physics: PhysicsParams, interval: int,
-                 sensing_range_mm: float, margin: float = 0.05) -> None:
-        self.sensing_range = float(sensing_range_mm)
-        obs = pack_obstacles([s.obstacles() for s in scenes])
-        self.centers, self.radii = obs.centers, obs.radii
-        self.box_min, self.box_max = obs.box_min, obs.box_max
-        self.size = np.stack([s.size_array for s in scenes])
-        self.physics, self.interval, self.margin = physics, interval, margin
-        self.brake = math.ceil(physics.v_max / physics.dv)
-        self.reach = (interval + self.brake) * physics.v_max * physics.dt + margin  # mm
-        self.deltas = physics.action_deltas()
-
-    def choose(self, rows: np.ndarray, obs: np.ndarray, q: np.ndarray, layout: dict[str, slice],
-               decode: Any) -> tuple[np.ndarray, int]:
-        """Actions for the robots ``rows`` (observations ``obs``, Q-values ``q``) and how
-        many greedy choices were replaced."""
-        actions = q.argmax(axis=1)
-        if "d_obs" in layout:
-            sensed = obs[:, layout["d_obs"]][:, 0].astype(np.float64) * self.sensing_range
-            near = np.flatnonzero(sensed < self.reach)
-        else:
-            near = np.arange(len(rows))
-        if len(near) == 0:
-            return actions, 0
-        idx = rows[near]
-        pos = decode(obs[near], rows=idx)
-        vel = obs[near][:, layout["velocity"]].astype(np.float64) * self.physics.v_max
-        ok = self._slack(idx, pos, vel, actions[near][:, None])[:, 0] > 0.0
-        bad = np.flatnonzero(~ok)
-        if len(bad) == 0:
-            return actions, 0
-        b = near[bad]  # greedy action unsafe: look at all 27
-        all_a = np.broadcast_to(np.arange(N_ACTIONS), (len(b), N_ACTIONS))
-        slack = self._slack(rows[b], pos[bad], vel[bad], all_a)
-        safe = slack > 0.0
-        # The best safe action by Q; with none safe, the one that stays farthest from harm.
-        pick = np.where(safe.any(axis=1), np.where(safe, q[b], -np.inf).argmax(axis=1),
-                        slack.argmax(axis=1))
-        actions[b] = pick
-        return actions, len(b)
-
-    def _slack(self, idx: np.ndarray, pos: np.ndarray, vel: np.ndarray,
-               acts: np.ndarray) -> np.ndarray:
-        """``(M, A)``: the smallest clearance to spare (mm) along each action's look-ahead
-        (> 0: safe)."""
-        ph = self.physics
-        v = np.repeat(vel[:, None, :], acts.shape[1], axis=1)
-        p = np.repeat(pos[:, None, :], acts.shape[1], axis=1)
-        delta = self.deltas[acts]
-        slack = np.full(acts.shape, np.inf)
-        c, r = self.centers[idx][:, None], self.radii[idx][:, None]
-        lo, hi = self.box_min[idx][:, None], self.box_max[idx][:, None]
-        size = self.size[idx][:, None]
-        for k in range(self.interval + self.brake):
-            dv = delta if k < self.interval else -np.sign(v) * np.minimum(np.abs(v), ph.dv)
-            v = v + dv
-            speed = np.linalg.norm(v, axis=-1, keepdims=True)
-            v = v * np.minimum(1.0, ph.v_max / np.maximum(speed, 1e-12))
-            p = p + v * ph.dt
-            need = 0.5 * np.minimum(speed[..., 0], ph.v_max) * ph.dt + self.margin
-            pp = p[:, :, None, :]  # (M, A, 1, 3) against (M, 1, S, 3)
-            d = np.linalg.norm(pp - c, axis=-1) - r
-            gap = np.maximum(np.maximum(lo - pp, pp - hi), 0.0)
-            d = np.minimum(d.min(axis=-1, initial=np.inf),
-                           np.linalg.norm(gap, axis=-1).min(axis=-1, initial=np.inf))
-            wall = np.minimum(p, size - p).min(axis=-1)
-            slack = np.minimum(slack, np.minimum(d, wall) - need)
-        return slack
 
 
 def count_turns(path: np.ndarray, tol: float = 1e-9) -> int:
@@ -358,10 +289,13 @@ def _position_decoder(layout: dict[str, slice], scenes: Sequence[Scene]) -> Any:
 
 
 def _factory(name: str) -> Any:
-    def make(checkpoint: str | os.PathLike[str] | None = None, *, shield: bool = True,
+    def make(checkpoint: str | os.PathLike[str] | None = None, *,
+             shield: bool = SHIELD_DEFAULT, tolerance: float = TOLERANCE_DEFAULT,
              **kw: Any) -> LearnedPlanner:
-        """The ``name`` planner: a checkpoint (default: the shipped model), shield on."""
+        """The ``name`` planner: a checkpoint (default: the shipped model), flown with the
+        shield and the goal tie-break of :mod:`nanonav.agents.acting` (their defaults)."""
         return LearnedPlanner.from_checkpoint(checkpoint or name, name=name, shield=shield,
+                                              tolerance=tolerance,
                                               **kw)
 
     return make

@@ -27,24 +27,32 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "seeds just below it (compare settings on these, never on test)")
     p.add_argument("--no-shield", action="store_true",
                    help="the bare policy, without the collision shield of the planners")
+    p.add_argument("--tolerance", type=float, default=None, metavar="Q",
+                   help="near-greedy goal tie-break in Q units (default: the planners', "
+                   "0.2; 0 is the plain greedy policy)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_eval)
 
 
 def _eval(args: argparse.Namespace) -> int:
+    from nanonav.agents.acting import TOLERANCE_DEFAULT
     from nanonav.agents.evaluate import eval_scenes, evaluate
     from nanonav.agents.planner import LearnedPlanner
 
     if args.episodes < 1:
         raise UsageError(f"--episodes: must be >= 1, got {args.episodes}")
-    planner = LearnedPlanner.from_checkpoint(args.checkpoint, shield=not args.no_shield)
+    tolerance = TOLERANCE_DEFAULT if args.tolerance is None else args.tolerance
+    if not tolerance >= 0.0:
+        raise UsageError(f"--tolerance: must be >= 0 (Q units), got {args.tolerance}")
+    planner = LearnedPlanner.from_checkpoint(args.checkpoint, shield=not args.no_shield,
+                                             tolerance=tolerance)
     t = time.perf_counter()
     scenes = eval_scenes(args.size, args.kind, args.difficulty, args.episodes, args.seed,
                          args.split)
     gen_s = time.perf_counter() - t
     setting = {"size": args.size, "kind": args.kind, "difficulty": args.difficulty,
                "seed": args.seed, "split": args.split, "checkpoint": args.checkpoint,
-               "shield": not args.no_shield}
+               "shield": not args.no_shield, "tolerance": tolerance}
     report = evaluate(planner, scenes, seed=args.seed, batch_size=args.batch, setting=setting)
     if args.json:
         print(json.dumps({**report.to_dict(), "scene_generation_s": round(gen_s, 3)}))

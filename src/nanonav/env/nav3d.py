@@ -330,6 +330,12 @@ class NanoNavVectorEnv(VectorEnv):
         return self._batch.pos.copy()
 
     @property
+    def velocities(self) -> NDArray[np.float64]:
+        """Every robot's current velocity (mm/s), ``(num_envs, 3)``, a copy (after an
+        autoreset: the new episode's, zero)."""
+        return self._batch.vel.copy()
+
+    @property
     def scenes(self) -> list[Scene | None]:
         """Each sub-environment's current scene."""
         return [e.scene if e is not None else None for e in self._batch.entries]
