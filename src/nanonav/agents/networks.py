@@ -23,6 +23,15 @@ the env's ``observation_layout``: one token for the robot/goal state (every grou
 a ray) and one token per group of ``rays_per_token`` sensing rays, each with a learned position
 embedding; (1)-(14) run per token and attention mixes them, and the state token's output feeds
 (15)-(17). ``tokens="single"`` is the paper's literal one-token network, kept for comparison.
+
+Ablation switches (idqn only, all on by default; the paper's Table 1 removes one at a time):
+``attention=False`` removes the Transformer block (6)-(14) and reads out the *mean* of the
+tokens instead of the state token (else the ray tokens would reach nothing); ``residual=False``
+removes the block (2)-(5); ``layer_norm=False`` makes every LN of (1)-(14) the identity.
+
+A ``layout`` also says what the network reads: columns that no group of it names (the groups
+``EnvSettings.drop`` removes from the policy's input) are ignored. Every env layout names all
+columns, so a network built from one reads the whole observation.
 """
 
 from __future__ import annotations
@@ -38,6 +47,8 @@ from nanonav.world.physics import N_ACTIONS
 
 ARCHS = ("dqn", "idqn")
 TOKEN_MODES = ("grouped", "single")
+#: NetworkConfig switches that remove a part of IDQN (ablations); the dqn must keep them on.
+IDQN_SWITCHES = ("attention", "residual", "layer_norm")
 
 
 @dataclass(frozen=True)
@@ -61,6 +72,18 @@ class NetworkConfig:
         approach_features: also append log goal distance, closing and sideways speed (see
             :class:`GoalDirection`): policies without them reached 1-3 mm of the goal and
             circled it until the step limit.
+        attention: idqn: keep the Transformer block, eqs. (6)-(14) (multi-head attention, Add &
+            Norm (11), feed-forward (12)-(13), Add & Norm (14)). False removes all of it; the
+            residual block's tokens are then mean-pooled into (15) (with attention the state
+            token is read out; with ``tokens="single"`` the mean of one token is that token,
+            so the paper's literal form simply loses (6)-(14)). Ablation switch.
+        residual: idqn: keep the residual block, eqs. (2)-(5). False removes the whole block
+            (both Linear+LN layers and the skip), so (1) feeds (6) directly: the paper's
+            ablation is "w/o residual block", and two plain layers without the skip would
+            measure the skip connection, not the block. Ablation switch.
+        layer_norm: idqn: the LayerNorms of eqs. (1), (2)-(5), (11) and (14); False makes each
+            the identity. The output LayerNorm (17) follows ``output_norm`` only. Ablation
+            switch.
     """
 
     arch: str = "idqn"
@@ -74,6 +97,9 @@ class NetworkConfig:
     output_norm: bool = False
     goal_direction: bool = True
     approach_features: bool = False
+    attention: bool = True
+    residual: bool = True
+    layer_norm: bool = True
 
     def __post_init__(self) -> None:
         if self.arch not in ARCHS:
@@ -88,6 +114,13 @@ class NetworkConfig:
             raise ValueError(
                 f"network.d_model: {self.d_model} must be divisible by heads={self.heads}"
             )
+        for name in IDQN_SWITCHES:
+            value = getattr(self, name)
+            if not isinstance(value, bool):
+                raise ValueError(f"network.{name}: must be true or false, got {value!r}")
+            if self.arch == "dqn" and not value:
+                raise ValueError(f"network.{name}: the dqn has no {name.replace('_', ' ')} to "
+                                 "remove (an idqn switch: leave it true or use arch idqn)")
 
 
 class GoalDirection(nn.Module):
@@ -128,15 +161,35 @@ def _goal_features(layout: Mapping[str, slice] | None, config: NetworkConfig) ->
     return GoalDirection(layout["goal"], layout.get("velocity"), config.approach_features)
 
 
+def _read_columns(obs_dim: int, layout: Mapping[str, slice] | None) -> torch.Tensor:
+    """Boolean mask of the observation columns some group of ``layout`` names (all without
+    a layout): the network reads only these."""
+    if not layout:
+        return torch.ones(obs_dim, dtype=torch.bool)
+    seen = torch.zeros(obs_dim, dtype=torch.bool)
+    for sl in layout.values():
+        seen[sl] = True
+    return seen
+
+
 class DQNNet(nn.Module):
-    """The baseline: ``layers`` x (Linear -> PReLU) of width ``hidden``, then Linear to Q."""
+    """The baseline: ``layers`` x (Linear -> PReLU) of width ``hidden``, then Linear to Q.
+
+    ``columns``: the observation columns it reads (None: all of them).
+    """
 
     def __init__(self, obs_dim: int, n_actions: int = N_ACTIONS, hidden: int = 256,
-                 layers: int = 2, features: GoalDirection | None = None) -> None:
+                 layers: int = 2, features: GoalDirection | None = None,
+                 columns: torch.Tensor | None = None) -> None:
         super().__init__()
         self.features = features or GoalDirection(None)
+        if columns is not None:  # read these columns and the appended goal features
+            extra = torch.arange(obs_dim, obs_dim + self.features.extra)
+            self.register_buffer("cols", torch.cat([columns, extra]), persistent=False)
+        else:
+            self.cols = None
         mods: list[nn.Module] = []
-        width = obs_dim + self.features.extra
+        width = (obs_dim if columns is None else len(columns)) + self.features.extra
         for _ in range(layers):
             mods += [nn.Linear(width, hidden), nn.PReLU(hidden)]
             width = hidden
@@ -144,16 +197,22 @@ class DQNNet(nn.Module):
         self.net = nn.Sequential(*mods)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.net(self.features(obs))
+        x = self.features(obs)
+        return self.net(x if self.cols is None else x[:, self.cols])
+
+
+def _norm(width: int, on: bool) -> nn.Module:
+    """A LayerNorm, or the identity for the w/o-LayerNorm ablation."""
+    return nn.LayerNorm(width) if on else nn.Identity()
 
 
 class ResidualBlock(nn.Module):
     """Eqs. (2)-(5): two Linear+LayerNorm layers with a skip connection, then ReLU."""
 
-    def __init__(self, width: int) -> None:
+    def __init__(self, width: int, layer_norm: bool = True) -> None:
         super().__init__()
-        self.fc1, self.ln1 = nn.Linear(width, width), nn.LayerNorm(width)
-        self.fc2, self.ln2 = nn.Linear(width, width), nn.LayerNorm(width)
+        self.fc1, self.ln1 = nn.Linear(width, width), _norm(width, layer_norm)
+        self.fc2, self.ln2 = nn.Linear(width, width), _norm(width, layer_norm)
 
     def forward(self, h: torch.Tensor) -> torch.Tensor:
         z = torch.relu(self.ln1(self.fc1(h)))
@@ -163,14 +222,14 @@ class ResidualBlock(nn.Module):
 class TransformerBlock(nn.Module):
     """Eqs. (6)-(14): multi-head self-attention, Add & Norm, feed-forward, Add & Norm."""
 
-    def __init__(self, width: int, heads: int, ff: int) -> None:
+    def __init__(self, width: int, heads: int, ff: int, layer_norm: bool = True) -> None:
         super().__init__()
         self.heads = heads
         self.qkv = nn.Linear(width, 3 * width)  # Wq, Wk, Wv of all heads at once
         self.out = nn.Linear(width, width)  # Wo
-        self.ln1 = nn.LayerNorm(width)
+        self.ln1 = _norm(width, layer_norm)
         self.ff = nn.Sequential(nn.Linear(width, ff), nn.ReLU(), nn.Linear(ff, width))
-        self.ln2 = nn.LayerNorm(width)
+        self.ln2 = _norm(width, layer_norm)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # x: (B, T, width)
         b, t, w = x.shape
@@ -187,19 +246,22 @@ class IDQNNet(nn.Module):
     Args:
         obs_dim: length of the flat observation.
         layout: named slices of the observation (``env.observation_layout``); the group
-            ``"rays"`` becomes ray tokens, everything else the state token. Without a layout,
-            or with ``tokens="single"``, the whole observation is one token.
-        config: the network shape.
+            ``"rays"`` becomes ray tokens, every other group the state token; columns no
+            group names are not read. Without a layout, or with ``tokens="single"``, the
+            whole (read) observation is one token.
+        config: the network shape and the ablation switches (``attention``, ``residual``,
+            ``layer_norm``).
     """
 
     def __init__(self, obs_dim: int, layout: Mapping[str, slice] | None,
                  config: NetworkConfig, n_actions: int = N_ACTIONS) -> None:
         super().__init__()
         idx = torch.arange(obs_dim)
+        read = _read_columns(obs_dim, layout)
         rays = layout.get("rays") if (layout and config.tokens == "grouped") else None
         if rays is not None and len(idx[rays]) > 0:
             ray_idx = idx[rays]
-            state_mask = torch.ones(obs_dim, dtype=torch.bool)
+            state_mask = read.clone()
             state_mask[ray_idx] = False
             g = config.rays_per_token
             n_tok = math.ceil(len(ray_idx) / g)
@@ -212,7 +274,7 @@ class IDQNNet(nn.Module):
             self.pos = nn.Parameter(torch.zeros(n_tok + 1, config.d_model))
             nn.init.normal_(self.pos, std=0.02)
         else:
-            self.register_buffer("state_idx", idx, persistent=False)
+            self.register_buffer("state_idx", idx[read], persistent=False)
             self.ray_idx = None
             self.ray_embed = None
             self.pos = None
@@ -222,10 +284,11 @@ class IDQNNet(nn.Module):
         extra = torch.arange(obs_dim, obs_dim + self.features.extra)
         self.register_buffer("state_cols", torch.cat([self.state_idx, extra]), persistent=False)
         self.state_embed = nn.Linear(len(self.state_cols), width)  # W0 (state token)
-        self.ln0 = nn.LayerNorm(width)
-        self.res = ResidualBlock(width)
-        self.attn = TransformerBlock(width, config.heads, config.ff if self.ray_idx is not None
-                                     else max(config.ff, 2 * width))
+        self.ln0 = _norm(width, config.layer_norm)
+        self.res = ResidualBlock(width, config.layer_norm) if config.residual else None
+        ff = config.ff if self.ray_idx is not None else max(config.ff, 2 * width)
+        self.attn = (TransformerBlock(width, config.heads, ff, config.layer_norm)
+                     if config.attention else None)
         self.head = nn.Linear(width, n_actions)  # W5
         self.out_norm = nn.LayerNorm(n_actions) if config.output_norm else None
 
@@ -235,18 +298,25 @@ class IDQNNet(nn.Module):
             rays = self.ray_embed(obs[:, self.ray_idx])  # (B, n_tok, W)
             tok = torch.cat([tok, rays], dim=1) + self.pos
         h = torch.relu(self.ln0(tok))  # (1)
-        h = self.res(h)  # (2)-(5)
-        h = self.attn(h)  # (6)-(14)
-        q = self.head(torch.relu(h[:, 0]))  # (15)-(16): read out the state token
+        if self.res is not None:
+            h = self.res(h)  # (2)-(5)
+        if self.attn is not None:
+            s = self.attn(h)[:, 0]  # (6)-(14); read out the state token
+        else:
+            s = h.mean(dim=1)  # w/o attention: pool the tokens so the rays still count
+        q = self.head(torch.relu(s))  # (15)-(16)
         return self.out_norm(q) if self.out_norm is not None else q  # (17)
 
 
 def build_network(config: NetworkConfig, obs_dim: int,
                   layout: Mapping[str, slice] | None = None) -> nn.Module:
-    """The Q-network ``config`` describes, for observations of length ``obs_dim``."""
+    """The Q-network ``config`` describes, for observations of length ``obs_dim``; it reads
+    only the columns of ``layout``'s groups (all columns without a layout)."""
     if config.arch == "dqn":
+        read = _read_columns(obs_dim, layout)
         return DQNNet(obs_dim, N_ACTIONS, config.hidden, config.layers,
-                      _goal_features(layout, config))
+                      _goal_features(layout, config),
+                      None if bool(read.all()) else torch.arange(obs_dim)[read])
     return IDQNNet(obs_dim, layout, config)
 
 

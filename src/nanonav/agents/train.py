@@ -56,6 +56,12 @@ class EnvSettings:
         sensing_range_mm: ray length and d_obs clip, mm.
         reward_overrides: fields of the reward config to change (the shaped reward's
             ``gamma`` defaults to the learner's discount).
+        drop: observation groups removed from the *policy's* input (ablations), e.g.
+            ``("goal", "goal_distance")``. The env still computes them: the learned planner
+            traces the path from the ``goal`` / ``position`` group and its shield reads
+            ``velocity`` and ``d_obs``; the Q-network does not read their columns (its saved
+            layout omits them, see :func:`policy_layout`), and derived goal features of a
+            dropped ``goal`` / ``velocity`` group are left out too.
     """
 
     n_envs: int = 64
@@ -66,6 +72,23 @@ class EnvSettings:
     ray_set: str = "auto"
     sensing_range_mm: float = 20.0
     reward_overrides: dict[str, float] = field(default_factory=dict)
+    drop: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        from nanonav.env.observations import PAPER_GROUPS, SENSOR_GROUPS
+
+        if not isinstance(self.drop, list | tuple):
+            raise ValueError(f"env.drop: must be a list of group names, got {self.drop!r}")
+        object.__setattr__(self, "drop", tuple(self.drop))  # checkpoint JSON stores a list
+        valid = {"sensor": SENSOR_GROUPS, "paper": PAPER_GROUPS}.get(self.observation)
+        if valid is None:  # an unknown observation is reported when the env is built
+            return
+        for g in self.drop:
+            if g not in valid:
+                raise ValueError(f"env.drop: unknown group {g!r} of the {self.observation!r} "
+                                 f"observation (valid: {', '.join(valid)})")
+        if set(valid) <= set(self.drop):
+            raise ValueError("env.drop: removes every group of the observation (keep one)")
 
 
 @dataclass(frozen=True)
@@ -230,16 +253,25 @@ def layout_from_json(data: dict[str, list[int]]) -> dict[str, slice]:
     return {k: slice(int(v[0]), int(v[1])) for k, v in data.items()}
 
 
+def policy_layout(layout: dict[str, slice], drop: tuple[str, ...]) -> dict[str, slice]:
+    """The env's observation layout without the ``drop``-ped groups: what the Q-network reads
+    (it ignores columns no group names)."""
+    return {g: sl for g, sl in layout.items() if g not in drop}
+
+
 def make_network(config: TrainConfig, obs_dim: int, layout: dict[str, slice],
                  seed: int) -> torch.nn.Module:
-    """The Q-network, initialised from ``seed`` without touching torch's global RNG."""
+    """The Q-network for the env's ``layout`` (less ``config.env.drop``), initialised from
+    ``seed`` without touching torch's global RNG."""
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        return build_network(config.network, obs_dim, layout)
+        return build_network(config.network, obs_dim, policy_layout(layout, config.env.drop))
 
 
 def inference_config(config: TrainConfig, obs_dim: int, layout: dict[str, slice]) -> dict:
-    """What a planner needs to rebuild the network and the env it was trained in."""
+    """What a planner needs to rebuild the network and the env it was trained in. ``layout``
+    is saved as the network reads it (the env's, less ``config.env.drop``)."""
+    layout = policy_layout(layout, config.env.drop)
     return {"algo": config.algo, "obs_dim": obs_dim, "layout": layout_to_json(layout),
             "network": dataclasses.asdict(config.network),
             "env": dataclasses.asdict(config.env), "gamma": config.dqn.gamma,

@@ -11,9 +11,15 @@ spread over the training seeds).
 Both steps resume: a model whose ``model.pt`` exists is not retrained, one with only a
 ``checkpoint.pt`` continues from it, and finished evaluation rows are skipped.
 
-A variant the agents cannot express yet (no config switch for that part) is not trained; the
-manifest and the report name it and say which setting is missing. A variant whose config is
-the full model's (the part is already off in the full model) is reported as such too.
+Every variant of :func:`~nanonav.bench.suites.ablation_suite` maps onto a training setting:
+an observation group onto ``EnvSettings.drop`` (removed from the policy's input; the env still
+computes it, so the planner can trace the path), attention / residual block / LayerNorm onto
+``NetworkConfig.attention`` / ``residual`` / ``layer_norm``, prioritized replay onto
+``DQNConfig.prioritized``, the curriculum onto ``CurriculumConfig.enabled``. One is not
+trained: the output LayerNorm (eq. (17)) is already off in the full model (``output_norm``
+defaults to False), so that variant's config equals the full model's and the manifest and the
+report say so. A variant naming a setting the configs lack (a suite written for other agents)
+is not trained either; its note names the missing setting.
 """
 
 from __future__ import annotations
@@ -62,21 +68,22 @@ def base_config(algo: str = "idqn", preset: str = "default") -> Any:
 
 
 def variant_config(base: Any, variant: AblationVariant) -> tuple[Any | None, str]:
-    """``(config, note)``: the variant's training config, or ``(None, why)`` when the agents'
-    configs have no setting for the part it removes."""
+    """``(config, note)``: the variant's training config, or ``(None, why)`` when it equals
+    the full model's or the configs have no setting for the part it removes."""
     cfg = base
     if variant.drop_obs:
         env = cfg.env
         if "drop" not in {f.name for f in dataclasses.fields(env)}:
-            return None, "not supported yet: the training env settings have no `drop` field"
+            return None, "not trained: the training env settings have no `drop` field"
         groups = tuple(g for name in variant.drop_obs
                        for g in ENV_GROUPS[name][env.observation])
-        cfg = replace(cfg, env=replace(env, drop=tuple(env.drop) + groups))
+        added = tuple(g for g in groups if g not in env.drop)
+        cfg = replace(cfg, env=replace(env, drop=tuple(env.drop) + added))
     for path, value in variant.overrides:
         section, _, name = path.rpartition(".")
         part = getattr(cfg, section) if section else cfg
         if name not in {f.name for f in dataclasses.fields(part)}:
-            return None, f"not supported yet: the training config has no `{path}` setting"
+            return None, f"not trained: the training config has no `{path}` setting"
         part = replace(part, **{name: value})
         cfg = replace(cfg, **{section: part}) if section else part
     if variant.group != "full" and cfg == base:
