@@ -7,7 +7,7 @@ collision/timeout/energy rates, mean executed path over scenes both solved divid
 the median planning time per path alone (``--alone`` scenes planned one at a time) and per
 path in one batch of ``--batch`` scenes.
 
-    python benchmarks/agents_eval.py --episodes 500 --agents idqn dqn
+    python benchmarks/agents_eval.py --episodes 500 --agents idqn dqn --modes bare planner
     python benchmarks/agents_eval.py --settings 100:mixed:difficult 50:mixed:difficult
 """
 
@@ -24,10 +24,16 @@ import numpy as np
 
 import nanonav.agents.planner  # registers dqn/idqn (also used below)
 import nanonav.planners.astar  # noqa: F401  (registers astar)
+from nanonav.agents.acting import SHIELD_DEFAULT, TOLERANCE_DEFAULT
 from nanonav.agents.evaluate import eval_scenes, evaluate, median_time_alone
 from nanonav.agents.planner import LearnedPlanner
 from nanonav.planners.base import make_planner, solve
 
+MODES = {
+    "bare": {"shield": False, "tolerance": 0.0},
+    "shield": {"shield": True, "tolerance": 0.0},
+    "planner": {"shield": SHIELD_DEFAULT, "tolerance": TOLERANCE_DEFAULT},
+}
 ALL = [f"100:{k}:{d}" for k in ("rect", "sphere", "mixed")
        for d in ("simple", "medium", "difficult")] + ["50:mixed:difficult", "200:mixed:difficult"]
 
@@ -53,13 +59,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--split", choices=("test", "validation"), default="test")
     ap.add_argument("--alone", type=int, default=50, help="scenes timed one at a time")
     ap.add_argument("--no-astar", action="store_true")
-    ap.add_argument("--shield", choices=("on", "off", "both"), default="both",
-                    help="fly with the collision shield, without, or both")
+    ap.add_argument("--modes", nargs="+", choices=sorted(MODES), default=["bare", "planner"],
+                    help="bare: greedy argmax alone; shield: + collision shield; planner: "
+                    "+ shield + goal tie-break (what the registered planners do)")
     ap.add_argument("--jsonl", default=None, help="also append one JSON row per result here")
     args = ap.parse_args(argv)
-    modes = {"on": [True], "off": [False], "both": [False, True]}[args.shield]
-    planners = [LearnedPlanner.from_checkpoint(a, shield=m) for a in args.agents for m in modes]
-    names = [f"{Path(a).stem}{'+sh' if m else ''}" for a in args.agents for m in modes]
+    planners = [LearnedPlanner.from_checkpoint(a, **MODES[m]) for a in args.agents
+                for m in args.modes]
+    names = [f"{Path(a).stem}:{m}" for a in args.agents for m in args.modes]
     print(f"{'setting':24} {'agent':12} {'succ%':>6} {'ci95':>11} {'col%':>5} {'tout%':>5} "
           f"{'en%':>4} {'path/A*':>8} {'path/L2':>8} {'ms alone':>9} {'ms batch':>9}")
     for setting in args.settings:

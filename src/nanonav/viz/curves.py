@@ -10,7 +10,13 @@ A training log is one JSON object per line. Two kinds of record are read, by the
   ``reward``) and ``success``; drawn per episode with a 50-episode moving average (Fig. 10).
 
 This is the ``metrics.jsonl`` that :func:`nanonav.agents.train.train` writes. Other records
-(stage changes, config headers) are ignored. This module imports only
+(stage changes, config headers) are ignored. A full log holds one record per episode (tens of
+MB after 20 minutes), so the logs shipped with the models are *summaries*
+(:func:`summarise_log`): every update record, and ``"type": "episode_avg"`` records that carry
+the trailing 50-episode averages at a few thousand evenly spaced episodes; they are drawn as
+they are (already averaged).
+    python -m nanonav.viz.curves runs/idqn/metrics.jsonl src/nanonav/models/idqn.train.jsonl
+ This module imports only
 NumPy and matplotlib (viz stands on world alone).
 """
 
@@ -65,7 +71,8 @@ def update_series(records: Sequence[Mapping[str, Any]]) -> dict[str, NDArray[np.
 
 
 def episode_series(records: Sequence[Mapping[str, Any]]) -> dict[str, NDArray[np.float64]]:
-    """``episode``, ``return`` and ``success`` arrays from the episode records."""
+    """``episode``, ``return`` and ``success`` arrays from the episode records (raw ones; a
+    summary's ``episode_avg`` records are read by :func:`averaged_series`)."""
     eps = [r for r in records if _is_episode(r)]
     idx = [r.get("episode") for r in eps]
     return {
@@ -73,6 +80,47 @@ def episode_series(records: Sequence[Mapping[str, Any]]) -> dict[str, NDArray[np
         "return": np.array([float(_first(r, RETURN_KEYS) or np.nan) for r in eps]),
         "success": np.array([float(bool(r.get("success"))) for r in eps]),
     }
+
+
+def averaged_series(records: Sequence[Mapping[str, Any]]) -> dict[str, NDArray[np.float64]]:
+    """``episode``, ``time_s``, ``return`` and ``success`` arrays of a summary's
+    ``episode_avg`` records (already ``window``-episode averages)."""
+    avg = [r for r in records if r.get("type") == "episode_avg"]
+    return {k: np.array([float(r.get(k, np.nan)) for r in avg])
+            for k in ("episode", "time_s", "return", "success")}
+
+
+def summarise_log(records: Sequence[Mapping[str, Any]], window: int = MA_WINDOW,
+                  points: int = 2000) -> list[dict[str, Any]]:
+    """A small log with the same curves: every update record as it is, then the trailing
+    ``window``-episode averages of return and success at ``points`` evenly spaced episodes
+    (``"type": "episode_avg"``, with the episode's ``time_s``, ``transitions`` and
+    ``stage``)."""
+    if points < 1:
+        raise ValueError(f"points: must be >= 1, got {points}")
+    out = [dict(r) for r in records if r.get("loss") is not None and r.get("type") == "window"]
+    eps = [r for r in records if _is_episode(r)]
+    if not eps:
+        return out
+    s = episode_series(eps)
+    ret, succ = moving_average(s["return"], window), moving_average(s["success"], window)
+    picks = np.unique(np.linspace(0, len(eps) - 1, min(points, len(eps))).round().astype(int))
+    for i in picks:
+        rec = {"type": "episode_avg", "episode": int(s["episode"][i]), "window": window,
+               "return": round(float(ret[i]), 5), "success": round(float(succ[i]), 5)}
+        for k in ("time_s", "transitions", "stage"):
+            if eps[i].get(k) is not None:
+                rec[k] = eps[i][k]
+        out.append(rec)
+    return out
+
+
+def write_log(records: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> None:
+    """Write records as JSONL atomically (temp file + rename)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("".join(json.dumps(dict(r)) + "\n" for r in records), encoding="utf-8")
+    os.replace(tmp, path)
 
 
 def _is_episode(rec: Mapping[str, Any]) -> bool:
@@ -121,6 +169,12 @@ def plot_success_reward(
 
     fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     for label, records in logs.items():
+        a = averaged_series(records)
+        if a["episode"].size:  # a shipped summary: the averages themselves
+            (line,) = ax_r.plot(a["episode"], a["return"], lw=1.4,
+                                label=f"{label} ({window}-ep avg)")
+            ax_s.plot(a["episode"], a["success"], color=line.get_color(), lw=1.4, label=label)
+            continue
         s = episode_series(records)
         if not s["episode"].size:
             continue
@@ -137,3 +191,24 @@ def plot_success_reward(
         if ax.get_legend_handles_labels()[0]:
             ax.legend()
     return fig
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m nanonav.viz.curves LOG OUT``: write the summary of a training log."""
+    import sys
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) != 2:
+        print("usage: python -m nanonav.viz.curves METRICS.jsonl SUMMARY.jsonl", file=sys.stderr)
+        return 2
+    if not Path(args[0]).is_file():
+        print(f"log: no file {args[0]!r}", file=sys.stderr)
+        return 2
+    summary = summarise_log(read_log(args[0]))
+    write_log(summary, args[1])
+    print(f"{args[1]}: {len(summary)} records")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
