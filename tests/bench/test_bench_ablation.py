@@ -93,3 +93,15 @@ def test_ablation_trains_evaluates_and_resumes(tmp_path):
     assert len((tmp_path / "training.jsonl").read_text().splitlines()) == len(trainable)
     text = render(tmp_path, figures=False).read_text()
     assert "IDQN (full)" in text and "w/o prioritized replay" in text
+
+
+def test_ablation_models_are_evaluated_as_bare_policies(tmp_path):
+    from nanonav.bench.ablation import _plan
+
+    suite = get_suite("ablation")
+    jobs, entries, _ = _plan(suite, base_config(), 10, tmp_path)
+    assert len(entries) == len(jobs) > 0
+    for e in entries:
+        kw = dict(e.kwargs)
+        assert kw["shield"] is False and kw["tolerance"] == 0.0
+        assert kw["checkpoint"].endswith("model.pt")

@@ -20,6 +20,11 @@ trained: the output LayerNorm (eq. (17)) is already off in the full model (``out
 defaults to False), so that variant's config equals the full model's and the manifest and the
 report say so. A variant naming a setting the configs lack (a suite written for other agents)
 is not trained either; its note names the missing setting.
+
+The models are evaluated as bare greedy policies (:data:`BARE_POLICY`: no shield, no goal
+tie-break): those plan-time rules read the goal and the velocity from the env, so they would
+lend "w/o position" and "w/o velocity" what the variant took away, and the shield would hide
+the collision rate (CR) the table compares.
 """
 
 from __future__ import annotations
@@ -46,6 +51,10 @@ ENV_GROUPS = {
     "step length": {"paper": ("step",), "sensor": ("step",)},
     "energy": {"paper": ("energy",), "sensor": ("energy",)},
 }
+
+
+#: Planner settings of the evaluated models: the policy alone (see the module docstring).
+BARE_POLICY: tuple[tuple[str, Any], ...] = (("shield", False), ("tolerance", 0.0))
 
 
 @dataclass(frozen=True)
@@ -158,7 +167,8 @@ def _plan(suite: Suite, base: Any, steps: int, out: Path
             folder = out / "models" / v.key / f"seed{k}"
             jobs.append(TrainJob(v.key, k, replace(cfg, seed=k).to_dict(), steps, str(folder)))
             entries.append(PlannerEntry(
-                suite.ablation.algo, kwargs=(("checkpoint", str(folder / "model.pt")),),
+                suite.ablation.algo, kwargs=(("checkpoint", str(folder / "model.pt")),
+                                             *BARE_POLICY),
                 alias=f"{v.key}/seed{k}",
                 tags=(("variant", v.key), ("variant_label", v.label), ("train_seed", k)),
             ))
