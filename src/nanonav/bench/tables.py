@@ -9,7 +9,8 @@ a figure) and as CSV (raw numbers).
 
 Published figures come from :data:`PAPER`. The NP-IDQN paper's tables could not be found in
 the reference material available when this was written, so :data:`PAPER` is empty and every
-*paper* column reads ``n/a``; add the numbers there to fill them.
+*paper* column reads ``n/a``; add the numbers there to fill them. The paper's headline ranges
+(:data:`PAPER_SUMMARY`) are quoted in the report's note instead.
 """
 
 from __future__ import annotations
@@ -28,12 +29,22 @@ from nanonav.bench.suites import KINDS, LEVELS, PLANNER_LABELS
 
 #: Published figures keyed by (table, cell or variant, planner, metric); none found yet.
 PAPER: dict[tuple[str, str, str, str], float] = {}
+#: The paper's headline figures, as quoted in the project brief (ranges over its settings).
+PAPER_SUMMARY = {
+    "idqn_success": (0.915, 0.974),
+    "dqn_success": (0.508, 0.88),
+    "planning_time_s": (4.0, 5.0),
+}
 PAPER_NOTE = (
-    "The NP-IDQN paper's published numbers could not be found in the reference material "
-    "available to this project, so every *paper* column reads n/a. They can be added to "
-    "`PAPER` in `nanonav/bench/tables.py`; until then no claim is made that our numbers "
-    "match or differ from the paper's."
-)
+    "The NP-IDQN paper's per-table numbers could not be found in the reference material "
+    "available to this project, so every *paper* column reads n/a (they can be added to "
+    "`PAPER` in `nanonav/bench/tables.py`). Its headline figures, as quoted in the project "
+    "brief, are ranges over its settings: IDQN {i0:.1f}-{i1:.1f}% success against "
+    "{d0:.1f}-{d1:.0f}% for a plain DQN, at {t0:g}-{t1:g} s of planning per path; compare them "
+    "with the success and planning-time columns of the tables below."
+).format(i0=100 * PAPER_SUMMARY["idqn_success"][0], i1=100 * PAPER_SUMMARY["idqn_success"][1],
+         d0=100 * PAPER_SUMMARY["dqn_success"][0], d1=100 * PAPER_SUMMARY["dqn_success"][1],
+         t0=PAPER_SUMMARY["planning_time_s"][0], t1=PAPER_SUMMARY["planning_time_s"][1])
 NA = "n/a"
 
 
