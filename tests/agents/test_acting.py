@@ -86,3 +86,20 @@ def test_eval_cli_refuses_a_negative_tolerance(capsys: pytest.CaptureFixture[str
     assert main(["eval", "idqn", "--episodes", "1", "--tolerance", "-0.1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--tolerance" in err[0]
+
+
+def test_plan_cli_passes_the_learned_options(tmp_path, capsys: pytest.CaptureFixture[str]
+                                             ) -> None:
+    import json
+
+    from nanonav.cli import main
+
+    scene = generate(ScenarioSpec(size=50.0, kind="mixed", difficulty="simple", seed=4))
+    path = tmp_path / "scene.json"
+    scene.save(path)
+    out = {}
+    for label, flags in (("planner", []), ("bare", ["--no-shield", "--tolerance", "0"])):
+        assert main(["plan", str(path), "--planner", "idqn", "--json", *flags]) == 0
+        out[label] = json.loads(capsys.readouterr().out)
+        assert out[label]["path"][0] == pytest.approx(list(scene.start), abs=1e-6)
+    assert out["planner"]["path"] != out["bare"]["path"]  # the options reached the planner

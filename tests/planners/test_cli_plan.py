@@ -75,6 +75,9 @@ def test_all_with_json_prints_one_object_per_planner(scene_file, capsys):
         (["--planner", "nope"], "--planner: unknown planner 'nope'"),
         (["--planner", "astar", "--checkpoint", "x.pt"], "--checkpoint"),
         (["--budget", "0"], "--budget"),
+        (["--planner", "astar", "--no-shield"], "--no-shield"),
+        (["--planner", "rrtstar", "--tolerance", "0.1"], "--tolerance"),
+        (["--planner", "idqn", "--tolerance", "-1"], "--tolerance"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(scene_file, capsys, args, message):

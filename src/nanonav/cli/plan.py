@@ -44,6 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="astar, rrtstar, apf, greedy, dqn, idqn, or 'all' for a comparison")
     p.add_argument("--checkpoint", default=None,
                    help="model file for a learned planner (default: the shipped model)")
+    p.add_argument("--no-shield", action="store_true",
+                   help="learned planners: fly without the collision shield")
+    p.add_argument("--tolerance", type=float, default=None, metavar="Q",
+                   help="learned planners: near-greedy goal tie-break in Q units (default "
+                   "0.2; 0 is the plain greedy policy)")
     p.add_argument("--seed", type=int, default=0, help="seed of the planner and the noise")
     p.add_argument("--budget", type=float, default=None,
                    help="planning time budget in seconds (anytime planners such as rrtstar)")
@@ -82,17 +87,35 @@ def _names(choice: str) -> list[str]:
     return [n for n in _ORDER if n in known] + sorted(set(known) - set(_ORDER))
 
 
-def _build(name: str, checkpoint: str | None, many: bool):
-    """The planner, or None (with a note on stderr) when ``all`` cannot load a learned one."""
-    kwargs = {"checkpoint": checkpoint} if checkpoint else {}
+def _learned_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``--checkpoint``, ``--no-shield`` and ``--tolerance`` as planner keyword arguments."""
+    kwargs: dict[str, Any] = {}
+    if args.checkpoint:
+        kwargs["checkpoint"] = args.checkpoint
+    if args.no_shield:
+        kwargs["shield"] = False
+    if args.tolerance is not None:
+        if not args.tolerance >= 0.0:
+            raise ValueError(f"--tolerance: must be >= 0 (Q units), got {args.tolerance}")
+        kwargs["tolerance"] = args.tolerance
+    return kwargs
+
+
+_FLAGS = {"checkpoint": "--checkpoint", "shield": "--no-shield", "tolerance": "--tolerance"}
+
+
+def _build(name: str, kwargs: dict[str, Any], many: bool):
+    """The planner, or None (with a note on stderr) when ``all`` cannot load a learned one.
+    ``kwargs`` are the learned planners' options; with ``all`` the others ignore them."""
     try:
         return make_planner(name, **kwargs)
     except TypeError:
         if not kwargs:
             raise
         if many:
-            return make_planner(name)  # classical planners take no checkpoint
-        raise ValueError(f"--checkpoint: planner {name!r} takes no checkpoint "
+            return make_planner(name)  # classical planners take no learned options
+        flag = _FLAGS[next(iter(kwargs))]
+        raise ValueError(f"{flag}: planner {name!r} does not take it "
                          "(only learned planners do)") from None
     except (ValueError, OSError) as exc:
         if not many:
@@ -122,12 +145,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--budget: must be > 0 seconds, got {args.budget}")
     scene = Scene.load(args.scene)
     _load_learned()
+    learned = _learned_options(args)
     names = _names(args.planner)
     many = len(names) > 1 or args.planner == "all"
     warm_up()  # numba's one-off start-up is not planning time
     outcomes: list[Outcome] = []
     for name in names:
-        planner = _build(name, args.checkpoint, many)
+        planner = _build(name, learned, many)
         if planner is None:
             continue
         outcomes.append(solve(planner, scene, seed=args.seed, physics=PhysicsParams(),
