@@ -157,7 +157,7 @@ class LearnedPlanner:
         decisions = np.zeros(n, dtype=np.int64)
         think = 0.0
         actions = np.full(n, NOOP_ACTION, dtype=np.int64)  # ended rows idle (ignored)
-        with torch.no_grad(), _threads(self.threads):
+        with torch.inference_mode(), _threads(self.threads):
             while running.any():
                 t = time.perf_counter()
                 rows = np.flatnonzero(running)  # only robots still flying need a decision
