@@ -292,3 +292,12 @@ def test_eval_json_is_strict_json_even_without_successes(tiny_run: Path,
     rep = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
     assert rep["setting"]["shield"] is False
     assert rep["mean_path_mm"] is None or rep["mean_path_mm"] > 0
+
+
+def test_budget_counts_the_whole_run_across_resumes() -> None:
+    by_time = Budget(minutes=2.0)
+    assert not by_time.done(10**9, 119.0) and by_time.done(0, 120.0)
+    by_steps = Budget(steps=500)
+    assert not by_steps.done(499, 1e9) and by_steps.done(500, 0.0)
+    both = Budget(steps=500, minutes=1.0)
+    assert both.done(10, 61.0) and both.done(600, 1.0) and not both.done(10, 1.0)

@@ -158,10 +158,22 @@ def _build(cls: type, values: Any, where: str) -> Any:
 
 @dataclass(frozen=True)
 class Budget:
-    """When to stop: after ``steps`` env transitions or ``minutes`` of wall clock (either)."""
+    """When to stop: after ``steps`` env transitions or ``minutes`` of wall clock (either).
+
+    Both count the whole run: a ``--resume`` after a kill continues towards the same totals
+    (the transitions and the training time saved in the checkpoint count), so a resumed run
+    ends where the uninterrupted one would have.
+    """
 
     steps: int | None = None
     minutes: float | None = None
+
+    def done(self, transitions: int, elapsed_s: float) -> bool:
+        """Whether a run with ``transitions`` so far and ``elapsed_s`` seconds of training
+        (all sessions together) has used its budget."""
+        if self.steps is not None and transitions >= self.steps:
+            return True
+        return self.minutes is not None and elapsed_s >= 60.0 * self.minutes
 
     def __post_init__(self) -> None:
         if self.steps is None and self.minutes is None:
@@ -424,10 +436,7 @@ class _Run:
         self.win_eps = {"n": 0, "success": 0, "collision": 0, "reward": 0.0}
 
     def finished(self) -> bool:
-        b = self.budget
-        if b.steps is not None and self.learner.transitions >= b.steps:
-            return True
-        return b.minutes is not None and time.monotonic() - self.t0 >= 60.0 * b.minutes
+        return self.budget.done(self.learner.transitions, self.elapsed())
 
     def loop(self, progress: bool) -> TrainResult:
         cfg, learner = self.config, self.learner
@@ -453,7 +462,7 @@ class _Run:
                     self._reset_window()
                     last_log = now
                 if bar is not None:
-                    done = learner.transitions if self.budget.steps else round(now - self.t0)
+                    done = learner.transitions if self.budget.steps else round(self.elapsed())
                     bar.update(max(0, min(done, bar.total) - bar.n))
                 if now - last_ckpt >= cfg.checkpoint_every_s:
                     self.checkpoint()
