@@ -41,6 +41,8 @@ PLANNER_LABELS = {
     "greedy": "Greedy",
     "dqn": "DQN",
     "idqn": "IDQN",
+    "dqn-argmax": "DQN argmax",
+    "idqn-argmax": "IDQN argmax",
 }
 
 KINDS = ("rect", "sphere", "mixed")
@@ -274,6 +276,13 @@ def _learned() -> tuple[PlannerEntry, ...]:
     return (PlannerEntry("dqn"), PlannerEntry("idqn"))
 
 
+def _argmax() -> tuple[PlannerEntry, ...]:
+    """The learned planners without the goal tie-break (plain argmax, shield on): heading for
+    the goal among near-greedy actions shortens paths but walks into traps."""
+    return tuple(PlannerEntry(n, kwargs=(("tolerance", 0.0),), alias=f"{n}-argmax")
+                 for n in ("dqn", "idqn"))
+
+
 def paper_suite() -> Suite:
     """Tables 3-6 of the NP-IDQN paper."""
     cells = tuple(Cell(kind, level, 100.0) for kind in KINDS for level in LEVELS)
@@ -324,7 +333,7 @@ def hard_suite() -> Suite:
     return Suite(
         name="hard",
         description="issue 6: porous, fibre, maze and trap scenes that separate planners",
-        planners=(astar, rrt, apf, PlannerEntry("greedy"), dqn, idqn),
+        planners=(astar, rrt, apf, PlannerEntry("greedy"), dqn, idqn, *_argmax()),
         cells=tuple(Cell(family, "difficult", 100.0) for family in HARD_FAMILIES),
         episodes=50,
         tables=("hard",),
