@@ -13,7 +13,8 @@ The env is built with one physics step per env step and the chosen action is rep
 decision interval here, so the trajectory has one point per physics step (the robot's
 position is read back from the ``goal`` or ``position`` group of the observation, float32
 precision: about 1e-5 mm at L = 100 mm). ``planning_time_s`` is the time spent choosing
-actions (network inference; DESIGN.md), shared equally by the scenes of a batch;
+actions (DESIGN.md: network inference plus the tie-break and the shield), shared equally by
+the scenes of a batch;
 ``info["rollout_time_s"]`` adds the simulation.
 """
 
