@@ -105,3 +105,28 @@ def test_ablation_models_are_evaluated_as_bare_policies(tmp_path):
         kw = dict(e.kwargs)
         assert kw["shield"] is False and kw["tolerance"] == 0.0
         assert kw["checkpoint"].endswith("model.pt")
+
+
+def test_full_model_logs_are_summarised_into_the_results_folder_and_drawn(tmp_path):
+    import json
+
+    from nanonav.bench.ablation import _summarise_full_logs
+    from nanonav.bench.report import curve_figures
+    from nanonav.bench.results import Results
+
+    run = tmp_path / "models" / "full" / "seed0"
+    run.mkdir(parents=True)
+    recs = [{"type": "episode", "episode": i, "time_s": i, "return": i / 10,
+             "success": i % 3 == 0} for i in range(1, 300)]
+    recs += [{"type": "window", "transitions": 64 * i, "loss": 1 / i, "q_mean": i}
+             for i in range(1, 20)]
+    (run / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    logs = _summarise_full_logs(tmp_path, (0, 1))
+    assert logs == [(f"full seed {k}", f"logs/full_seed{k}.jsonl") for k in (0, 1)]
+    assert (tmp_path / "logs" / "full_seed0.jsonl").exists()
+    assert not (tmp_path / "logs" / "full_seed1.jsonl").exists()  # that model never trained
+    res = Results(out=tmp_path, manifest={"training_logs": logs}, rows=[], physics=None,
+                  stats={})
+    figs, notes = curve_figures(res, tmp_path / "figures")
+    assert len(figs) == 2 and all(p.stat().st_size > 5_000 for _, p in figs)
+    assert len(notes) == 1 and "full seed 1" in notes[0]

@@ -143,8 +143,7 @@ def run_ablation(
         _log_training(out, summary)
     evaluated = replace(suite, planners=tuple(entries),
                         ablation=replace(abl, train_steps=steps))
-    logs = [(f"full seed {k}", str(out / "models" / "full" / f"seed{k}" / "metrics.jsonl"))
-            for k in abl.train_seeds]
+    logs = _summarise_full_logs(out, abl.train_seeds)
     extra = {"variants": [v.key for v in abl.variants], "variant_notes": notes,
              "variant_labels": {v.key: v.label for v in abl.variants}, "train_steps": steps,
              "training_logs": logs}
@@ -173,6 +172,23 @@ def _plan(suite: Suite, base: Any, steps: int, out: Path
                 tags=(("variant", v.key), ("variant_label", v.label), ("train_seed", k)),
             ))
     return jobs, entries, notes
+
+
+def _summarise_full_logs(out: Path, seeds: tuple[int, ...]) -> list[tuple[str, str]]:
+    """Small summaries of the full model's training logs in ``OUT/logs/`` (the curves of the
+    report; the run folders under ``OUT/models`` hold tens of MB and need not be kept), as
+    ``(label, path relative to OUT)``."""
+    from nanonav.viz.curves import read_log, summarise_log, write_log
+
+    logs = []
+    for k in seeds:
+        src = out / "models" / "full" / f"seed{k}" / "metrics.jsonl"
+        rel = f"logs/full_seed{k}.jsonl"
+        if src.exists():
+            (out / "logs").mkdir(parents=True, exist_ok=True)
+            write_log(summarise_log(read_log(src)), out / rel)
+        logs.append((f"full seed {k}", rel))
+    return logs
 
 
 def _log_training(out: Path, summary: Mapping[str, Any]) -> None:

@@ -71,11 +71,14 @@ def curve_figures(res: Results, folder: Path) -> tuple[list[tuple[str, Path]], l
     models = Path(str(files("nanonav") / "models"))
     named = res.manifest.get("training_logs", [])
     for lab, name in named:
-        path = Path(name) if Path(name).is_absolute() else models / name
-        if path.exists():
+        # An absolute path, or one relative to the results folder, or a shipped model's log.
+        where = [Path(name)] if Path(name).is_absolute() else [res.out / name, models / name]
+        path = next((p for p in where if p.exists()), None)
+        if path is not None:
             logs[lab] = curves.read_log(path)
         else:
-            shown = name if Path(name).is_absolute() else f"nanonav/models/{name}"
+            shown = (name if Path(name).is_absolute()
+                     else f"{name} (in the results folder or nanonav/models)")
             notes.append(f"Training curves: no log for {lab} at {shown}.")
     if not logs:
         return [], notes
