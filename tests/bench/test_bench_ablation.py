@@ -130,3 +130,14 @@ def test_full_model_logs_are_summarised_into_the_results_folder_and_drawn(tmp_pa
     figs, notes = curve_figures(res, tmp_path / "figures")
     assert len(figs) == 2 and all(p.stat().st_size > 5_000 for _, p in figs)
     assert len(notes) == 1 and "full seed 1" in notes[0]
+
+
+def test_an_ablation_study_can_grow_by_a_variant_but_not_change_its_budget():
+    suite = get_suite("ablation")
+    abl = suite.ablation
+    fewer = replace(suite, ablation=replace(abl, variants=abl.variants[:3]))
+    assert fewer.config_id() == suite.config_id()  # rows of the other variants stay valid
+    longer = replace(suite, ablation=replace(abl, train_steps=abl.train_steps + 1))
+    assert longer.config_id() != suite.config_id()
+    other_seeds = replace(suite, ablation=replace(abl, train_seeds=(0,)))
+    assert other_seeds.config_id() != suite.config_id()

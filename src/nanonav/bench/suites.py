@@ -239,11 +239,16 @@ class Suite:
         (scene seed, ``planner`` with its ``planner_config``, ``cell``), so a folder can grow
         by more episodes, planners or cells; and what only groups the work or shapes the
         report (``chunk``, ``tables``, ``training_logs``), so changing those keeps the rows.
+        An ablation's variant list is left out for the same reason as the planners (each
+        variant is its own planner entries, and rows carry their ``variant``), so a study can
+        grow by a variant; its training budget and seeds stay in.
         """
         data = asdict(self)
         for key in ("episodes", "description", "planners", "cells", "chunk", "tables",
                     "training_logs"):
             data.pop(key)
+        if data.get("ablation"):
+            data["ablation"].pop("variants")
         return json.loads(json.dumps(data, default=str))
 
     def config_id(self) -> str:
@@ -358,6 +363,9 @@ IDQN_PARTS = (
     ("no_residual", "w/o residual block", (("network.residual", False),)),
     ("no_layernorm", "w/o LayerNorm", (("network.layer_norm", False),)),
     ("no_output_layernorm", "w/o output LayerNorm", (("network.output_norm", False),)),
+    # The full model has no output LayerNorm (eq. (17) is optional), so its removal is the
+    # full model; the variant that adds it measures the choice instead.
+    ("with_output_layernorm", "with output LayerNorm", (("network.output_norm", True),)),
     ("no_per", "w/o prioritized replay", (("dqn.prioritized", False),)),
     ("no_curriculum", "w/o curriculum", (("curriculum.enabled", False),)),
 )
