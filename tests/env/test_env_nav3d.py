@@ -213,12 +213,15 @@ def test_autoreset_same_step_final_obs_and_info(line_scene, quiet):
     assert not info["final_info"]["_success"][1]
     np.testing.assert_array_equal(obs[0], start[0])  # already the next episode's first obs
     np.testing.assert_array_equal(env.positions[0], line_scene.start)
+    np.testing.assert_array_equal(env.velocities[0], 0.0)  # the new episode starts at rest
+    assert env.velocities[1].tolist() == [0.0, 0.0, 0.0]  # action 13 is "keep": still at rest
     assert info["final_info"]["position"][0][0] > 4.0
     lay = env.observation_layout
     assert info["final_obs"][0][lay["goal_distance"]][0] < 1.0 / np.sqrt(300)
     # The next step runs robot 0's new episode and carries no final info.
-    obs, *_, info = env.step(np.array([13, 13]))
+    obs, *_, info = env.step(np.array([22, 13]))
     assert "final_info" not in info
+    assert env.velocities[0][0] > 0.0 and env.velocities[0][1:].tolist() == [0.0, 0.0]
 
 
 def test_fixed_scenes_cycle_per_sub_env(empty_scene, line_scene, wall_scene, tmp_path):
