@@ -20,7 +20,8 @@ from typing import Any
 
 from nanonav.bench.results import Results, load_results
 from nanonav.bench.tables import PAPER_NOTE, Table, build_tables, label
-from nanonav.world.scenes import atomic_write_text, from_dict
+from nanonav.world.files import atomic_write_text
+from nanonav.world.scenes import from_dict
 
 # ------------------------------------------------------------------ figures
 
@@ -65,6 +66,7 @@ def curve_figures(res: Results, folder: Path) -> tuple[list[tuple[str, Path]], l
     import matplotlib.pyplot as plt
 
     from nanonav.viz import curves
+    from nanonav.viz.plots import save_figure
 
     logs: dict[str, list[dict[str, Any]]] = {}
     notes: list[str] = []
@@ -91,17 +93,10 @@ def curve_figures(res: Results, folder: Path) -> tuple[list[tuple[str, Path]], l
         fig = fn(logs)
         path = folder / fname
         path.parent.mkdir(parents=True, exist_ok=True)
-        _save_png(fig, path)
+        save_figure(fig, path, dpi=110)
         plt.close(fig)
         out.append((title, path))
     return out, notes
-
-
-def _save_png(fig: Any, path: Path) -> None:
-    """Write a PNG atomically (temp file + rename)."""
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
 
 
 # ------------------------------------------------------------------ report.md

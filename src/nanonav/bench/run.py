@@ -31,7 +31,7 @@ from nanonav.bench.executors import executor_for, local_executor, ray_executor
 from nanonav.bench.rows import RowLog, json_safe, row_key
 from nanonav.bench.suites import Cell, PlannerEntry, Suite
 from nanonav.bench.tasks import Task, check_cells, check_planners, run_seed, run_task
-from nanonav.world.scenes import atomic_write_text
+from nanonav.world.files import atomic_write_text
 
 __all__ = [
     "RunSummary", "Task", "build_tasks", "executor_for", "local_executor", "ray_executor",

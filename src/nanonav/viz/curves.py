@@ -31,6 +31,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from nanonav.world.files import atomic_write_text
+
 STEP_KEYS = ("transitions", "step", "global_step", "env_steps")
 Q_KEYS = ("q_mean", "mean_q")
 RETURN_KEYS = ("return", "episode_return", "reward")
@@ -117,10 +119,7 @@ def summarise_log(records: Sequence[Mapping[str, Any]], window: int = MA_WINDOW,
 
 def write_log(records: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> None:
     """Write records as JSONL atomically (temp file + rename)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text("".join(json.dumps(dict(r)) + "\n" for r in records), encoding="utf-8")
-    os.replace(tmp, path)
+    atomic_write_text(path, "".join(json.dumps(dict(r)) + "\n" for r in records))
 
 
 def _is_episode(rec: Mapping[str, Any]) -> bool:

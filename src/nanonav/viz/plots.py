@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from numpy.typing import ArrayLike, NDArray
 
+from nanonav.world.files import atomic_write_bytes
 from nanonav.world.scenes import Scene
 
 PathsArg = Mapping[str, ArrayLike] | Sequence[ArrayLike] | None
@@ -100,12 +101,9 @@ def plot_scene(
 def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 120) -> Path:
     """Write a figure as PNG atomically (temp file in the same folder, then rename)."""
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_bytes(buf.getvalue())
-    os.replace(tmp, out)
+    atomic_write_bytes(out, buf.getvalue())
     return out
 
 

@@ -11,13 +11,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from nanonav.world.files import atomic_write_text
 from nanonav.world.geometry import Obstacles, obstacle_distance
 
 FORMAT = "nanonav.scene/1"
@@ -128,38 +128,6 @@ class Scene:
         except UnicodeDecodeError:
             raise SceneError(f"scene file {str(p)!r}: not a UTF-8 text file") from None
         return Scene.from_json(text)
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-#: The process umask, read once (reading it means setting it, which is not thread safe).
-_UMASK = _umask()
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` via a temp file in the same folder and a rename.
-
-    A reader sees the old file or the new one, never half of one; if writing fails the old
-    file is left as it was and the temp file is removed. The new file gets the usual
-    permissions (0666 less the umask), not the temp file's private 0600.
-    """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fchmod(f.fileno(), 0o666 & ~_UMASK)
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 # ------------------------------------------------------------------ dict <-> Scene
