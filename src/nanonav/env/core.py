@@ -209,6 +209,7 @@ class RobotBatch:
         self.near = np.zeros(n, dtype=np.int64)
         self.min_clear = np.full(n, np.inf)
         self.d_goal = np.zeros(n)
+        self.d_start = np.zeros(n)  # |p_0 - g| of the running episode (paper reward, eq. 19)
         self.d_obs = np.zeros(n)  # clearance (obstacles and walls), clipped at the range
         self.obs_dist = np.zeros(n)  # obstacle-only distance, clipped at the range
         self.block = max(NOISE_BLOCK, self.interval)  # a decision never runs out of noise
@@ -266,6 +267,7 @@ class RobotBatch:
         self.min_clear[rows] = np.inf
         self.list_origin[rows] = np.inf
         self.d_goal[rows] = np.linalg.norm(self.goal[rows] - self.pos[rows], axis=1)
+        self.d_start[rows] = self.d_goal[rows]
 
     def _step_limit(self, length: float) -> int:
         limit = self._limits.get(length)
@@ -399,7 +401,7 @@ class RobotBatch:
             d_goal_prev=d_prev, d_goal=self.d_goal.copy(), d_obs=self.d_obs.copy(),
             resistance=self._k_d * np.sqrt(np.einsum("ij,ij->i", self.vel, self.vel)),
             energy_prev=e_prev, energy=self.energy.copy(), infeasible=infeasible, taken=taken,
-            event=event,
+            event=event, d_goal_start=self.d_start.copy(),
         )
         reward = rew_mod.compute_reward(self.reward, inputs, self.reward_config, self.physics)
         terminated = (event != _NONE) & (event != _STEP_LIMIT)
@@ -455,4 +457,4 @@ class RobotBatch:
 def _empty_inputs() -> rew_mod.RewardInputs:
     z = np.zeros(1)
     i = np.zeros(1, dtype=np.int64)
-    return rew_mod.RewardInputs(z, z, z, z, z, z, i, i + 1, i)
+    return rew_mod.RewardInputs(z, z, z, z, z, z, i, i + 1, i, z + 1.0)

@@ -1,28 +1,63 @@
 """Rewards: the NP-IDQN paper's composite reward and a potential-based ``shaped`` reward.
 
 Rewards are paid once per *decision* (one env step = ``decision_interval`` physics steps),
-from the state before and after the decision, for N robots at once (:class:`RewardInputs`).
+from the state after the decision, for N robots at once (:class:`RewardInputs`). With the
+``paper`` training preset's ``decision_interval = 1`` that is once per physics step, as in the
+paper.
 
-**Provenance of the paper reward.** DESIGN.md asks for eqs. (18)-(25) of the NP-IDQN paper,
-``r = w1 r_dist + w2 r_obs + w3 r_phys + w4 r_goal + w5 r_bt``. The paper's text was not
-available to us, so each term below is our reconstruction from DESIGN.md's description (and the
-brief's note that ``r_bt = b_t``), with every weight and coefficient in
-:class:`PaperRewardConfig` so the exact published values can be dropped in:
+**The paper reward**, eqs. (18)-(25) of NP-IDQN exactly as printed (the printed paper's facts
+are restated in the package data, :mod:`nanonav.bench.paper_data`; d = ``|p_t - g|`` mm, d_0 =
+``|p_0 - g|`` the start's distance, d_obs the clearance, rho_t = k_d ``|v_t|`` pN)::
 
-* (18) ``r = w1 r_dist + w2 r_obs + w3 r_phys + w4 r_goal + w5 r_bt``
-* (19) ``r_dist = (d_{t-1} - d_t) / (v_max dt)``: progress toward the goal, in units of one
-  full-speed physics step (d = distance to the goal, mm)
-* (20) ``r_obs = -k_col``  when the decision ended in a collision (or left the workspace)
-* (21) ``r_obs = -k_near (1 - d_obs / d_safe)`` when ``d_obs < d_safe``, else 0
-* (22) ``r_phys = -k_rho rho_t / F_max``: the fluid resistance rho = k_d abs(v) paid
-* (23) ``r_phys -= k_inf n_inf / n``: the share of proposed actions that broke the drive limit
-* (24) ``r_goal = +k_goal`` when the goal is reached, else 0
-* (25) ``r_bt = b_t``: the energy left
+    (18) r      = w1 r_dist + w2 r_obs + w3 r_phys + w4 r_goal + w5 r_bt
+    (19) r_dist = exp(-a d / d_0) - 0.5
+    (20) r_obs  = -2.0                                   if d_obs <  d_safe
+                  0.3 exp(-beta (d_safe - d_obs) / d_safe)  if d_obs >= d_safe
+    (22) r_phys = 0.2 exp(-lambda |rho_t v_t - F_max| / F_max)     (``phys_form="printed"``)
+                  0.2 exp(-lambda |rho_t - F_max| / F_max)         (``phys_form="likely"``)
+    (24) r_goal = 50 if d < 0.1 mm else 0
+    (25) r_bt   = b_t                                     (energy left, every decision)
 
-Term (25) pays ``w5 b_t > 0`` at *every* decision the robot survives, whatever it does, so
-hovering in free space until the step limit earns a return that grows with the episode length
-(the test ``test_paper_bt_term_pays_for_loitering`` shows it). That rewards loitering; the
-``shaped`` reward has no such term.
+(21) is printed as a repeat of (20); (23) defines v_t = ``|v_t|``. Readings we had to make, and
+why:
+
+* (20): d_obs is the clearance the env measures (nearest obstacle surface *or wall*, clipped at
+  the sensing range): leaving the workspace is a collision here, so a wall is an obstacle. As
+  printed, the second branch grows with d_obs (its exponent is positive beyond d_safe); the
+  clip at the sensing range bounds it, at ``0.3 exp(beta (range - d_safe) / d_safe)``.
+  A collision earns nothing beyond the -2 of being closer than d_safe: the paper has no
+  collision term.
+* (22): ``rho_t v_t`` multiplies a force by a speed; we evaluate it in nanonav's units (pN
+  times mm/s) as printed. Since v_max = F_max / k_d = 0.9995 mm/s here, both forms peak at
+  full speed (rho = F_max), and they differ below it. v_t is recovered as rho_t / k_d (the
+  definition of rho), the commanded speed after the decision.
+* (24): the goal counts where the env counts it when the env's goal radius is no larger than
+  the reward's (the segment of a physics step passing within the radius, so a robot at
+  1 mm/s cannot step over a 0.1 mm ball); when the env ends episodes at a larger radius (1 mm
+  by default) the bonus is paid only if the decision *ends* within the reward's radius, as
+  printed. The ``paper`` training preset sets both radii to 0.1 mm.
+
+**Defaults of the free coefficients** (the paper gives none):
+
+* ``w1..w5 = 1``: equal weights, the neutral reading of (18).
+* ``a = ln 2``: r_dist is 0 at the start distance, +0.5 at the goal and negative farther
+  than the start (-0.25 at 2 d_0), so the sign of the term says "closer than you began".
+* ``beta = 0.1``: r_obs rises from 0.3 at d_safe = 2 mm to 0.3 e^0.9 = 0.74 at the 20 mm
+  sensing range. With beta = 1 it would reach 0.3 e^9 = 2431 per decision and drown every
+  other term.
+* ``lambda = 1``: r_phys ranges from 0.2 e^-1 = 0.074 at rest to 0.2 at full speed.
+
+Their effect, per decision, at these defaults: a robot hovering in open water (d_obs at the
+range, at rest, full battery, at its start) earns r_dist 0 + r_obs 0.74 + r_phys 0.074 +
+r_bt 1.0 = 1.81; flying at v_max it earns 0.2 for r_phys instead, 1.94. With gamma = 0.95 the
+discounted value of surviving is about 1.9 / 0.05 = 38 against a one-off goal bonus of 50 that
+ends the episode, and the state carries no goal: the paper reward pays mostly for staying
+alive and away from obstacles (``test_paper_bt_term_pays_for_loitering`` shows hovering earns
+a return that grows with time).
+
+The reconstruction that held the name ``paper`` before the equations were at hand (progress,
+a resistance cost and an infeasibility cost) was not kept: nothing was trained or measured
+with it, and ``shaped`` covers what it tried to do.
 
 **Shaped reward** (potential-based progress, Ng et al. 1999)::
 
@@ -58,40 +93,60 @@ class RewardError(ValueError):
     """Bad reward settings; the message names the field."""
 
 
-def _check_fields(obj: object) -> None:
+def _check_fields(obj: object, skip: tuple[str, ...] = ()) -> None:
     for f in fields(obj):  # type: ignore[arg-type]
+        if f.name in skip:
+            continue
         value = getattr(obj, f.name)
         if not (isinstance(value, int | float) and math.isfinite(value)):
             raise RewardError(f"{type(obj).__name__}.{f.name}: must be a finite number")
 
 
+PHYS_FORMS: tuple[str, ...] = ("printed", "likely")
+#: The constants printed in eqs. (19), (20), (22) and (24).
+DIST_OFFSET, OBS_PENALTY, OBS_SCALE, PHYS_SCALE, GOAL_BONUS = 0.5, 2.0, 0.3, 0.2, 50.0
+
+
 @dataclass(frozen=True)
 class PaperRewardConfig:
-    """Weights and coefficients of the paper reward, eqs. (18)-(25) (see the module docstring).
+    """Free coefficients of the paper reward, eqs. (18)-(25) (defaults and their reasons in
+    the module docstring; the paper gives no values).
 
     Attributes:
         w_dist, w_obs, w_phys, w_goal, w_bt: the weights w1..w5 of eq. (18).
-        k_collision: collision penalty of eq. (20).
-        k_near: penalty scale inside d_safe, eq. (21).
-        k_resistance: resistance cost per unit rho / F_max, eq. (22).
-        k_infeasible: cost of a decision whose proposed actions all broke the drive limit,
-            eq. (23).
-        k_goal: goal bonus of eq. (24).
+        a: attenuation of r_dist, eq. (19) (dimensionless, > 0).
+        beta: attenuation of r_obs, eq. (20) (dimensionless, >= 0).
+        lam: lambda, attenuation of r_phys, eq. (22) (dimensionless, >= 0).
+        phys_form: eq. (22) ``printed`` (``|rho v - F_max|``) or ``likely`` (``|rho - F_max|``,
+            the drive force in the overdamped limit, what was probably meant).
+        goal_radius_mm: the goal radius of eq. (24), mm (printed: 0.1).
     """
 
     w_dist: float = 1.0
     w_obs: float = 1.0
-    w_phys: float = 0.1
+    w_phys: float = 1.0
     w_goal: float = 1.0
-    w_bt: float = 0.1
-    k_collision: float = 10.0
-    k_near: float = 1.0
-    k_resistance: float = 1.0
-    k_infeasible: float = 1.0
-    k_goal: float = 10.0
+    w_bt: float = 1.0
+    a: float = math.log(2.0)
+    beta: float = 0.1
+    lam: float = 1.0
+    phys_form: str = "printed"
+    goal_radius_mm: float = 0.1
 
     def __post_init__(self) -> None:
-        _check_fields(self)
+        if self.phys_form not in PHYS_FORMS:
+            raise RewardError(f"PaperRewardConfig.phys_form: unknown {self.phys_form!r} "
+                              f"(choose from {', '.join(PHYS_FORMS)})")
+        _check_fields(self, skip=("phys_form",))
+        if self.a <= 0:
+            raise RewardError(f"PaperRewardConfig.a: must be > 0, got {self.a}")
+        for name in ("beta", "lam"):
+            if getattr(self, name) < 0:
+                raise RewardError(f"PaperRewardConfig.{name}: must be >= 0, "
+                                  f"got {getattr(self, name)}")
+        if self.goal_radius_mm <= 0:
+            raise RewardError("PaperRewardConfig.goal_radius_mm: must be > 0 mm, "
+                              f"got {self.goal_radius_mm}")
 
 
 @dataclass(frozen=True)
@@ -142,6 +197,7 @@ class RewardInputs(NamedTuple):
     infeasible: NDArray[np.integer]  # proposed actions that broke the drive limit
     taken: NDArray[np.integer]  # physics steps taken (>= 1)
     event: NDArray[np.integer]  # Event code that ended the decision (NONE if running)
+    d_goal_start: FloatArray | None = None  # |p_0 - g|, the episode start's distance, mm
 
 
 def check_kind(kind: str) -> str:
@@ -162,15 +218,24 @@ def paper_terms(
     x: RewardInputs, config: PaperRewardConfig, physics: PhysicsParams
 ) -> dict[str, FloatArray]:
     """The unweighted terms r_dist, r_obs, r_phys, r_goal, r_bt of eqs. (19)-(25)."""
-    collided = _collided(x.event)
-    d_safe = physics.d_safe
-    near = np.maximum(0.0, 1.0 - x.d_obs / d_safe) if d_safe > 0 else np.zeros_like(x.d_obs)
+    if x.d_goal_start is None:
+        raise RewardError("RewardInputs.d_goal_start: the paper reward needs |p_0 - g| (mm)")
+    d0 = np.maximum(np.asarray(x.d_goal_start, dtype=np.float64), 1e-12)
+    d_safe, f_max = physics.d_safe, physics.f_max_pn
+    if d_safe > 0:
+        far = OBS_SCALE * np.exp(-config.beta * (d_safe - x.d_obs) / d_safe)
+    else:
+        far = np.full(np.shape(x.d_obs), OBS_SCALE)
+    rho = np.asarray(x.resistance, dtype=np.float64)
+    drive = rho * (rho / physics.k_d) if config.phys_form == "printed" else rho
+    goal = x.d_goal < config.goal_radius_mm
+    if physics.goal_radius <= config.goal_radius_mm:
+        goal = goal | (x.event == _GOAL)
     return {
-        "dist": (x.d_goal_prev - x.d_goal) / (physics.v_max * physics.dt),
-        "obs": np.where(collided, -config.k_collision, -config.k_near * near),
-        "phys": -config.k_resistance * x.resistance / physics.f_max_pn
-        - config.k_infeasible * x.infeasible / np.maximum(x.taken, 1),
-        "goal": np.where(x.event == _GOAL, config.k_goal, 0.0),
+        "dist": np.exp(-config.a * x.d_goal / d0) - DIST_OFFSET,
+        "obs": np.where(x.d_obs < d_safe, -OBS_PENALTY, far),
+        "phys": PHYS_SCALE * np.exp(-config.lam * np.abs(drive - f_max) / f_max),
+        "goal": np.where(goal, GOAL_BONUS, 0.0),
         "bt": np.asarray(x.energy, dtype=np.float64),
     }
 
