@@ -62,6 +62,9 @@ class EnvSettings:
             ``velocity`` and ``d_obs``; the Q-network does not read their columns (its saved
             layout omits them, see :func:`policy_layout`), and derived goal features of a
             dropped ``goal`` / ``velocity`` group are left out too.
+        goal_radius_mm: the training episodes' goal radius, mm (None: the physics default,
+            1 mm). The ``paper`` preset sets 0.1 mm, eq. (24)'s radius, so its episodes end
+            where its goal bonus is paid. Planning and evaluation use their own physics.
     """
 
     n_envs: int = 64
@@ -73,9 +76,13 @@ class EnvSettings:
     sensing_range_mm: float = 20.0
     reward_overrides: dict[str, float] = field(default_factory=dict)
     drop: tuple[str, ...] = ()
+    goal_radius_mm: float | None = None
 
     def __post_init__(self) -> None:
         from nanonav.env.observations import PAPER_GROUPS, SENSOR_GROUPS
+
+        if self.goal_radius_mm is not None and not self.goal_radius_mm > 0:
+            raise ValueError(f"env.goal_radius_mm: must be > 0 mm, got {self.goal_radius_mm!r}")
 
         if not isinstance(self.drop, list | tuple):
             raise ValueError(f"env.drop: must be a list of group names, got {self.drop!r}")
@@ -244,6 +251,10 @@ def make_vector_env(settings: EnvSettings, gamma: float, *, n_envs: int | None =
     reward_cfg = dataclasses.replace(reward_cfg, **overrides)
     obs_cfg = ObservationConfig(n_rays=settings.n_rays, ray_set=settings.ray_set,
                                 sensing_range_mm=settings.sensing_range_mm)
+    if physics is None and settings.goal_radius_mm is not None:
+        from nanonav.world.physics import PhysicsParams
+
+        physics = PhysicsParams(goal_radius=settings.goal_radius_mm)
     return NanoNavVectorEnv(
         num_envs=n_envs or settings.n_envs,
         scenes=scenes,
