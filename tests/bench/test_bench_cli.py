@@ -27,10 +27,10 @@ def test_bench_cli_runs_a_subset_and_renders(tmp_path, capsys):
     ("extra", "message"),
     [
         (["--suite", "nope"], "suite: unknown suite 'nope'"),
-        (["--episodes", "0"], "--episodes: must be >= 1"),
+        (["--episodes", "0"], "--episodes: must be an integer in [1,"),
         (["--planners", "astar,nope"], "planners: nope not in suite 'quick'"),
         (["--train-steps", "10"], "--train-steps: only the ablation suite"),
-        (["--workers", "0"], "workers: must be >= 1"),
+        (["--workers", "0"], "--workers: must be an integer in [1,"),
     ],
 )
 def test_bench_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, message):

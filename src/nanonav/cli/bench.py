@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from nanonav.bench.suites import SUITES
+from nanonav.cli.options import EPISODES, STEPS, WORKERS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,16 +17,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--suite", default="quick", help=f"suite: {', '.join(SUITES)}")
     p.add_argument("--out", required=True, help="results folder (rows, manifest, report)")
-    p.add_argument("--episodes", type=int, default=None,
+    p.add_argument("--episodes", type=EPISODES, default=None,
                    help="scenes per cell (default: the suite's own)")
     p.add_argument("--planners", default=None,
                    help="comma-separated subset of the suite's planners (default: all)")
     p.add_argument("--executor", default="local", choices=("local", "ray"),
                    help="local process pool or Ray")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=WORKERS, default=None,
                    help="worker processes (default: CPU count; 1 runs in this process)")
     p.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
-    p.add_argument("--train-steps", type=int, default=None,
+    p.add_argument("--train-steps", type=STEPS, default=None,
                    help="ablation: training budget per model in environment steps")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-report", action="store_true", help="write rows only, render nothing")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from nanonav.cli.options import GENERATE_SIZE, SEED
 from nanonav.world import ScenarioSpec, generate
 from nanonav.world.generators import EVAL_SEED_OFFSET
 from nanonav.world.physics import PhysicsParams
@@ -14,10 +15,10 @@ DEMO_PLANNERS = ("astar", "rrtstar", "apf", "greedy", "dqn", "idqn")
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="plan one generated scene with every planner")
-    p.add_argument("--size", type=float, default=100.0, help="workspace side in mm")
+    p.add_argument("--size", type=GENERATE_SIZE, default=100.0, help="workspace side in mm")
     p.add_argument("--kind", default="mixed", help="scene family")
     p.add_argument("--difficulty", default="difficult", help="simple, medium or difficult")
-    p.add_argument("--seed", type=int, default=7, help="scene and noise seed")
+    p.add_argument("--seed", type=SEED, default=7, help="scene and noise seed")
     p.add_argument("--out", default="demo_out", help="folder for the scene file and figure")
     p.set_defaults(func=run)
 

@@ -7,6 +7,7 @@ import json
 import time
 
 from nanonav.cli import UsageError
+from nanonav.cli.options import BATCH, EPISODES, GENERATE_SIZE, SEED, TOLERANCE
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,18 +17,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "reasons, executed path length and planning time per path.")
     p.add_argument("checkpoint", help="model file (model.pt / checkpoint.pt) or a shipped "
                    "model name (dqn, idqn)")
-    p.add_argument("--size", type=float, default=100.0, help="workspace side L in mm")
+    p.add_argument("--size", type=GENERATE_SIZE, default=100.0, help="workspace side L in mm")
     p.add_argument("--kind", default="mixed", help="scene family")
     p.add_argument("--difficulty", default="difficult", help="simple, medium or difficult")
-    p.add_argument("--episodes", type=int, default=100, help="number of unseen scenes")
-    p.add_argument("--seed", type=int, default=0, help="evaluation seed (picks the scenes)")
-    p.add_argument("--batch", type=int, default=200, help="scenes rolled out at once")
+    p.add_argument("--episodes", type=EPISODES, default=100, help="number of unseen scenes")
+    p.add_argument("--seed", type=SEED, default=0, help="evaluation seed (picks the scenes)")
+    p.add_argument("--batch", type=BATCH, default=200, help="scenes rolled out at once")
     p.add_argument("--split", choices=("test", "validation"), default="test",
                    help="test: seeds from EVAL_SEED_OFFSET up (report these); validation: "
                    "seeds just below it (compare settings on these, never on test)")
     p.add_argument("--no-shield", action="store_true",
                    help="the bare policy, without the collision shield of the planners")
-    p.add_argument("--tolerance", type=float, default=None, metavar="Q",
+    p.add_argument("--tolerance", type=TOLERANCE, default=None, metavar="Q",
                    help="near-greedy goal tie-break in Q units (default: the planners', "
                    "0.2; 0 is the plain greedy policy)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from nanonav.cli.options import BUDGET_S, SEED, TOLERANCE
 from nanonav.planners import (
     Outcome,
     available_planners,
@@ -46,11 +47,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="model file for a learned planner (default: the shipped model)")
     p.add_argument("--no-shield", action="store_true",
                    help="learned planners: fly without the collision shield")
-    p.add_argument("--tolerance", type=float, default=None, metavar="Q",
+    p.add_argument("--tolerance", type=TOLERANCE, default=None, metavar="Q",
                    help="learned planners: near-greedy goal tie-break in Q units (default "
                    "0.2; 0 is the plain greedy policy)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the planner and the noise")
-    p.add_argument("--budget", type=float, default=None,
+    p.add_argument("--seed", type=SEED, default=0, help="seed of the planner and the noise")
+    p.add_argument("--budget", type=BUDGET_S, default=None,
                    help="planning time budget in seconds (anytime planners such as rrtstar)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",

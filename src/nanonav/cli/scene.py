@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from nanonav.cli.options import GENERATE_SIZE, SEED
 from nanonav.world import ScenarioSpec, Scene, families, generate
 from nanonav.world.generators import DIFFICULTIES
 
@@ -13,10 +14,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("scene", help="generate or inspect scene files")
     ssub = p.add_subparsers(dest="scene_command", required=True, parser_class=type(p))
     g = ssub.add_parser("generate", help="generate a scene from a seeded scenario spec")
-    g.add_argument("--size", type=float, default=100.0, help="workspace side L in mm")
+    g.add_argument("--size", type=GENERATE_SIZE, default=100.0,
+                   help=f"workspace side L in mm, {GENERATE_SIZE.describe()}")
     g.add_argument("--kind", default="mixed", help=f"scene family: {', '.join(families())}")
     g.add_argument("--difficulty", default="difficult", help=", ".join(DIFFICULTIES))
-    g.add_argument("--seed", type=int, default=0, help="scene seed (same seed, same scene)")
+    g.add_argument("--seed", type=SEED, default=0, help="scene seed (same seed, same scene)")
     g.add_argument("-o", "--out", required=True, help="output JSON file")
     g.set_defaults(func=_generate)
     s = ssub.add_parser("show", help="validate a scene file and print a summary")

@@ -1,0 +1,121 @@
+"""Numeric command-line options: one parser per kind of number, each with a finite range.
+
+Every numeric option of every subcommand uses :func:`finite_number` or :func:`integer` as its
+argparse ``type``, so ``nan``, ``inf``, a negative count or a 25-digit seed is refused while
+the command line is parsed, with one line naming the option and the range (exit 2), before any
+work starts. The ranges are what a run can finish in, not what the maths allows: a 1e9 mm scene
+or an infinite planning budget would make a loop that never ends.
+
+The shared options (``SEED``, ``SIZE``, ...) are defined once here so every subcommand gives
+the same option the same range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+
+#: Largest seed a command accepts (seeds also name scenes; 2^32 - 1 fits every RNG here).
+MAX_SEED = 2**32 - 1
+#: Largest workspace side the scene generator accepts, mm. Its feasibility check is a voxel
+#: grid of about (100 L / L)^3 cells at <= 1 mm: 500 mm is 1.25e8 cells (about 1 GB); 1000 mm
+#: took 6 GB and 26 s.
+MAX_GENERATE_SIZE_MM = 500.0
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}" if isinstance(x, float) else str(x)
+
+
+@dataclass(frozen=True)
+class finite_number:  # lower case: used like a type, ``type=finite_number(...)``
+    """An argparse ``type``: a finite float in ``[lo, hi]`` (``(lo, hi]`` when ``lo_open``).
+
+    Attributes:
+        lo, hi: the bounds (both finite).
+        lo_open: exclude ``lo`` itself (``> 0`` rather than ``>= 0``).
+        unit: printed after the range in the error (``mm``, ``s``).
+    """
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+    unit: str = ""
+
+    def __call__(self, text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        ok = math.isfinite(value) and value <= self.hi and (
+            value > self.lo if self.lo_open else value >= self.lo)
+        if not ok:
+            raise argparse.ArgumentTypeError(f"must be a finite number in {self.describe()}, "
+                                             f"got {_short(text)}")
+        return value
+
+    def describe(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{'(' if self.lo_open else '['}{_fmt(self.lo)}, {_fmt(self.hi)}]{unit}"
+
+    def accepts(self, value: float) -> bool:
+        """Whether ``value`` is in range (for tests that walk every option)."""
+        try:
+            self(repr(value))
+        except argparse.ArgumentTypeError:
+            return False
+        return True
+
+    @property
+    def __name__(self) -> str:  # argparse names the type in some messages
+        return "number"
+
+
+@dataclass(frozen=True)
+class integer:
+    """An argparse ``type``: a decimal integer in ``[lo, hi]`` (``1.5``, ``1e3`` refused)."""
+
+    lo: int
+    hi: int
+    unit: str = ""
+
+    def __call__(self, text: str) -> int:
+        s = text.strip()
+        value: int | None = None
+        if s.lstrip("+-").isdigit() and len(s) <= 30:
+            value = int(s)
+        if value is None or not self.lo <= value <= self.hi:
+            raise argparse.ArgumentTypeError(f"must be an integer in {self.describe()}, "
+                                             f"got {_short(text)}")
+        return value
+
+    def describe(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        return f"[{self.lo}, {self.hi}]{unit}"
+
+    def accepts(self, value: float) -> bool:
+        return float(value).is_integer() and self.lo <= value <= self.hi
+
+    @property
+    def __name__(self) -> str:
+        return "integer"
+
+
+def _short(text: str) -> str:
+    return repr(text) if len(text) <= 24 else repr(text[:20] + "...") + f" ({len(text)} chars)"
+
+
+# The options several subcommands share.
+SEED = integer(0, MAX_SEED)
+GENERATE_SIZE = finite_number(0.0, MAX_GENERATE_SIZE_MM, lo_open=True, unit="mm")
+EPISODES = integer(1, 1_000_000)
+TOLERANCE = finite_number(0.0, 1000.0, unit="Q units")
+WORKERS = integer(1, 1024)
+STEPS = integer(1, 10**12, unit="transitions")
+MINUTES = finite_number(0.0, 7 * 24 * 60.0, lo_open=True, unit="min")  # a week
+CHECKPOINT_EVERY_S = finite_number(0.0, 86400.0, lo_open=True, unit="s")
+N_ENVS = integer(1, 4096)
+THREADS = integer(1, 256)
+BATCH = integer(1, 100_000)
+BUDGET_S = finite_number(0.0, 3600.0, lo_open=True, unit="s")

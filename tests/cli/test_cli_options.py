@@ -1,0 +1,92 @@
+"""Every numeric option of every subcommand refuses nan, inf, out-of-range and huge values
+with exit 2 and one line naming the option, before any work starts."""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+
+import pytest
+
+from nanonav.cli import build_parser, main
+from nanonav.cli.options import finite_number, integer
+
+BAD_ALWAYS = ("nan", "NaN", "inf", "-inf", "1e30", "9" * 25, "9" * 5000, "-5", "abc", "")
+
+
+def _commands(parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()):
+    """(command words, parser) for every leaf subcommand."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield prefix, parser
+        return
+    for name, child in subs[0].choices.items():
+        yield from _commands(child, (*prefix, name))
+
+
+def _required(parser: argparse.ArgumentParser) -> list[str]:
+    """Placeholder values for the required arguments (never reached: parsing fails first)."""
+    out: list[str] = []
+    for a in parser._actions:
+        if not a.option_strings and a.dest != "help" and a.nargs != 0:
+            out.append("placeholder")
+        elif a.required and a.option_strings:
+            out += [a.option_strings[-1], "placeholder"]
+    return out
+
+
+def _numeric_options():
+    for words, parser in _commands(build_parser()):
+        for a in parser._actions:
+            assert a.type not in (int, float), (
+                f"{' '.join(words)} {a.option_strings}: use a type from nanonav.cli.options")
+            if isinstance(a.type, finite_number | integer):
+                yield words, a.option_strings[-1], a.type, _required(parser)
+
+
+OPTIONS = list(_numeric_options())
+
+
+def test_the_walk_finds_the_numeric_options_of_every_subcommand() -> None:
+    found = {(" ".join(w), o) for w, o, _, _ in OPTIONS}
+    for expected in [("scene generate", "--size"), ("scene generate", "--seed"),
+                     ("train", "--minutes"), ("train", "--threads"),
+                     ("train", "--checkpoint-every"), ("bench", "--workers"),
+                     ("plan", "--budget"), ("eval", "--batch"), ("demo", "--size")]:
+        assert expected in found
+
+
+@pytest.mark.parametrize(("words", "option", "kind", "required"), OPTIONS,
+                         ids=[f"{' '.join(w)} {o}" for w, o, _, _ in OPTIONS])
+def test_bad_numbers_exit_2_naming_the_option(words, option, kind, required, capsys) -> None:
+    values = list(BAD_ALWAYS)
+    if not kind.accepts(0):
+        values.append("0")
+    if isinstance(kind, integer):
+        values.append("1.5")
+    t = time.perf_counter()
+    for value in values:
+        code = main([*words, *required, f"{option}={value}"])
+        err = capsys.readouterr().err
+        assert code == 2, (option, value)
+        assert err.count("\n") == 1 and f"argument {option}" in err, (option, value, err)
+        assert "must be" in err
+    assert time.perf_counter() - t < 5.0
+
+
+def test_in_range_values_parse() -> None:
+    args = build_parser().parse_args(["train", "--out", "x", "--minutes", "0.5", "--threads",
+                                      "2", "--seed", str(2**32 - 1)])
+    assert (args.minutes, args.threads, args.seed) == (0.5, 2, 2**32 - 1)
+
+
+def test_the_installed_command_exits_2_within_seconds() -> None:
+    t = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "nanonav.cli", "plan", "s.json", "--planner",
+                           "rrtstar", "--budget", "inf"], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    assert "--budget" in proc.stderr and proc.stderr.count("\n") == 1
+    assert time.perf_counter() - t < 30.0
