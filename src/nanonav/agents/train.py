@@ -37,65 +37,16 @@ from nanonav.agents.checkpoints import Checkpoint, load_checkpoint, save_checkpo
 from nanonav.agents.curriculum import Curriculum, CurriculumConfig
 from nanonav.agents.dqn import DQNConfig, DQNLearner
 from nanonav.agents.networks import NetworkConfig, build_network
+from nanonav.agents.settings import (  # noqa: F401  (re-exported: the training API)
+    EnvSettings,
+    layout_from_json,
+    layout_to_json,
+    make_vector_env,
+    policy_layout,
+)
 from nanonav.world.scenes import atomic_write_text
 
 ALGOS = ("dqn", "idqn")
-
-
-@dataclass(frozen=True)
-class EnvSettings:
-    """How the training env is built (saved in every checkpoint so inference matches).
-
-    Attributes:
-        n_envs: parallel sub-envs in the vector env.
-        observation: ``sensor`` or ``paper``.
-        reward: ``shaped`` or ``paper``.
-        decision_interval: physics steps per decision (action repeat).
-        n_rays: sensing rays (sensor observation).
-        ray_set: ``auto``, ``grid`` or ``fibonacci``.
-        sensing_range_mm: ray length and d_obs clip, mm.
-        reward_overrides: fields of the reward config to change (the shaped reward's
-            ``gamma`` defaults to the learner's discount).
-        drop: observation groups removed from the *policy's* input (ablations), e.g.
-            ``("goal", "goal_distance")``. The env still computes them: the learned planner
-            traces the path from the ``goal`` / ``position`` group and its shield reads
-            ``velocity`` and ``d_obs``; the Q-network does not read their columns (its saved
-            layout omits them, see :func:`policy_layout`), and derived goal features of a
-            dropped ``goal`` / ``velocity`` group are left out too.
-        goal_radius_mm: the training episodes' goal radius, mm (None: the physics default,
-            1 mm). The ``paper`` preset sets 0.1 mm, eq. (24)'s radius, so its episodes end
-            where its goal bonus is paid. Planning and evaluation use their own physics.
-    """
-
-    n_envs: int = 64
-    observation: str = "sensor"
-    reward: str = "shaped"
-    decision_interval: int = 4
-    n_rays: int = 26
-    ray_set: str = "auto"
-    sensing_range_mm: float = 20.0
-    reward_overrides: dict[str, float] = field(default_factory=dict)
-    drop: tuple[str, ...] = ()
-    goal_radius_mm: float | None = None
-
-    def __post_init__(self) -> None:
-        from nanonav.env.observations import PAPER_GROUPS, SENSOR_GROUPS
-
-        if self.goal_radius_mm is not None and not self.goal_radius_mm > 0:
-            raise ValueError(f"env.goal_radius_mm: must be > 0 mm, got {self.goal_radius_mm!r}")
-
-        if not isinstance(self.drop, list | tuple):
-            raise ValueError(f"env.drop: must be a list of group names, got {self.drop!r}")
-        object.__setattr__(self, "drop", tuple(self.drop))  # checkpoint JSON stores a list
-        valid = {"sensor": SENSOR_GROUPS, "paper": PAPER_GROUPS}.get(self.observation)
-        if valid is None:  # an unknown observation is reported when the env is built
-            return
-        for g in self.drop:
-            if g not in valid:
-                raise ValueError(f"env.drop: unknown group {g!r} of the {self.observation!r} "
-                                 f"observation (valid: {', '.join(valid)})")
-        if set(valid) <= set(self.drop):
-            raise ValueError("env.drop: removes every group of the observation (keep one)")
 
 
 @dataclass(frozen=True)
@@ -234,52 +185,6 @@ def config_from_preset(preset: str, algo: str, seed: int, **top: Any) -> TrainCo
 
 
 # ----------------------------------------------------------------------- env building
-
-
-def make_vector_env(settings: EnvSettings, gamma: float, *, n_envs: int | None = None,
-                    scenes: Any = None, scenario_sampler: Any = None,
-                    physics: Any = None) -> Any:
-    """The :class:`NanoNavVectorEnv` these settings describe (fixed ``scenes`` or a sampler)."""
-    from nanonav.env import NanoNavVectorEnv
-    from nanonav.env.observations import ObservationConfig
-    from nanonav.env.rewards import default_config
-
-    reward_cfg = default_config(settings.reward)
-    overrides = dict(settings.reward_overrides)
-    if hasattr(reward_cfg, "gamma"):
-        overrides.setdefault("gamma", gamma)  # the learner's discount unless set explicitly
-    reward_cfg = dataclasses.replace(reward_cfg, **overrides)
-    obs_cfg = ObservationConfig(n_rays=settings.n_rays, ray_set=settings.ray_set,
-                                sensing_range_mm=settings.sensing_range_mm)
-    if physics is None and settings.goal_radius_mm is not None:
-        from nanonav.world.physics import PhysicsParams
-
-        physics = PhysicsParams(goal_radius=settings.goal_radius_mm)
-    return NanoNavVectorEnv(
-        num_envs=n_envs or settings.n_envs,
-        scenes=scenes,
-        scenario_sampler=scenario_sampler,
-        physics=physics,
-        observation=settings.observation,
-        reward=settings.reward,
-        decision_interval=settings.decision_interval,
-        obs_config=obs_cfg,
-        reward_config=reward_cfg,
-    )
-
-
-def layout_to_json(layout: dict[str, slice]) -> dict[str, list[int]]:
-    return {k: [s.start, s.stop] for k, s in layout.items()}
-
-
-def layout_from_json(data: dict[str, list[int]]) -> dict[str, slice]:
-    return {k: slice(int(v[0]), int(v[1])) for k, v in data.items()}
-
-
-def policy_layout(layout: dict[str, slice], drop: tuple[str, ...]) -> dict[str, slice]:
-    """The env's observation layout without the ``drop``-ped groups: what the Q-network reads
-    (it ignores columns no group names)."""
-    return {g: sl for g, sl in layout.items() if g not in drop}
 
 
 def make_network(config: TrainConfig, obs_dim: int, layout: dict[str, slice],
