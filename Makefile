@@ -4,6 +4,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TORCH := torch==2.13.0
+# The browser tests (tests/viz/test_browser.py) drive Debian's chromium through playwright.
+CHROMIUM := /usr/bin/chromium
 
 .PHONY: demo test lint bench install clean
 
@@ -15,15 +17,20 @@ $(BIN)/python:
 # request would pull a multi-GB CUDA build.
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/pip install --quiet $(TORCH)
-	$(BIN)/pip install --quiet -e '.[dev,ray]'
+	$(BIN)/pip install --quiet -e '.[dev,ray,browser]'
 	touch $(STAMP)
 
 install: $(STAMP)
 
+# Debian's package, installed once (as root, as on CI); playwright never downloads a browser.
+$(CHROMIUM):
+	apt-get update -qq
+	DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium
+
 demo: $(STAMP)
 	$(BIN)/nanonav demo --out demo_out
 
-test: $(STAMP)
+test: $(STAMP) $(CHROMIUM)
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 lint: $(STAMP)
