@@ -10,6 +10,7 @@ from nanonav.world import geometry, kernels
 from nanonav.world.geometry import Obstacles, fibonacci_directions, pack_obstacles
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.physics import step as physics_step
+from nanonav.world.simulator import StepConstants
 
 
 def random_obstacles(rng: np.random.Generator, size: float = 20.0) -> Obstacles:
@@ -93,15 +94,15 @@ def _fly_numba(pos, vel, energy, actions, goal, size, obs: Obstacles, params: Ph
     e0 = np.full(n, params.energy_budget(float(size.max())))
     out = {k: np.zeros(n, dtype=t) for k, t in
            (("event", np.int8), ("infeasible", np.int64), ("taken", np.int64))}
-    phys = np.array([params.dv, params.v_max, params.k_d, params.dt, params.noise_std,
-                     params.idle_power, params.goal_radius, params.d_safe, *params.flow])
+    phys = StepConstants.of(params).record()
     arrays = (obs.centers[None], obs.radii[None], obs.box_min[None], obs.box_max[None])
     kernels.fly(
-        actions, 1, phys, pos, vel, energy, e0, np.zeros(n, np.int64),
+        np.arange(n), actions, 1, phys, pos, vel, energy, e0, np.zeros(n, np.int64),
         np.full(n, 10**6, np.int64), goal, np.tile(size, (n, 1)), np.zeros(n, np.int64),
         *arrays, np.zeros((n, width), np.int32), np.zeros(n, np.int32), np.full((n, 3), np.inf),
         20.0, 5.0, noise[None], np.zeros(n, np.int64), np.zeros(n), np.zeros(n),
         np.zeros(n, np.int64), np.full(n, np.inf), out["event"], out["infeasible"], out["taken"],
+        np.zeros((0, 1, 3)),
     )
     return pos, vel, energy, out
 

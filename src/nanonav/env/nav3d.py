@@ -68,21 +68,25 @@ that information in ``infos["final_info"]`` and the last observation in ``infos[
 
 ## Arguments
 
+- ``config``: an ``EnvConfig`` (``nanonav.env.config``): observation, reward, physics,
+  decision interval, scene bank, back end. Its fields may also be given as keywords
+  (``gym.make("nanonav/Nav3D-v0", decision_interval=1)``), which change that one config.
 - ``scenario``: a ``ScenarioSpec`` (or dict) template; each episode draws its scene seed from
   the env's generator in ``[seed_offset, seed_offset + EVAL_SEED_OFFSET)``. Default
   ``ScenarioSpec()`` (100 mm, mixed, difficult).
 - ``scenes``: fixed scenes (``Scene`` values or scene file paths) instead of a generator.
 - ``scenario_sampler``: ``rng -> ScenarioSpec`` called at every reset (a curriculum); change it
   with ``env.set_scenario_sampler``. Its seed is ignored (the scene bank picks the seed).
-- ``observation``: ``"sensor"`` or ``"paper"``; ``obs_config``: an ``ObservationConfig``.
-- ``reward``: ``"shaped"`` or ``"paper"``; ``reward_config``: the matching config.
-- ``physics``: ``PhysicsParams``; ``decision_interval``: physics steps per env step (4).
-- ``bank_size``, ``fresh_scene_prob``, ``seed_offset``: the scene bank (``nanonav.env.scenes``).
-- ``backend``: ``"numba"`` (fast kernels) or ``"numpy"`` (the reference implementation);
-  ``parallel=True`` runs the kernels of batches >= 512 on all cores (numba prange; faster on
-  an idle machine, slower when other processes share the cores, hence off by default).
 - ``render_mode``: ``None`` or ``"rgb_array"`` (a 3D matplotlib picture of the scene and the
   trajectory so far).
+
+The ``EnvConfig`` fields: ``observation`` (``"sensor"`` or ``"paper"``) with ``obs_config``;
+``reward`` (``"shaped"`` or ``"paper"``) with ``reward_config``; ``physics``
+(``PhysicsParams``); ``decision_interval`` (physics steps per env step, 4); ``bank_size``,
+``fresh_scene_prob``, ``seed_offset`` (the scene bank, ``nanonav.env.scenes``); ``backend``
+(``"numba"``, the compiled simulator, or ``"numpy"``, its reference); ``parallel`` (batches of
+at least 512 robots on all cores: faster on an idle machine, slower when other processes share
+the cores, hence off by default).
 
 ## Example
 
@@ -111,9 +115,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from nanonav.env.config import EnvConfig
 from nanonav.env.core import RobotBatch
-from nanonav.env.observations import ObservationConfig
-from nanonav.env.rewards import PaperRewardConfig, ShapedRewardConfig
 from nanonav.env.scenes import (
     EnvConfigError,
     ScenarioSampler,
@@ -122,7 +125,7 @@ from nanonav.env.scenes import (
     as_scene,
 )
 from nanonav.world.generators import ScenarioSpec
-from nanonav.world.physics import N_ACTIONS, PhysicsParams
+from nanonav.world.physics import N_ACTIONS
 from nanonav.world.scenes import Scene
 
 RENDER_MODES = ["rgb_array"]
@@ -130,34 +133,25 @@ RENDER_MODES = ["rgb_array"]
 
 def _build(
     n: int,
+    config: EnvConfig | None,
+    settings: dict[str, Any],
     *,
     scenario: ScenarioSpec | dict | None,
     scenes: Sequence[Scene | str | os.PathLike[str]] | Scene | str | None,
     scenario_sampler: ScenarioSampler | None,
-    observation: str,
-    reward: str,
-    physics: PhysicsParams | None,
-    decision_interval: int,
-    obs_config: ObservationConfig | None,
-    reward_config: PaperRewardConfig | ShapedRewardConfig | None,
     render_mode: str | None,
-    bank_size: int,
-    fresh_scene_prob: float,
-    seed_offset: int,
-    backend: str,
-    parallel: bool,
 ) -> RobotBatch:
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise EnvConfigError(f"render_mode: unknown mode {render_mode!r} (use None or 'rgb_array')")
+    if config is not None and not isinstance(config, EnvConfig):
+        raise EnvConfigError("config: must be an EnvConfig")
+    cfg = (config or EnvConfig()).with_changes(**settings)
     source = SceneSource(
         n, scenario=scenario, scenes=scenes, scenario_sampler=scenario_sampler,
-        bank_size=bank_size, fresh_scene_prob=fresh_scene_prob, seed_offset=seed_offset,
+        bank_size=cfg.bank_size, fresh_scene_prob=cfg.fresh_scene_prob,
+        seed_offset=cfg.seed_offset,
     )
-    return RobotBatch(
-        n, source, physics=physics or PhysicsParams(), observation=observation,
-        obs_config=obs_config or ObservationConfig(), reward=reward, reward_config=reward_config,
-        decision_interval=decision_interval, backend=backend, parallel=parallel,
-    )
+    return RobotBatch(n, source, cfg)
 
 
 def _spaces(batch: RobotBatch) -> tuple[gym.spaces.Box, gym.spaces.Discrete]:
@@ -172,31 +166,16 @@ class NanoNavEnv(gym.Env[NDArray[np.float32], np.int64]):
 
     def __init__(
         self,
+        config: EnvConfig | None = None,
         *,
         scenario: ScenarioSpec | dict | None = None,
         scenes: Sequence[Scene | str | os.PathLike[str]] | Scene | str | None = None,
         scenario_sampler: ScenarioSampler | None = None,
-        observation: str = "sensor",
-        reward: str = "shaped",
-        physics: PhysicsParams | None = None,
-        decision_interval: int = 4,
-        obs_config: ObservationConfig | None = None,
-        reward_config: PaperRewardConfig | ShapedRewardConfig | None = None,
         render_mode: str | None = None,
-        bank_size: int = 32,
-        fresh_scene_prob: float = 0.05,
-        seed_offset: int = 0,
-        backend: str = "numba",
-        parallel: bool = False,
+        **settings: Any,
     ) -> None:
-        self._batch = _build(
-            1, scenario=scenario, scenes=scenes, scenario_sampler=scenario_sampler,
-            observation=observation, reward=reward, physics=physics,
-            decision_interval=decision_interval, obs_config=obs_config,
-            reward_config=reward_config, render_mode=render_mode, bank_size=bank_size,
-            fresh_scene_prob=fresh_scene_prob, seed_offset=seed_offset, backend=backend,
-            parallel=parallel,
-        )
+        self._batch = _build(1, config, settings, scenario=scenario, scenes=scenes,
+                             scenario_sampler=scenario_sampler, render_mode=render_mode)
         self.observation_space, self.action_space = _spaces(self._batch)
         self.render_mode = render_mode
         self._running = False
@@ -283,34 +262,19 @@ class NanoNavVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
+        config: EnvConfig | None = None,
         *,
         scenario: ScenarioSpec | dict | None = None,
         scenes: Sequence[Scene | str | os.PathLike[str]] | Scene | str | None = None,
         scenario_sampler: ScenarioSampler | None = None,
-        observation: str = "sensor",
-        reward: str = "shaped",
-        physics: PhysicsParams | None = None,
-        decision_interval: int = 4,
-        obs_config: ObservationConfig | None = None,
-        reward_config: PaperRewardConfig | ShapedRewardConfig | None = None,
         render_mode: str | None = None,
-        bank_size: int = 32,
-        fresh_scene_prob: float = 0.05,
-        seed_offset: int = 0,
-        backend: str = "numba",
-        parallel: bool = False,
+        **settings: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise EnvConfigError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
         self.num_envs = num_envs
-        self._batch = _build(
-            num_envs, scenario=scenario, scenes=scenes, scenario_sampler=scenario_sampler,
-            observation=observation, reward=reward, physics=physics,
-            decision_interval=decision_interval, obs_config=obs_config,
-            reward_config=reward_config, render_mode=render_mode, bank_size=bank_size,
-            fresh_scene_prob=fresh_scene_prob, seed_offset=seed_offset, backend=backend,
-            parallel=parallel,
-        )
+        self._batch = _build(num_envs, config, settings, scenario=scenario, scenes=scenes,
+                             scenario_sampler=scenario_sampler, render_mode=render_mode)
         self.single_observation_space, self.single_action_space = _spaces(self._batch)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)

@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 
 from nanonav.world.geometry import Obstacles, clearance, fibonacci_directions, ray_cast
 from nanonav.world.physics import PhysicsParams
+from nanonav.world.simulator import SenseColumns
 
 #: Group order of each observation kind, with each group's size (``rays`` is n_rays).
 PAPER_GROUPS: tuple[str, ...] = ("position", "velocity", "resistance", "d_obs", "step", "energy")
@@ -49,11 +50,8 @@ SENSOR_GROUPS: tuple[str, ...] = (
     "goal", "goal_distance", "velocity", "resistance", "d_obs", "step", "energy", "rays",
 )
 OBSERVATIONS: tuple[str, ...] = ("sensor", "paper")
-#: Every group name the kernels know, in a fixed order (indexes into the kernel offset table).
-ALL_GROUPS: tuple[str, ...] = (
-    "position", "goal", "goal_distance", "velocity", "resistance", "d_obs", "step", "energy",
-    "rays",
-)
+#: Every group name the sensing kernel knows (the fields of ``SenseColumns``).
+ALL_GROUPS: tuple[str, ...] = SenseColumns._fields
 _FIXED_SIZES = {
     "position": 3, "goal": 3, "goal_distance": 1, "velocity": 3, "resistance": 1, "d_obs": 1,
     "step": 1, "energy": 1,
@@ -163,10 +161,10 @@ def observation_bounds(
     return low, high
 
 
-def group_offsets(kind: str, config: ObservationConfig) -> NDArray[np.int64]:
-    """Start column of each group of :data:`ALL_GROUPS` (-1 when absent), for the kernels."""
+def group_offsets(kind: str, config: ObservationConfig) -> SenseColumns:
+    """Start column of each group (-1 when absent), by name, for the sensing kernel."""
     layout = observation_layout(kind, config)
-    return np.array([layout[g].start if g in layout else -1 for g in ALL_GROUPS], dtype=np.int64)
+    return SenseColumns(**{g: sl.start for g, sl in layout.items()})
 
 
 def observe(

@@ -21,50 +21,19 @@ import math
 import os
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
 from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpec, generate
-from nanonav.world.geometry import Obstacles
 from nanonav.world.scenes import Scene
+from nanonav.world.simulator import SceneEntry
 
 ScenarioSampler = Callable[[np.random.Generator], ScenarioSpec]
 
 
 class EnvConfigError(ValueError):
     """Bad environment arguments; the message names the argument and the fix."""
-
-
-@dataclass(frozen=True, eq=False)
-class SceneEntry:
-    """A scene with the arrays the simulator needs, computed once."""
-
-    scene: Scene
-    obstacles: Obstacles
-    start: np.ndarray
-    goal: np.ndarray
-    size: np.ndarray
-    seed: int
-    kind: str
-    difficulty: str
-    straight_distance: float
-
-    @staticmethod
-    def of(scene: Scene) -> SceneEntry:
-        meta = scene.meta or {}
-        seed = meta.get("seed", -1)
-        return SceneEntry(
-            scene=scene,
-            obstacles=scene.obstacles(),
-            start=scene.start_array,
-            goal=scene.goal_array,
-            size=scene.size_array,
-            seed=int(seed) if isinstance(seed, int | np.integer) else -1,
-            kind=str(meta.get("kind", "file")),
-            difficulty=str(meta.get("difficulty", "")),
-            straight_distance=scene.straight_distance,
-        )
 
 
 def as_scene(value: Scene | str | os.PathLike[str], name: str) -> Scene:

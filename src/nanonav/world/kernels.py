@@ -180,42 +180,50 @@ def _collides(i, si, a, d, seg, centers, radii, bmin, bmax, radius, skin, list_i
 
 
 @njit(cache=True)
-def _fly_rows(lo, hi, actions, interval, params, pos, vel, energy, e0, steps, limit, goal, size,
-              slot, centers, radii, bmin, bmax, list_idx, list_n, list_origin, radius, skin,
-              noise, noise_ptr, obs_dist, path_len, near, min_clear, event, infeasible, taken):
-    """Fly robots ``lo..hi-1`` through one decision: ``interval`` physics steps of the action.
+def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, steps, limit, goal,
+              size, slot, centers, radii, bmin, bmax, list_idx, list_n, list_origin, radius, skin,
+              noise, noise_ptr, obs_dist, path_len, near, min_clear, event, infeasible, taken,
+              trace):
+    """Fly robots ``rows[lo:hi]`` through one decision: ``interval`` physics steps of the
+    action ``actions[n]`` for robot ``rows[n]``.
 
     Same physics as :func:`nanonav.world.physics.step` (clip to v_max, drift, noise, energy,
     goal on the segment, out of bounds, exact segment collision; later checks override
-    earlier ones in that order), plus the env's bookkeeping (steps, path length, near-obstacle
-    count, minimum clearance) and the step limit (event 5, a truncation).
-    ``params``: dv, v_max, k_d, dt, noise_std, idle_power, goal_radius, d_safe, flow xyz.
+    earlier ones in that order), plus the bookkeeping (steps, path length, near-obstacle
+    count, minimum clearance) and the step limit (event 5, a truncation). ``consts[0]`` holds
+    the physics constants by name (a :class:`nanonav.world.simulator.StepConstants` record).
+    Per-row outputs (``event``, ``infeasible``, ``taken``, ``trace``) are indexed like
+    ``rows``; ``trace`` ``(len(rows), interval, 3)`` receives the position after each step (an
+    empty array: not recorded).
     """
-    dv, vmax, kd, dt, std, idle, goal_r, d_safe = params[:8]
-    flow = params[8:11]
+    c = consts[0]
+    record = trace.shape[0] > 0
     a = np.empty(3)
     d = np.empty(3)
     q = np.empty(3)
     dj = np.empty(list_idx.shape[1])
-    for i in range(lo, hi):
+    for n in range(lo, hi):
+        i = rows[n]
         si = slot[i]
         ev = 0
-        for _ in range(interval):
-            speed, feasible = _command(vel, i, actions[i], dv, vmax)
+        for j in range(interval):
+            speed, feasible = _command(vel, i, actions[n], c.dv, c.v_max)
             if not feasible:
-                infeasible[i] += 1
+                infeasible[n] += 1
             # Same operation order as physics.step, so both agree to the last bit.
-            for k in range(3):
-                a[k] = pos[i, k]
-                q[k] = a[k] + (vel[i, k] + flow[k]) * dt
-                if std > 0.0:
-                    q[k] += std * noise[noise_ptr[i], i, k]
-                d[k] = q[k] - a[k]
-            if std > 0.0:
+            a[0], a[1], a[2] = pos[i, 0], pos[i, 1], pos[i, 2]
+            q[0] = a[0] + (vel[i, 0] + c.flow_x) * c.dt
+            q[1] = a[1] + (vel[i, 1] + c.flow_y) * c.dt
+            q[2] = a[2] + (vel[i, 2] + c.flow_z) * c.dt
+            if c.noise_std > 0.0:
+                for k in range(3):
+                    q[k] += c.noise_std * noise[noise_ptr[i], i, k]
                 noise_ptr[i] += 1
-            ne = max(energy[i] - (kd * speed * speed + idle) * dt / e0[i], 0.0)
+            for k in range(3):
+                d[k] = q[k] - a[k]
+            ne = max(energy[i] - (c.k_d * speed * speed + c.idle_power) * c.dt / e0[i], 0.0)
             ev = 4 if ne <= 0.0 else 0
-            if _passes_goal(a, d, goal, i, goal_r):
+            if _passes_goal(a, d, goal, i, c.goal_radius):
                 ev = 1
             if _wall_dist(q, size, i) < 0.0:
                 ev = 3
@@ -226,21 +234,23 @@ def _fly_rows(lo, hi, actions, interval, params, pos, vel, energy, e0, steps, li
                 ev = 2
             for k in range(3):
                 pos[i, k] = q[k]
+                if record:
+                    trace[n, j, k] = q[k]
             energy[i] = ne
             steps[i] += 1
-            taken[i] += 1
+            taken[n] += 1
             path_len[i] += seg
             _ensure(i, si, q, centers, radii, bmin, bmax, radius, skin, list_idx, list_n,
                     list_origin)
             od = _listed_dist(i, si, q, centers, radii, bmin, bmax, radius, list_idx, list_n, dj)
             obs_dist[i] = od
-            near[i] += od < d_safe
+            near[i] += od < c.d_safe
             min_clear[i] = min(min_clear[i], min(od, _wall_dist(q, size, i)))
             if ev == 0 and steps[i] >= limit[i]:
                 ev = 5
             if ev != 0:
                 break
-        event[i] = ev
+        event[n] = ev
 
 
 @njit(cache=True)
@@ -346,47 +356,49 @@ def ray_tables(dirs: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[
 
 
 @njit(cache=True, inline="always")
-def _write_state(i, p, vel, goal, size, energy, steps, limit, clear, radius, offsets, params,
-                 row):
-    """Every group but the rays into ``row`` (see :func:`_sense_rows` for offsets, params)."""
-    vmax, kd, fmax = params[0], params[1], params[2]
+def _write_state(i, p, vel, goal, size, energy, steps, limit, clear, radius, col, c, row):
+    """Every group but the rays into ``row`` (see :func:`_sense_rows` for col, c)."""
+    vmax, kd, fmax = c.v_max, c.k_d, c.f_max
     g0, g1, g2 = goal[i, 0] - p[0], goal[i, 1] - p[1], goal[i, 2] - p[2]
-    if offsets[0] >= 0:
+    if col.position >= 0:
         for k in range(3):
-            row[offsets[0] + k] = p[k] / size[i, k]
-    if offsets[1] >= 0:
-        row[offsets[1]], row[offsets[1] + 1] = g0 / size[i, 0], g1 / size[i, 1]
-        row[offsets[1] + 2] = g2 / size[i, 2]
-    if offsets[2] >= 0:
+            row[col.position + k] = p[k] / size[i, k]
+    if col.goal >= 0:
+        row[col.goal], row[col.goal + 1] = g0 / size[i, 0], g1 / size[i, 1]
+        row[col.goal + 2] = g2 / size[i, 2]
+    if col.goal_distance >= 0:
         s0, s1, s2 = size[i, 0], size[i, 1], size[i, 2]
-        row[offsets[2]] = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2) / math.sqrt(
+        row[col.goal_distance] = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2) / math.sqrt(
             s0 * s0 + s1 * s1 + s2 * s2)
-    if offsets[3] >= 0:
+    if col.velocity >= 0:
         for k in range(3):
-            row[offsets[3] + k] = vel[i, k] / vmax
-    if offsets[4] >= 0:
+            row[col.velocity + k] = vel[i, k] / vmax
+    if col.resistance >= 0:
         v0, v1, v2 = vel[i, 0], vel[i, 1], vel[i, 2]
-        row[offsets[4]] = kd * math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) / fmax
-    if offsets[5] >= 0:
-        row[offsets[5]] = min(clear, radius) / radius
-    if offsets[6] >= 0:
-        row[offsets[6]] = steps[i] / limit[i]
-    if offsets[7] >= 0:
-        row[offsets[7]] = energy[i]
+        row[col.resistance] = kd * math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) / fmax
+    if col.d_obs >= 0:
+        row[col.d_obs] = min(clear, radius) / radius
+    if col.step >= 0:
+        row[col.step] = steps[i] / limit[i]
+    if col.energy >= 0:
+        row[col.energy] = energy[i]
 
 
 @njit(cache=True)
 def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, centers, radii,
-                bmin, bmax, list_idx, list_n, list_origin, radius, skin, dirs, inv, offsets,
-                params, low, high, obs_dist, d_obs, min_clear, out):
+                bmin, bmax, list_idx, list_n, list_origin, radius, skin, dirs, inv, columns,
+                consts, low, high, obs_dist, d_obs, min_clear, out):
     """Observations of ``rows[lo:hi]`` into ``out[lo:hi]`` (float32), as
     :func:`nanonav.env.observations.observe`.
 
-    ``offsets``: start column of each group in ALL_GROUPS order (position, goal,
-    goal_distance, velocity, resistance, d_obs, step, energy, rays), -1 when absent.
-    ``params``: v_max, k_d, F_max. Also stores each robot's clipped obstacle distance,
-    clearance and running minimum clearance.
+    ``columns[0]``: the start column of each observation group by name (a
+    :class:`nanonav.world.simulator.SenseColumns` record: -1 when absent); ``consts[0]``: the
+    physics constants by name (a :class:`nanonav.world.simulator.StepConstants` record).
+    Also stores each robot's clipped obstacle distance, clearance and running minimum
+    clearance.
     """
+    col = columns[0]
+    c = consts[0]
     dim = out.shape[1]
     row = np.empty(dim)
     t = np.empty(dirs.shape[1])
@@ -404,13 +416,12 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
         obs_dist[i] = od
         d_obs[i] = clear
         min_clear[i] = min(min_clear[i], clear)
-        _write_state(i, p, vel, goal, size, energy, steps, limit, clear, radius, offsets,
-                     params, row)
-        if offsets[8] >= 0:
+        _write_state(i, p, vel, goal, size, energy, steps, limit, clear, radius, col, c, row)
+        if col.rays >= 0:
             _rays(i, si, p, dirs, inv, radius, centers, radii, bmin, bmax, list_idx, list_n, dj,
                   size, t)
             for r in range(t.shape[0]):
-                row[offsets[8] + r] = t[r] / radius
+                row[col.rays + r] = t[r] / radius
         for k in range(dim):
             out[n, k] = min(max(row[k], low[k]), high[k])
 
@@ -421,14 +432,15 @@ CHUNK = 256
 
 @njit(cache=True)
 def fly(*args):
-    """Fly every robot through one decision (arguments as :func:`_fly_rows` without lo, hi)."""
-    _fly_rows(0, args[3].shape[0], *args)
+    """Fly robots ``rows`` through one decision (arguments as :func:`_fly_rows` without
+    lo, hi)."""
+    _fly_rows(0, args[0].shape[0], *args)
 
 
 @njit(cache=True, parallel=True)
 def fly_parallel(*args):
     """:func:`fly` on all cores: chunks of robots in parallel (each robot is independent)."""
-    n = args[3].shape[0]
+    n = args[0].shape[0]
     for c in prange((n + CHUNK - 1) // CHUNK):
         _fly_rows(c * CHUNK, min(n, (c + 1) * CHUNK), *args)
 

@@ -1,0 +1,80 @@
+"""One configuration object for every environment: :class:`EnvConfig`.
+
+The scalar env, the vector env, training (through its saved ``EnvSettings``) and the learned
+navigators all build their robots from an ``EnvConfig``, so a setting is named once and passed
+as one value, never relayed keyword by keyword.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from nanonav.env.observations import ObservationConfig
+from nanonav.env.observations import check_kind as check_observation
+from nanonav.env.rewards import PaperRewardConfig, ShapedRewardConfig
+from nanonav.env.rewards import check_kind as check_reward
+from nanonav.env.scenes import EnvConfigError
+from nanonav.world.physics import PhysicsParams
+from nanonav.world.simulator import BACKENDS
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """How the robots of an environment observe, are rewarded and fly.
+
+    Attributes:
+        observation: ``"sensor"`` (goal-relative state and range sensors) or ``"paper"``
+            (the NP-IDQN 10-value state, no goal).
+        obs_config: ray set, sensing range (mm) and dropped groups.
+        reward: ``"shaped"`` or ``"paper"``.
+        reward_config: the reward's coefficients (None: that reward's defaults).
+        physics: the physics every robot flies under.
+        decision_interval: physics steps per env step (action repeat); 4 by measurement
+            (``docs/design.md``), 1 is the paper's literal design.
+        bank_size: generated scenes kept per scenario template (``nanonav.env.scenes``).
+        fresh_scene_prob: chance that a reset generates a fresh scene instead of reusing one.
+        seed_offset: first scene seed of the generated scenes' range.
+        backend: ``"numba"`` (the compiled simulator) or ``"numpy"`` (its reference).
+        parallel: run batches of at least 512 robots on all cores (faster on an idle machine,
+            slower when other processes share the cores, hence off).
+    """
+
+    observation: str = "sensor"
+    obs_config: ObservationConfig = field(default_factory=ObservationConfig)
+    reward: str = "shaped"
+    reward_config: PaperRewardConfig | ShapedRewardConfig | None = None
+    physics: PhysicsParams = field(default_factory=PhysicsParams)
+    decision_interval: int = 4
+    bank_size: int = 32
+    fresh_scene_prob: float = 0.05
+    seed_offset: int = 0
+    backend: str = "numba"
+    parallel: bool = False
+
+    def __post_init__(self) -> None:
+        check_observation(self.observation)
+        check_reward(self.reward)
+        di = self.decision_interval
+        if isinstance(di, bool) or not isinstance(di, int) or di < 1:
+            raise EnvConfigError(f"decision_interval: must be an integer >= 1, got {di!r}")
+        if self.backend not in BACKENDS:
+            raise EnvConfigError(
+                f"backend: unknown backend {self.backend!r} (choose numba or numpy)")
+        if not isinstance(self.physics, PhysicsParams):
+            raise EnvConfigError("physics: must be a PhysicsParams")
+        if not isinstance(self.obs_config, ObservationConfig):
+            raise EnvConfigError("obs_config: must be an ObservationConfig")
+        if not isinstance(self.parallel, bool):
+            raise EnvConfigError(f"parallel: must be True or False, got {self.parallel!r}")
+
+    def with_changes(self, **changes: Any) -> EnvConfig:
+        """A copy with ``changes`` (fields of this class; an unknown name is an error that
+        lists the valid ones)."""
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise EnvConfigError(
+                f"{unknown[0]}: not an environment setting (valid: {', '.join(sorted(names))})")
+        return dataclasses.replace(self, **changes) if changes else self

@@ -1,0 +1,441 @@
+"""The one batched simulator: N robots, each flying its own scene, one call per decision.
+
+Everything that moves a robot in nanonav goes through :class:`Simulator`: the Gymnasium
+environments (:mod:`nanonav.env`), the path tracker and every other navigator
+(:mod:`nanonav.planners.flight`), so every navigator meets the same physics, noise, energy
+budget and step limit. State lives in pre-allocated arrays over robots. Obstacle sets are
+padded to fixed counts and stored once per distinct scene in a *slot* table; robot ``i``
+flies slot ``slot[i]``, so robots sharing a scene share its arrays (cache-friendly at batch
+4096).
+
+A decision applies each robot's action for ``interval`` physics steps; collisions, the goal,
+energy and the step limit are checked at every physics step (see
+:func:`nanonav.world.physics.step`, the NumPy reference). Two interchangeable back ends:
+
+* ``"numba"`` (default): the fused kernels of :mod:`nanonav.world.kernels`, with a
+  Verlet-list broad phase;
+* ``"numpy"``: :func:`nanonav.world.physics.step` and the NumPy geometry, the reference the
+  kernels are tested against.
+
+**Noise.** Robot ``i`` draws its Brownian and disturbance noise from its own generator
+``rngs[i]`` in blocks of ``NOISE_BLOCK`` physics steps (``standard_normal((NOISE_BLOCK, 3))``).
+A decision that needs more samples than are left appends a new block after the unused ones,
+so a robot's noise at physics step ``t`` is sample ``t`` of the concatenated blocks whatever
+the decision interval and the batch: two navigators flying the same scene with the same
+generator seed meet the same noise, step for step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from nanonav.world import kernels
+from nanonav.world.geometry import FAR, Obstacles, obstacle_distance, wall_distance
+from nanonav.world.physics import N_ACTIONS, Event, PhysicsParams
+from nanonav.world.physics import step as physics_step
+from nanonav.world.scenes import Scene
+
+#: Physics steps of noise drawn at a time per robot.
+NOISE_BLOCK = 256
+#: Batches at least this large run the kernels on all cores when ``parallel`` is on.
+PARALLEL_FROM = 512
+BACKENDS = ("numba", "numpy")
+
+
+class SimulatorError(ValueError):
+    """Bad simulator arguments; the message names the argument and the fix."""
+
+
+@dataclass(frozen=True, eq=False)
+class SceneEntry:
+    """A scene with the arrays the simulator needs, computed once."""
+
+    scene: Scene
+    obstacles: Obstacles
+    start: np.ndarray
+    goal: np.ndarray
+    size: np.ndarray
+    seed: int
+    kind: str
+    difficulty: str
+    straight_distance: float
+
+    @staticmethod
+    def of(scene: Scene) -> SceneEntry:
+        meta = scene.meta or {}
+        seed = meta.get("seed", -1)
+        return SceneEntry(
+            scene=scene,
+            obstacles=scene.obstacles(),
+            start=scene.start_array,
+            goal=scene.goal_array,
+            size=scene.size_array,
+            seed=int(seed) if isinstance(seed, int | np.integer) else -1,
+            kind=str(meta.get("kind", "file")),
+            difficulty=str(meta.get("difficulty", "")),
+            straight_distance=scene.straight_distance,
+        )
+
+
+class StepConstants(NamedTuple):
+    """The physics constants the flight kernel reads, by name (mm, s, pN)."""
+
+    dv: float
+    v_max: float
+    k_d: float
+    dt: float
+    noise_std: float
+    idle_power: float
+    goal_radius: float
+    d_safe: float
+    f_max: float
+    flow_x: float
+    flow_y: float
+    flow_z: float
+
+    @staticmethod
+    def of(p: PhysicsParams) -> StepConstants:
+        return StepConstants(p.dv, p.v_max, p.k_d, p.dt, p.noise_std, p.idle_power,
+                             p.goal_radius, p.d_safe, p.f_max_pn, *p.flow)
+
+    def record(self) -> NDArray[np.void]:
+        """A one-element structured array with these fields: how the kernels take them
+        (numba reads ``c = consts[0]; c.dv``; parallel kernels cannot take tuples)."""
+        return _record(self, np.float64)
+
+
+class SenseColumns(NamedTuple):
+    """Start column of each observation group in an observation row (-1: not observed); the
+    sensing kernel writes the groups by these names."""
+
+    position: int = -1
+    goal: int = -1
+    goal_distance: int = -1
+    velocity: int = -1
+    resistance: int = -1
+    d_obs: int = -1
+    step: int = -1
+    energy: int = -1
+    rays: int = -1
+
+    def record(self) -> NDArray[np.void]:
+        """A one-element structured array with these fields (see ``StepConstants.record``)."""
+        return _record(self, np.int64)
+
+
+def _record(values: NamedTuple, kind: type) -> NDArray[np.void]:
+    dtype = np.dtype([(name, kind) for name in values._fields])
+    return np.array([tuple(values)], dtype=dtype)
+
+
+class SlotTable:
+    """Padded obstacle arrays, one slot per scene in use, reference-counted and reused."""
+
+    def __init__(self, n_spheres: int, n_boxes: int, capacity: int) -> None:
+        self._alloc(n_spheres, n_boxes, max(capacity, 1))
+        self._slot_of: dict[int, int] = {}  # id(entry) -> slot
+        self._entry: list[SceneEntry | None] = [None] * len(self.radii)
+        self._refs = [0] * len(self.radii)
+        self._free = list(range(len(self.radii)))[::-1]
+
+    def _alloc(self, s: int, b: int, m: int) -> None:
+        self.centers = np.full((m, s, 3), FAR)
+        self.radii = np.zeros((m, s))
+        self.box_min = np.full((m, b, 3), FAR)
+        self.box_max = np.full((m, b, 3), FAR)
+
+    @property
+    def width(self) -> int:
+        return self.radii.shape[1] + self.box_min.shape[1]
+
+    @property
+    def arrays(self) -> tuple[NDArray[np.float64], ...]:
+        """(centres, radii, box_min, box_max): the slot arrays the kernels take."""
+        return self.centers, self.radii, self.box_min, self.box_max
+
+    def _resize(self, s: int, b: int, m: int) -> None:
+        old = (self.centers, self.radii, self.box_min, self.box_max)
+        m0, s0, b0 = old[1].shape[0], old[1].shape[1], old[2].shape[1]
+        self._alloc(s, b, m)
+        self.centers[:m0, :s0], self.radii[:m0, :s0] = old[0], old[1]
+        self.box_min[:m0, :b0], self.box_max[:m0, :b0] = old[2], old[3]
+        self._entry += [None] * (m - m0)
+        self._refs += [0] * (m - m0)
+        self._free = list(range(m0, m))[::-1] + self._free
+
+    def acquire(self, entry: SceneEntry) -> tuple[int, bool]:
+        """The slot holding ``entry`` (filled on first use); True when the widths grew."""
+        k = self._slot_of.get(id(entry))
+        grew = False
+        if k is None:
+            o = entry.obstacles
+            s, b = max(o.n_spheres, self.radii.shape[1]), max(o.n_boxes, self.box_min.shape[1])
+            grew = (s, b) != (self.radii.shape[1], self.box_min.shape[1])
+            if grew or not self._free:
+                self._resize(s, b, len(self.radii) * (1 if self._free else 2))
+            k = self._free.pop()
+            self.centers[k], self.radii[k], self.box_min[k], self.box_max[k] = FAR, 0.0, FAR, FAR
+            self.centers[k, : o.n_spheres], self.radii[k, : o.n_spheres] = o.centers, o.radii
+            self.box_min[k, : o.n_boxes], self.box_max[k, : o.n_boxes] = o.box_min, o.box_max
+            self._slot_of[id(entry)] = k
+            self._entry[k] = entry  # holds the entry, so its id stays unique while in use
+        self._refs[k] += 1
+        return k, grew
+
+    def release(self, k: int) -> None:
+        self._refs[k] -= 1
+        if self._refs[k] == 0:
+            entry = self._entry[k]
+            del self._slot_of[id(entry)]
+            self._entry[k] = None
+            self._free.append(k)
+
+
+class Advance(NamedTuple):
+    """What one decision did to the robots it flew (arrays aligned with its ``rows``)."""
+
+    event: NDArray[np.int8]  # Event code that ended the decision (NONE: still flying)
+    infeasible: NDArray[np.int64]  # proposals beyond the drive limit in this decision
+    taken: NDArray[np.int64]  # physics steps flown in this decision
+    trace: NDArray[np.float64] | None  # (rows, interval, 3) positions after each step, mm
+
+
+class Simulator:
+    """N robots flying their own scenes; see the module docstring.
+
+    Args:
+        n: number of robots.
+        physics: the physics every robot flies under.
+        interval: the largest decision interval (physics steps per decision) that
+            :meth:`advance` will be asked for (sizes the noise buffer).
+        sensing_range_mm: reach of the broad phase (and of the sensors built on it), mm.
+        max_counts: (spheres, boxes) to pre-allocate per scene slot (grows as needed).
+        backend: ``"numba"`` or ``"numpy"``.
+        parallel: run batches of at least :data:`PARALLEL_FROM` robots on all cores.
+    """
+
+    def __init__(self, n: int, physics: PhysicsParams, *, interval: int = 1,
+                 sensing_range_mm: float = 20.0, max_counts: tuple[int, int] = (0, 0),
+                 backend: str = "numba", parallel: bool = False) -> None:
+        if isinstance(interval, bool) or not isinstance(interval, int | np.integer) or interval < 1:
+            raise SimulatorError(f"decision_interval: must be an integer >= 1, got {interval!r}")
+        if backend not in BACKENDS:
+            raise SimulatorError(f"backend: unknown backend {backend!r} (choose numba or numpy)")
+        if not isinstance(physics, PhysicsParams):
+            raise SimulatorError("physics: must be a PhysicsParams")
+        self.n = int(n)
+        self.physics = physics
+        self.interval = int(interval)
+        self.backend = backend
+        self.range = float(sensing_range_mm)
+        if physics.d_safe > self.range:
+            raise SimulatorError("sensing_range_mm: must be >= physics.d_safe")
+        self.skin = 0.25 * self.range
+        self.consts = StepConstants.of(physics).record()
+        self._limits: dict[float, int] = {}
+        #: Off by default: on a machine whose cores are busy, a parallel region waits for its
+        #: slowest thread and throughput falls below the serial kernels'.
+        self.parallel_from = PARALLEL_FROM if parallel else np.iinfo(np.int64).max
+        self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(self.n)]
+        self._alloc(*max_counts)
+
+    # ------------------------------------------------------------------ state
+
+    def _alloc(self, n_spheres: int, n_boxes: int) -> None:
+        n = self.n
+        self.slots = SlotTable(n_spheres, n_boxes, capacity=min(n, 8))
+        self.slot = np.zeros(n, dtype=np.int64)
+        self.list_idx = np.zeros((n, self.slots.width), dtype=np.int32)
+        self.list_n = np.zeros(n, dtype=np.int32)
+        self.list_origin = np.full((n, 3), np.inf)
+        self.entries: list[SceneEntry | None] = [None] * n
+        self.pos = np.zeros((n, 3))
+        self.vel = np.zeros((n, 3))
+        self.goal = np.zeros((n, 3))
+        self.size = np.ones((n, 3))
+        self.energy = np.ones(n)
+        self.e0 = np.ones(n)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.limit = np.ones(n, dtype=np.int64)
+        self.decisions = np.zeros(n, dtype=np.int64)
+        self.path_len = np.zeros(n)
+        self.infeasible = np.zeros(n, dtype=np.int64)
+        self.near = np.zeros(n, dtype=np.int64)
+        self.min_clear = np.full(n, np.inf)
+        self.d_obs = np.zeros(n)  # clearance (obstacles and walls), clipped at the range
+        self.obs_dist = np.zeros(n)  # obstacle-only distance, clipped at the range
+        # Step-major noise (robots read one row together); a row holds noise_fill[i] samples.
+        self.noise = np.zeros((NOISE_BLOCK + self.interval - 1, n, 3))
+        self.noise_ptr = np.zeros(n, dtype=np.int64)
+        self.noise_fill = np.zeros(n, dtype=np.int64)
+
+    def obstacles(self, rows: NDArray[np.integer] | slice = slice(None)) -> Obstacles:
+        """Batched obstacle sets of ``rows`` (copies, one per robot)."""
+        k = self.slot[rows]
+        t = self.slots
+        return Obstacles(t.centers[k], t.radii[k], t.box_min[k], t.box_max[k])
+
+    def seed(self, rngs: list[np.random.Generator], rows: list[int] | None = None) -> None:
+        """Give robots new generators (all, or ``rows``); drops their unused noise."""
+        idx = list(range(self.n)) if rows is None else list(rows)
+        for r, g in zip(idx, rngs, strict=True):
+            self.rngs[r] = g
+        self.noise_ptr[idx] = 0
+        self.noise_fill[idx] = 0
+
+    def _place(self, row: int, entry: SceneEntry) -> None:
+        if self.entries[row] is entry:
+            return
+        k, grew = self.slots.acquire(entry)
+        if self.entries[row] is not None:
+            self.slots.release(int(self.slot[row]))
+        self.slot[row] = k
+        self.entries[row] = entry
+        if grew:  # lists index the old layout: widen and rebuild them
+            self.list_idx = np.zeros((self.n, self.slots.width), dtype=np.int32)
+            self.list_origin[:] = np.inf
+
+    def start(self, rows: NDArray[np.integer], entries: list[SceneEntry]) -> None:
+        """Start new episodes in ``rows``: each robot at rest at its scene's start, full energy."""
+        rows = np.asarray(rows, dtype=np.int64)
+        for r, entry in zip(rows, entries, strict=True):
+            self._place(int(r), entry)
+        if len(entries) == 1 or all(e is entries[0] for e in entries):  # one scene for all
+            e = entries[0]
+            self.pos[rows], self.goal[rows], self.size[rows] = e.start, e.goal, e.size
+        else:
+            self.pos[rows] = np.stack([e.start for e in entries])
+            self.goal[rows] = np.stack([e.goal for e in entries])
+            self.size[rows] = np.stack([e.size for e in entries])
+        lengths = self.size[rows].max(axis=1)
+        self.e0[rows] = self.physics.energy_budget(lengths)  # type: ignore[arg-type]
+        self.limit[rows] = [self._step_limit(float(length)) for length in lengths]
+        self.vel[rows] = 0.0
+        self.energy[rows] = 1.0
+        for a in (self.steps, self.decisions, self.infeasible, self.near):
+            a[rows] = 0
+        self.path_len[rows] = 0.0
+        self.min_clear[rows] = np.inf
+        self.obs_dist[rows] = 0.0  # unknown until sensed: the first step tests exactly
+        self.list_origin[rows] = np.inf
+
+    def _step_limit(self, length: float) -> int:
+        limit = self._limits.get(length)
+        if limit is None:
+            limit = self._limits[length] = self.physics.step_limit(length)
+        return limit
+
+    # --------------------------------------------------------------- stepping
+
+    def check_actions(self, actions: object, n: int | None = None) -> NDArray[np.int64]:
+        """``actions`` as ``n`` (default: all robots) int64 values in ``[0, 26]``."""
+        n = self.n if n is None else n
+        a = np.asarray(actions)
+        if a.dtype == np.int64 and a.shape == (n,) and (n == 0 or (
+                0 <= a.min() and a.max() < N_ACTIONS)):
+            return a  # the common case, checked cheaply
+        whole = np.issubdtype(a.dtype, np.floating) and bool(np.all(a == np.round(a)))
+        if a.shape != (n,) or not (np.issubdtype(a.dtype, np.integer) or whole):
+            raise SimulatorError(
+                f"action: expected {n} integer action(s) in [0, {N_ACTIONS - 1}], got "
+                f"{actions!r}"
+            )
+        bad = (a < 0) | (a >= N_ACTIONS)
+        if np.any(bad):
+            raise SimulatorError(
+                f"action: must be an integer in [0, {N_ACTIONS - 1}], got {a[bad][0]}"
+            )
+        return a.astype(np.int64)
+
+    def _ensure_noise(self, rows: NDArray[np.int64], interval: int) -> None:
+        """Rows with fewer than ``interval`` samples left append a new block after them."""
+        if self.physics.noise_std <= 0:
+            return
+        left = self.noise_fill[rows] - self.noise_ptr[rows]
+        for r, k in zip(rows[left < interval], left[left < interval], strict=True):
+            p = self.noise_ptr[r]
+            self.noise[:k, r] = self.noise[p:p + k, r]
+            self.noise[k:k + NOISE_BLOCK, r] = self.rngs[r].standard_normal((NOISE_BLOCK, 3))
+            self.noise_ptr[r] = 0
+            self.noise_fill[r] = k + NOISE_BLOCK
+
+    def advance(self, actions: NDArray[np.int64], rows: NDArray[np.int64] | None = None, *,
+                interval: int | None = None, record: bool = False) -> Advance:
+        """Fly ``rows`` (default: all) through one decision of ``interval`` physics steps
+        (default: the simulator's), action ``actions[k]`` for robot ``rows[k]``; a robot stops
+        at the step that ends its episode. ``record`` also returns each step's position."""
+        idx = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
+        m = len(idx)
+        a = self.check_actions(actions, m)
+        k = self.interval if interval is None else int(interval)
+        if not 1 <= k <= self.interval:
+            raise SimulatorError(f"interval: must be in [1, {self.interval}], got {k}")
+        self._ensure_noise(idx, k)
+        event = np.zeros(m, dtype=np.int8)
+        infeasible = np.zeros(m, dtype=np.int64)
+        taken = np.zeros(m, dtype=np.int64)
+        trace = np.zeros((m if record else 0, k, 3))
+        if self.backend == "numba":
+            fly = kernels.fly_parallel if m >= self.parallel_from else kernels.fly
+            fly(
+                idx, a, k, self.consts, self.pos, self.vel, self.energy, self.e0, self.steps,
+                self.limit, self.goal, self.size, self.slot, *self.slots.arrays,
+                self.list_idx, self.list_n, self.list_origin, self.range, self.skin,
+                self.noise, self.noise_ptr, self.obs_dist, self.path_len, self.near,
+                self.min_clear, event, infeasible, taken, trace,
+            )
+        else:
+            self._advance_numpy(idx, a, k, event, infeasible, taken, trace)
+        self.infeasible[idx] += infeasible
+        self.decisions[idx] += 1
+        return Advance(event, infeasible, taken, trace if record else None)
+
+    def _advance_numpy(self, idx, actions, interval, event, infeasible, taken, trace) -> None:
+        active = np.ones(len(idx), dtype=bool)
+        std = self.physics.noise_std
+        for j in range(interval):
+            sub = np.flatnonzero(active)
+            if sub.size == 0:
+                break
+            rows = idx[sub]
+            noise = np.zeros((rows.size, 3))
+            if std > 0:
+                noise = self.noise[self.noise_ptr[rows], rows]
+                self.noise_ptr[rows] += 1
+            o = self.obstacles(rows)
+            out = physics_step(
+                self.pos[rows], self.vel[rows], self.energy[rows], actions[sub], self.goal[rows],
+                obstacles=o, size=self.size[rows], params=self.physics, rng=_Noise(noise),  # type: ignore[arg-type]
+            )
+            self.path_len[rows] += np.linalg.norm(out.position - self.pos[rows], axis=1)
+            self.pos[rows], self.vel[rows] = out.position, out.velocity
+            self.energy[rows] = out.energy
+            self.steps[rows] += 1
+            taken[sub] += 1
+            infeasible[sub] += ~out.feasible
+            if len(trace):
+                trace[sub, j] = out.position
+            od = np.minimum(obstacle_distance(out.position, o), self.range)
+            self.obs_dist[rows] = od
+            self.near[rows] += od < self.physics.d_safe
+            clear = np.minimum(od, wall_distance(out.position, self.size[rows]))
+            self.min_clear[rows] = np.minimum(self.min_clear[rows], clear)
+            ev = out.event.copy()
+            ev[(ev == Event.NONE) & (self.steps[rows] >= self.limit[rows])] = Event.STEP_LIMIT
+            event[sub] = ev
+            active[sub] = ev == Event.NONE
+
+
+class _Noise:
+    """Stands in for a Generator inside :func:`physics_step`: hands out pre-drawn noise."""
+
+    def __init__(self, values: NDArray[np.float64]) -> None:
+        self.values = values
+
+    def standard_normal(self, shape: tuple[int, ...]) -> NDArray[np.float64]:
+        assert shape == self.values.shape
+        return self.values
