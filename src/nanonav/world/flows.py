@@ -1,0 +1,305 @@
+"""Background flow fields u(p) (mm/s): the four fields of a ``nanonav.scene/2`` file.
+
+Every field is steady (no time dependence) and divergence-free, so it carries a robot the way an
+incompressible fluid would. Coordinates are workspace coordinates: the origin is the corner of
+the cube [0, Lx] x [0, Ly] x [0, Lz] (DESIGN.md *Units*), and k = 2 pi / wavelength (1/mm).
+
+- ``uniform``: u = (ux, uy, uz) everywhere.
+- ``poiseuille`` (pressure-driven laminar flow along ``axis``, centre-line speed ``max_speed``;
+  its sign gives the direction along the axis):
+
+  - ``pipe``: a circular channel round the workspace's centre line along ``axis`` (the line
+    through the centre of the cross-section), radius R = half the smaller side of the
+    cross-section (L/2 in a cube): u = U (1 - r^2 / R^2) along ``axis`` for r < R, 0 outside,
+    r the distance from the centre line. The corners of the cross-section are still fluid.
+  - ``slit``: flow between the two walls across ``normal``: u = U (1 - (2 s / L_n - 1)^2)
+    along ``axis``, s the coordinate along ``normal`` and L_n the side along it; 0 at the walls
+    (s = 0 and s = L_n) and outside the workspace.
+
+- ``taylor_green``: u = 2 S (cos kx sin ky sin kz, -sin kx cos ky sin kz, 0). S is the RMS
+  speed over a period cell (the mean of |u|^2 is 4 S^2 (1/8 + 1/8) = S^2).
+- ``abc`` (Arnold-Beltrami-Childress, a chaotic steady flow):
+  u = S (A sin kz + C cos ky, B sin kx + A cos kz, C sin ky + B cos kx) / sqrt(A^2 + B^2 + C^2);
+  S is the RMS speed (each of the six terms averages to half its squared amplitude).
+
+Each field is divergence-free: every component is independent of its own coordinate, and for
+Taylor-Green the two x/y derivatives cancel (tested numerically).
+
+:func:`flow_velocity` is the NumPy reference for N points. :func:`flow_at` is the compiled form
+of the same formulas for one point, ``inline='always'`` so the simulator's numba kernel can call
+it per robot per physics step; it reads a :data:`FLOW_DTYPE` record (named fields, precomputed
+by :func:`flow_record`), one per scene slot (:func:`pack_flows`).
+
+The dataclasses are plain values; the rules a scene's flow must meet (``flow.speed: must be
+>= 0``, ...) are checked where scenes are read and written, :mod:`nanonav.world.scenes`
+(``Scene.validate()`` checks a scene built in Python).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import ArrayLike, NDArray
+
+#: Axis names of the file format and their indices.
+AXES: tuple[str, str, str] = ("x", "y", "z")
+PROFILES: tuple[str, str] = ("pipe", "slit")
+
+#: ABC coefficients by default: 1, sqrt(2/3), sqrt(1/3) (A^2 + B^2 + C^2 = 2).
+ABC_DEFAULTS: tuple[float, float, float] = (1.0, math.sqrt(2.0 / 3.0), math.sqrt(1.0 / 3.0))
+
+
+@dataclass(frozen=True)
+class UniformFlow:
+    """The same velocity everywhere. ``velocity``: (ux, uy, uz), mm/s."""
+
+    velocity: tuple[float, float, float]
+    type: ClassVar[str] = "uniform"
+
+
+@dataclass(frozen=True)
+class PoiseuilleFlow:
+    """Laminar channel flow along ``axis`` (``"x"``, ``"y"`` or ``"z"``).
+
+    Attributes:
+        axis: the flow direction.
+        profile: ``"pipe"`` (circular, round the centre line) or ``"slit"`` (between the two
+            walls across ``normal``).
+        max_speed: centre-line speed U, mm/s (negative: flow towards -axis).
+        normal: the slit's wall-normal axis (slit only, different from ``axis``).
+    """
+
+    axis: str
+    profile: str
+    max_speed: float
+    normal: str | None = None
+    type: ClassVar[str] = "poiseuille"
+
+
+@dataclass(frozen=True)
+class TaylorGreenFlow:
+    """3D Taylor-Green cells. ``speed``: RMS speed S, mm/s; ``wavelength``: period, mm."""
+
+    speed: float
+    wavelength: float
+    type: ClassVar[str] = "taylor_green"
+
+
+@dataclass(frozen=True)
+class ABCFlow:
+    """Arnold-Beltrami-Childress flow. ``speed``: RMS speed S, mm/s; ``wavelength``: period,
+    mm; ``A``, ``B``, ``C``: the mode weights (only their ratios matter)."""
+
+    speed: float
+    wavelength: float
+    A: float = ABC_DEFAULTS[0]
+    B: float = ABC_DEFAULTS[1]
+    C: float = ABC_DEFAULTS[2]
+    type: ClassVar[str] = "abc"
+
+
+FlowSpec = UniformFlow | PoiseuilleFlow | TaylorGreenFlow | ABCFlow
+FLOW_TYPES: dict[str, type] = {
+    cls.type: cls for cls in (UniformFlow, PoiseuilleFlow, TaylorGreenFlow, ABCFlow)
+}
+
+
+def flow_to_dict(spec: FlowSpec) -> dict[str, Any]:
+    """The scene-file object of a flow (``{"type": ..., fields}``; a pipe writes no normal)."""
+    if isinstance(spec, UniformFlow):
+        return {"type": spec.type, "velocity": list(spec.velocity)}
+    if isinstance(spec, PoiseuilleFlow):
+        out: dict[str, Any] = {"type": spec.type, "axis": spec.axis, "profile": spec.profile,
+                               "max_speed": spec.max_speed}
+        if spec.normal is not None:
+            out["normal"] = spec.normal
+        return out
+    if isinstance(spec, TaylorGreenFlow):
+        return {"type": spec.type, "speed": spec.speed, "wavelength": spec.wavelength}
+    return {"type": spec.type, "speed": spec.speed, "wavelength": spec.wavelength,
+            "A": spec.A, "B": spec.B, "C": spec.C}
+
+
+def rms_speed(spec: FlowSpec) -> float:
+    """The field's nominal strength, mm/s: |u| for uniform, |U| for Poiseuille (its peak), S
+    for the periodic fields (their RMS over a period cell). Benchmarks quote it over v_max."""
+    if isinstance(spec, UniformFlow):
+        return float(np.linalg.norm(spec.velocity))
+    if isinstance(spec, PoiseuilleFlow):
+        return abs(spec.max_speed)
+    return float(spec.speed)
+
+
+# ------------------------------------------------------------------ NumPy reference
+
+
+def _channel(spec: PoiseuilleFlow, size: NDArray[np.float64]) -> tuple[list[int], float]:
+    """The transverse axes whose distance counts and the channel half-width (mm)."""
+    axis = AXES.index(spec.axis)
+    if spec.profile == "slit":
+        n = AXES.index(spec.normal or "")
+        return [n], 0.5 * float(size[n])
+    cross = [k for k in range(3) if k != axis]
+    return cross, 0.5 * float(min(size[cross[0]], size[cross[1]]))
+
+
+def flow_velocity(spec: FlowSpec | None, points: ArrayLike, size: ArrayLike) -> NDArray[np.float64]:
+    """Flow velocity (mm/s) at ``points`` (``(N, 3)`` mm) of a workspace of ``size`` (mm, a
+    number or ``(Lx, Ly, Lz)``); ``None`` is still fluid. Returns ``(N, 3)``."""
+    p = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    out = np.zeros_like(p)
+    if spec is None:
+        return out
+    size_a = np.broadcast_to(np.asarray(size, dtype=np.float64), (3,))
+    if isinstance(spec, UniformFlow):
+        out[:] = spec.velocity
+    elif isinstance(spec, PoiseuilleFlow):
+        cross, half = _channel(spec, size_a)
+        r2 = sum((p[:, k] - 0.5 * size_a[k]) ** 2 for k in cross)
+        out[:, AXES.index(spec.axis)] = np.where(
+            r2 < half * half, spec.max_speed * (1.0 - r2 / (half * half)), 0.0)
+    elif isinstance(spec, TaylorGreenFlow):
+        k = 2.0 * math.pi / spec.wavelength
+        x, y, z = (k * p[:, i] for i in range(3))
+        out[:, 0] = 2.0 * spec.speed * np.cos(x) * np.sin(y) * np.sin(z)
+        out[:, 1] = -2.0 * spec.speed * np.sin(x) * np.cos(y) * np.sin(z)
+    else:
+        k = 2.0 * math.pi / spec.wavelength
+        x, y, z = (k * p[:, i] for i in range(3))
+        a, b, c = spec.A, spec.B, spec.C
+        s = spec.speed / math.sqrt(a * a + b * b + c * c)
+        out[:, 0] = s * (a * np.sin(z) + c * np.cos(y))
+        out[:, 1] = s * (b * np.sin(x) + a * np.cos(z))
+        out[:, 2] = s * (c * np.sin(y) + b * np.cos(x))
+    return out
+
+
+# ------------------------------------------------------------------ compiled form
+
+#: Kind codes of a :data:`FLOW_DTYPE` record.
+FLOW_NONE = 0
+FLOW_UNIFORM = 1
+FLOW_CHANNEL = 2  # Poiseuille, pipe or slit
+FLOW_TAYLOR_GREEN = 3
+FLOW_ABC = 4
+
+#: One flow, precomputed for :func:`flow_at` (fields unused by a kind are 0):
+#: ``ux, uy, uz`` uniform velocity (mm/s); ``axis`` the channel's flow axis; ``cross1``,
+#: ``cross2`` the transverse axes whose distance counts (``cross2 = -1`` for a slit);
+#: ``centre1``, ``centre2`` the centre line's coordinates on them (mm); ``peak`` U (mm/s);
+#: ``inv_half2`` 1 / R^2 (1/mm^2); ``k`` 2 pi / wavelength (1/mm); ``amp`` 2 S for
+#: Taylor-Green and S / sqrt(A^2 + B^2 + C^2) for ABC (mm/s); ``A``, ``B``, ``C`` ABC weights.
+FLOW_DTYPE = np.dtype(
+    [("kind", np.int64), ("ux", np.float64), ("uy", np.float64), ("uz", np.float64),
+     ("axis", np.int64), ("cross1", np.int64), ("cross2", np.int64),
+     ("centre1", np.float64), ("centre2", np.float64), ("peak", np.float64),
+     ("inv_half2", np.float64), ("k", np.float64), ("amp", np.float64),
+     ("A", np.float64), ("B", np.float64), ("C", np.float64)],
+    align=True,
+)
+
+
+def flow_record(spec: FlowSpec | None, size: ArrayLike) -> np.void:
+    """The :data:`FLOW_DTYPE` record of ``spec`` in a workspace of ``size`` (mm)."""
+    rec = np.zeros((), dtype=FLOW_DTYPE)
+    rec["cross2"] = -1
+    size_a = np.broadcast_to(np.asarray(size, dtype=np.float64), (3,))
+    if spec is None:
+        rec["kind"] = FLOW_NONE
+    elif isinstance(spec, UniformFlow):
+        rec["kind"] = FLOW_UNIFORM
+        rec["ux"], rec["uy"], rec["uz"] = spec.velocity
+    elif isinstance(spec, PoiseuilleFlow):
+        cross, half = _channel(spec, size_a)
+        rec["kind"] = FLOW_CHANNEL
+        rec["axis"] = AXES.index(spec.axis)
+        rec["peak"] = spec.max_speed
+        rec["inv_half2"] = 1.0 / (half * half)
+        rec["cross1"], rec["centre1"] = cross[0], 0.5 * size_a[cross[0]]
+        if len(cross) == 2:
+            rec["cross2"], rec["centre2"] = cross[1], 0.5 * size_a[cross[1]]
+    else:
+        rec["k"] = 2.0 * math.pi / spec.wavelength
+        if isinstance(spec, TaylorGreenFlow):
+            rec["kind"] = FLOW_TAYLOR_GREEN
+            rec["amp"] = 2.0 * spec.speed
+        else:
+            rec["kind"] = FLOW_ABC
+            rec["amp"] = spec.speed / math.sqrt(spec.A**2 + spec.B**2 + spec.C**2)
+            rec["A"], rec["B"], rec["C"] = spec.A, spec.B, spec.C
+    return rec[()]
+
+
+def pack_flows(specs: Sequence[FlowSpec | None], sizes: Sequence[ArrayLike]) -> NDArray[np.void]:
+    """One :data:`FLOW_DTYPE` record per scene slot, ``(M,)`` (slot i: ``specs[i]`` in a
+    workspace of ``sizes[i]``)."""
+    out = np.zeros(len(specs), dtype=FLOW_DTYPE)
+    for i, (spec, size) in enumerate(zip(specs, sizes, strict=True)):
+        out[i] = flow_record(spec, size)
+    return out
+
+
+@njit(cache=True, inline="always")
+def _coord(p0, p1, p2, k):
+    if k == 0:
+        return p0
+    if k == 1:
+        return p1
+    return p2
+
+
+@njit(cache=True, inline="always")
+def flow_at(f, p0, p1, p2):
+    """Flow velocity ``(u0, u1, u2)`` (mm/s) at the point (p0, p1, p2) (mm) for the
+    :data:`FLOW_DTYPE` record ``f`` (same formulas as :func:`flow_velocity`)."""
+    kind = f.kind
+    if kind == FLOW_UNIFORM:
+        return f.ux, f.uy, f.uz
+    if kind == FLOW_CHANNEL:
+        e = _coord(p0, p1, p2, f.cross1) - f.centre1
+        r2 = e * e
+        if f.cross2 >= 0:
+            e = _coord(p0, p1, p2, f.cross2) - f.centre2
+            r2 += e * e
+        q = 1.0 - r2 * f.inv_half2
+        u = f.peak * q if q > 0.0 else 0.0
+        if f.axis == 0:
+            return u, 0.0, 0.0
+        if f.axis == 1:
+            return 0.0, u, 0.0
+        return 0.0, 0.0, u
+    if kind == FLOW_TAYLOR_GREEN:
+        x, y, z = f.k * p0, f.k * p1, f.k * p2
+        sz = math.sin(z)
+        return (f.amp * math.cos(x) * math.sin(y) * sz,
+                -f.amp * math.sin(x) * math.cos(y) * sz, 0.0)
+    if kind == FLOW_ABC:
+        x, y, z = f.k * p0, f.k * p1, f.k * p2
+        return (f.amp * (f.A * math.sin(z) + f.C * math.cos(y)),
+                f.amp * (f.B * math.sin(x) + f.A * math.cos(z)),
+                f.amp * (f.C * math.sin(y) + f.B * math.cos(x)))
+    return 0.0, 0.0, 0.0
+
+
+@njit(cache=True, parallel=True)
+def _flow_rows(flows, slot, points, out):
+    for i in prange(points.shape[0]):
+        u0, u1, u2 = flow_at(flows[slot[i]], points[i, 0], points[i, 1], points[i, 2])
+        out[i, 0], out[i, 1], out[i, 2] = u0, u1, u2
+
+
+def flow_velocities(
+    flows: NDArray[np.void], slot: ArrayLike, points: ArrayLike
+) -> NDArray[np.float64]:
+    """Compiled batch: the flow at ``points[i]`` (``(N, 3)`` mm) of slot ``slot[i]`` of
+    :func:`pack_flows`' records (a scalar slot for all), ``(N, 3)`` mm/s."""
+    p = np.ascontiguousarray(np.atleast_2d(points), dtype=np.float64)
+    s = np.ascontiguousarray(np.broadcast_to(np.asarray(slot, dtype=np.int64), (len(p),)))
+    out = np.empty_like(p)
+    _flow_rows(flows, s, p, out)
+    return out

@@ -1,0 +1,384 @@
+"""Moving spheres (``movers`` of a ``nanonav.scene/2`` file) and the exact per-step contact test.
+
+A mover is a sphere of radius r whose centre c(t) moves (t in s from the episode's start, mm):
+
+- ``linear``: constant velocity v, the sphere's surface reflecting off the workspace walls, so
+  the centre stays in [r, L_k - r] on each axis k. Unfolding the reflections, each axis is a
+  triangle wave of period 2 W_k (W_k = L_k - 2 r, the centre's travel)::
+
+      x = (c_k(0) - r) + v_k t,   m = x mod 2 W_k,   c_k(t) = r + W_k - |m - W_k|
+
+  which is exact at every t (no accumulated stepping). A sphere as wide as the workspace on an
+  axis (W_k = 0) stays at r there.
+- ``oscillate``: c(t) = centre + amplitude sin(2 pi t / period + phase) (per axis amplitude).
+
+Movers pass through static obstacles and through each other.
+
+**Contact test.** Physics step j spans [t0, t0 + dt] with t0 = j dt; the robot moves on the
+straight segment a -> b. A robot touches a mover when their centres come within
+``reach = r + robot_radius``. Over a piece of the step where the mover also moves linearly,
+the relative position d(s) = d0 + s e (s in [0, 1]) is linear, |d(s)|^2 is a quadratic whose
+minimum over [0, 1] is at s* = clip(-d0.e / e.e, 0, 1), and the pair touches when
+|d(s*)| <= reach: exact at any speed (no sampling, no tunnelling). A linear mover that
+reflects within the step is not linear over it, so the step is split at its reflection times
+(where x reaches a multiple of W_k on some axis) and each piece is tested. An oscillating
+mover is tested along the chord c(t0) -> c(t0 + dt), the contract's model of a mover within a
+step; the true sine leaves its chord by at most |amplitude| pi^2 dt^2 / (2 period^2) (the
+linear-interpolation bound dt^2 max|c''| / 8; 0.05 mm for a 15 mm, 40 s gate at dt = 1 s).
+
+:func:`mover_positions` and :func:`mover_hits` are the NumPy reference (all the reflection
+times of a step are collected and sorted); :func:`mover_at` and :func:`mover_step_hit` are the
+compiled forms for one mover (``inline='always'``, for the simulator's kernel), which walk the
+reflections one by one; :func:`mover_hits_compiled` runs them for a batch. Records
+(:data:`MOVER_DTYPE`, named fields) are packed per scene slot by :func:`pack_movers`.
+
+The dataclasses are plain values; the rules a scene's movers must meet are checked where
+scenes are read and written (:mod:`nanonav.world.scenes`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import ArrayLike, NDArray
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class LinearMotion:
+    """Constant velocity (mm/s), reflected at the walls."""
+
+    velocity: Vec3
+    type: ClassVar[str] = "linear"
+
+
+@dataclass(frozen=True)
+class OscillateMotion:
+    """c(t) = centre + amplitude sin(2 pi t / period + phase); amplitude mm, period s, phase
+    rad."""
+
+    amplitude: Vec3
+    period: float
+    phase: float = 0.0
+    type: ClassVar[str] = "oscillate"
+
+
+Motion = LinearMotion | OscillateMotion
+
+
+@dataclass(frozen=True)
+class Mover:
+    """A moving sphere: ``center`` at t = 0 (linear) or the oscillation's centre (mm),
+    ``radius`` (mm) and its ``motion``."""
+
+    center: Vec3
+    radius: float
+    motion: Motion
+    type: ClassVar[str] = "sphere"
+
+
+def mover_to_dict(mover: Mover) -> dict[str, Any]:
+    """The scene-file object of a mover."""
+    m = mover.motion
+    motion: dict[str, Any]
+    if isinstance(m, LinearMotion):
+        motion = {"type": m.type, "velocity": list(m.velocity)}
+    else:
+        motion = {"type": m.type, "amplitude": list(m.amplitude), "period": m.period,
+                  "phase": m.phase}
+    return {"type": mover.type, "center": list(mover.center), "radius": mover.radius,
+            "motion": motion}
+
+
+# ------------------------------------------------------------------ NumPy reference
+
+
+def _triangle(x: NDArray[np.float64], lo: float, span: float) -> NDArray[np.float64]:
+    """Position on [lo, lo + span] of the unfolded coordinate x (0 = lo) under reflection."""
+    if span <= 0.0:
+        return np.full_like(x, lo)
+    m = np.mod(x, 2.0 * span)
+    return lo + span - np.abs(m - span)
+
+
+def mover_position(mover: Mover, t: ArrayLike, size: ArrayLike) -> NDArray[np.float64]:
+    """Centre of one mover at times ``t`` (s, any shape T), ``T + (3,)`` mm."""
+    tt = np.asarray(t, dtype=np.float64)[..., None]
+    c = np.asarray(mover.center, dtype=np.float64)
+    m = mover.motion
+    if isinstance(m, OscillateMotion):
+        return c + np.asarray(m.amplitude) * np.sin(2.0 * math.pi * tt / m.period + m.phase)
+    size_a = np.broadcast_to(np.asarray(size, dtype=np.float64), (3,))
+    r = mover.radius
+    x = (c - r) + np.asarray(m.velocity) * tt
+    out = np.empty(np.broadcast_shapes(x.shape, (3,)))
+    for k in range(3):
+        out[..., k] = _triangle(x[..., k], r, float(size_a[k]) - 2.0 * r)
+    return out
+
+
+def mover_positions(movers: Sequence[Mover], t: float, size: ArrayLike) -> NDArray[np.float64]:
+    """Centres of all movers at time ``t`` (s), ``(M, 3)`` mm."""
+    out = np.zeros((len(movers), 3))
+    for j, mover in enumerate(movers):
+        out[j] = mover_position(mover, t, size)
+    return out
+
+
+def reflection_times(mover: Mover, t0: float, t1: float, size: ArrayLike) -> NDArray[np.float64]:
+    """Sorted times in (t0, t1) at which a linear mover reflects off a wall (empty for an
+    oscillating one): where (c_k(0) - r) + v_k t is a multiple of W_k."""
+    m = mover.motion
+    if not isinstance(m, LinearMotion):
+        return np.zeros(0)
+    size_a = np.broadcast_to(np.asarray(size, dtype=np.float64), (3,))
+    r = mover.radius
+    times = []
+    for k in range(3):
+        v, span = m.velocity[k], float(size_a[k]) - 2.0 * r
+        if v == 0.0 or span <= 0.0:
+            continue
+        x0 = mover.center[k] - r
+        x_a, x_b = sorted((x0 + v * t0, x0 + v * t1))
+        j = np.arange(math.floor(x_a / span), math.ceil(x_b / span) + 1)
+        tj = (j * span - x0) / v
+        times.append(tj[(tj > t0) & (tj < t1)])
+    return np.sort(np.concatenate(times)) if times else np.zeros(0)
+
+
+def closest_approach(
+    a0: ArrayLike, a1: ArrayLike, b0: ArrayLike, b1: ArrayLike
+) -> NDArray[np.float64]:
+    """Minimum distance (mm) between two points moving linearly over the same interval,
+    a0 -> a1 and b0 -> b1 (``(..., 3)``): the minimum of the quadratic |d0 + s e|, s in
+    [0, 1]. Also the robot-robot contact test of swarm scenes."""
+    d0 = np.asarray(a0, dtype=np.float64) - np.asarray(b0, dtype=np.float64)
+    e = (np.asarray(a1, dtype=np.float64) - a0) - (np.asarray(b1, dtype=np.float64) - b0)
+    ee = np.sum(e * e, axis=-1)
+    s = np.clip(-np.sum(d0 * e, axis=-1) / np.where(ee > 0.0, ee, 1.0), 0.0, 1.0)
+    return np.linalg.norm(d0 + s[..., None] * e, axis=-1)
+
+
+def mover_hits(
+    start: ArrayLike,
+    end: ArrayLike,
+    t0: float,
+    dt: float,
+    movers: Sequence[Mover],
+    size: ArrayLike,
+    robot_radius: float = 0.0,
+) -> NDArray[np.int64]:
+    """For robots flying ``start[i] -> end[i]`` (``(N, 3)`` mm) during [t0, t0 + dt] (s): the
+    index of the first mover (lowest index) each robot touches during the step, -1 for none."""
+    a = np.atleast_2d(np.asarray(start, dtype=np.float64))
+    b = np.atleast_2d(np.asarray(end, dtype=np.float64))
+    hit = np.full(len(a), -1, dtype=np.int64)
+    for j in range(len(movers) - 1, -1, -1):  # the lowest index is written last
+        mover = movers[j]
+        t = np.concatenate([[t0], reflection_times(mover, t0, t0 + dt, size), [t0 + dt]])
+        c = mover_position(mover, t, size)
+        s = (t - t0) / dt
+        p = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]  # robot at the breakpoints
+        dist = closest_approach(p[:, :-1], p[:, 1:], c[None, :-1], c[None, 1:])
+        hit[np.min(dist, axis=1) <= mover.radius + robot_radius] = j
+    return hit
+
+
+# ------------------------------------------------------------------ compiled form
+
+MOVER_EMPTY = 0
+MOVER_LINEAR = 1
+MOVER_OSCILLATE = 2
+
+#: One mover for the kernels: ``kind``; ``c0, c1, c2`` its centre (t = 0 / the oscillation's
+#: centre, mm); ``radius`` (mm); ``v0, v1, v2`` the velocity (mm/s, linear) or the amplitude
+#: (mm, oscillate); ``omega`` 2 pi / period (1/s) and ``phase`` (rad) for oscillate;
+#: ``span0, span1, span2`` the centre's travel W_k = L_k - 2 r (mm, linear).
+MOVER_DTYPE = np.dtype(
+    [("kind", np.int64), ("c0", np.float64), ("c1", np.float64), ("c2", np.float64),
+     ("radius", np.float64), ("v0", np.float64), ("v1", np.float64), ("v2", np.float64),
+     ("omega", np.float64), ("phase", np.float64),
+     ("span0", np.float64), ("span1", np.float64), ("span2", np.float64)],
+    align=True,
+)
+
+
+def mover_record(mover: Mover, size: ArrayLike) -> np.void:
+    """The :data:`MOVER_DTYPE` record of ``mover`` in a workspace of ``size`` (mm)."""
+    rec = np.zeros((), dtype=MOVER_DTYPE)
+    size_a = np.broadcast_to(np.asarray(size, dtype=np.float64), (3,))
+    rec["c0"], rec["c1"], rec["c2"] = mover.center
+    rec["radius"] = mover.radius
+    m = mover.motion
+    if isinstance(m, LinearMotion):
+        rec["kind"] = MOVER_LINEAR
+        rec["v0"], rec["v1"], rec["v2"] = m.velocity
+        spans = np.maximum(size_a - 2.0 * mover.radius, 0.0)
+        rec["span0"], rec["span1"], rec["span2"] = spans
+    else:
+        rec["kind"] = MOVER_OSCILLATE
+        rec["v0"], rec["v1"], rec["v2"] = m.amplitude
+        rec["omega"] = 2.0 * math.pi / m.period
+        rec["phase"] = m.phase
+    return rec[()]
+
+
+def pack_movers(
+    per_slot: Sequence[Sequence[Mover]], sizes: Sequence[ArrayLike]
+) -> tuple[NDArray[np.void], NDArray[np.int64]]:
+    """Records ``(M, K)`` (K = the most movers of any slot, at least 1; unused entries
+    ``MOVER_EMPTY``) and counts ``(M,)`` for M scene slots."""
+    k = max([1, *(len(m) for m in per_slot)])
+    recs = np.zeros((len(per_slot), k), dtype=MOVER_DTYPE)
+    counts = np.zeros(len(per_slot), dtype=np.int64)
+    for i, (movers, size) in enumerate(zip(per_slot, sizes, strict=True)):
+        counts[i] = len(movers)
+        for j, mover in enumerate(movers):
+            recs[i, j] = mover_record(mover, size)
+    return recs, counts
+
+
+@njit(cache=True, inline="always")
+def _fold(c, r, v, span, t):
+    """One axis of a linear mover at time t (the triangle wave of the module docstring)."""
+    if span <= 0.0:
+        return r
+    m = ((c - r) + v * t) % (2.0 * span)  # Python semantics: in [0, 2 span) for span > 0
+    return r + span - abs(m - span)
+
+
+@njit(cache=True, inline="always")
+def mover_at(m, t):
+    """Centre ``(c0, c1, c2)`` (mm) of the :data:`MOVER_DTYPE` record ``m`` at time t (s)."""
+    if m.kind == MOVER_OSCILLATE:
+        s = math.sin(m.omega * t + m.phase)
+        return m.c0 + m.v0 * s, m.c1 + m.v1 * s, m.c2 + m.v2 * s
+    if m.kind == MOVER_LINEAR:
+        return (_fold(m.c0, m.radius, m.v0, m.span0, t), _fold(m.c1, m.radius, m.v1, m.span1, t),
+                _fold(m.c2, m.radius, m.v2, m.span2, t))
+    return m.c0, m.c1, m.c2
+
+
+@njit(cache=True, inline="always")
+def _closest_sq(d0, d1, d2, e0, e1, e2):
+    """min over s in [0, 1] of |d + s e|^2."""
+    ee = e0 * e0 + e1 * e1 + e2 * e2
+    s = 0.0
+    if ee > 0.0:
+        s = min(max(-(d0 * e0 + d1 * e1 + d2 * e2) / ee, 0.0), 1.0)
+    q0, q1, q2 = d0 + s * e0, d1 + s * e1, d2 + s * e2
+    return q0 * q0 + q1 * q1 + q2 * q2
+
+
+@njit(cache=True, inline="always")
+def _next_wall(x0, v, span, j):
+    """Time at which the unfolded coordinate x0 + v t reaches j * span (inf if never)."""
+    if v == 0.0 or span <= 0.0:
+        return math.inf
+    return (j * span - x0) / v
+
+
+@njit(cache=True, inline="always")
+def _first_j(x0, v, span, t0):
+    """Index of the first multiple of span that x0 + v t reaches after t0."""
+    if v == 0.0 or span <= 0.0:
+        return 0.0
+    x = (x0 + v * t0) / span
+    return math.floor(x) + 1.0 if v > 0.0 else math.ceil(x) - 1.0
+
+
+@njit(cache=True)
+def mover_step_hit(m, a0, a1, a2, b0, b1, b2, t0, dt, robot_radius):
+    """Whether a robot flying (a0, a1, a2) -> (b0, b1, b2) (mm) during [t0, t0 + dt] touches
+    the mover record ``m`` (centres within radius + robot_radius), exactly."""
+    reach = m.radius + robot_radius
+    reach2 = reach * reach
+    t1 = t0 + dt
+    s0 = t0
+    c0, c1, c2 = mover_at(m, t0)
+    if m.kind != MOVER_LINEAR:  # oscillate (or empty): the chord of the step
+        n0, n1, n2 = mover_at(m, t1)
+        return _closest_sq(a0 - c0, a1 - c1, a2 - c2, (b0 - a0) - (n0 - c0),
+                           (b1 - a1) - (n1 - c1), (b2 - a2) - (n2 - c2)) <= reach2
+    r = m.radius
+    x0, x1, x2 = m.c0 - r, m.c1 - r, m.c2 - r
+    j0 = _first_j(x0, m.v0, m.span0, t0)
+    j1 = _first_j(x1, m.v1, m.span1, t0)
+    j2 = _first_j(x2, m.v2, m.span2, t0)
+    w0, w1, w2 = (b0 - a0) / dt, (b1 - a1) / dt, (b2 - a2) / dt  # robot velocity
+    while s0 < t1:
+        k0 = _next_wall(x0, m.v0, m.span0, j0)
+        k1 = _next_wall(x1, m.v1, m.span1, j1)
+        k2 = _next_wall(x2, m.v2, m.span2, j2)
+        s1 = min(min(k0, k1), min(k2, t1))
+        n0, n1, n2 = mover_at(m, s1)
+        p0, p1, p2 = a0 + (s0 - t0) * w0, a1 + (s0 - t0) * w1, a2 + (s0 - t0) * w2
+        q0, q1, q2 = a0 + (s1 - t0) * w0, a1 + (s1 - t0) * w1, a2 + (s1 - t0) * w2
+        if _closest_sq(p0 - c0, p1 - c1, p2 - c2, (q0 - p0) - (n0 - c0),
+                       (q1 - p1) - (n1 - c1), (q2 - p2) - (n2 - c2)) <= reach2:
+            return True
+        # Past a wall: aim at the next multiple (j moves on even where rounding left s1 = s0).
+        if k0 <= s1:
+            j0 += 1.0 if m.v0 > 0.0 else -1.0
+        if k1 <= s1:
+            j1 += 1.0 if m.v1 > 0.0 else -1.0
+        if k2 <= s1:
+            j2 += 1.0 if m.v2 > 0.0 else -1.0
+        s0, c0, c1, c2 = s1, n0, n1, n2
+    return False
+
+
+@njit(cache=True, parallel=True)
+def _hit_rows(recs, counts, slot, a, b, t0, dt, robot_radius, out):
+    for i in prange(a.shape[0]):
+        si = slot[i]
+        out[i] = -1
+        for j in range(counts[si]):
+            if mover_step_hit(recs[si, j], a[i, 0], a[i, 1], a[i, 2], b[i, 0], b[i, 1],
+                              b[i, 2], t0, dt, robot_radius):
+                out[i] = j
+                break
+
+
+def mover_hits_compiled(
+    recs: NDArray[np.void],
+    counts: NDArray[np.int64],
+    slot: ArrayLike,
+    start: ArrayLike,
+    end: ArrayLike,
+    t0: float,
+    dt: float,
+    robot_radius: float = 0.0,
+) -> NDArray[np.int64]:
+    """Compiled :func:`mover_hits` for a batch: robot i flies slot ``slot[i]`` of
+    :func:`pack_movers`' records (a scalar slot for all)."""
+    a = np.ascontiguousarray(np.atleast_2d(start), dtype=np.float64)
+    b = np.ascontiguousarray(np.atleast_2d(end), dtype=np.float64)
+    s = np.ascontiguousarray(np.broadcast_to(np.asarray(slot, dtype=np.int64), (len(a),)))
+    out = np.empty(len(a), dtype=np.int64)
+    _hit_rows(recs, counts, s, a, b, float(t0), float(dt), float(robot_radius), out)
+    return out
+
+
+@njit(cache=True)
+def _position_rows(recs, count, t, out):
+    for j in range(count):
+        c0, c1, c2 = mover_at(recs[j], t)
+        out[j, 0], out[j, 1], out[j, 2] = c0, c1, c2
+
+
+def mover_positions_compiled(
+    recs: NDArray[np.void], counts: NDArray[np.int64], slot: int, t: float
+) -> NDArray[np.float64]:
+    """Compiled :func:`mover_positions`: the centres of slot ``slot``'s movers at time t (s),
+    ``(counts[slot], 3)`` mm."""
+    n = int(counts[slot])
+    out = np.empty((n, 3))
+    _position_rows(recs[slot], n, float(t), out)
+    return out
