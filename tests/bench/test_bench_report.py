@@ -54,7 +54,7 @@ def test_tables_3_to_5_have_the_papers_rows_and_columns(paper_like):
             (lv, p) for lv in LEVELS for p in ("straight", "no_such_planner")
         ]
         for r in rows:
-            assert r[3] == "n/a"  # the paper column: no published figure found
+            assert r[3] == "n/a" and r[4] == "n/a"  # the paper has no straight planner
             if r[1] == "straight":
                 assert r[2].endswith("]") and "[" in r[2]  # success with a Wilson interval
         with open(out / "tables" / f"table{name[-1]}_{kind}.csv") as f:
@@ -69,21 +69,23 @@ def test_table_6_has_every_size_and_the_reduction_rates(paper_like):
     text = path.read_text()
     header, rows = _md_table(text, "Table 6: difficult mixed scenes by workspace size")
     assert header[:3] == ["Size mm", "Planner", "Success % [95% CI]"]
-    assert "Waypoints" in header and "Paper waypoints" in header
+    assert "Waypoints" in header and "Paper nodes" in header and "Δ nodes" in header
     assert [(r[0], r[1]) for r in rows] == [
         (s, p) for s in ("50", "100", "200") for p in ("straight", "no_such_planner")
     ]
     header, rows = _md_table(text, "Table 6 (cont.): IDQN against DQN")
-    assert header[1] == "Time reduction %" and header[3] == "Node reduction %"
+    assert header[2] == "Time reduction %" and header[5] == "Node reduction %"
     assert [r[0] for r in rows] == ["50", "100", "200"]
-    assert all(r[1] == "n/a" for r in rows)  # neither DQN nor IDQN ran here
+    assert all(r[2] == "n/a" for r in rows)  # neither DQN nor IDQN ran here
+    # ... while the paper's own rates stand beside them: (3.8 - 2.1) / 3.8 at 50 mm
+    assert [r[3] for r in rows] == ["44.7", "11.5", "18.3"]
 
 
 def test_report_names_missing_planners_and_links_everything(paper_like):
     out, path = paper_like
     text = path.read_text()
     assert "Missing planner no_such_planner: not registered" in text
-    assert "could not be found" in text  # the note on the paper's published numbers
+    assert "no sample sizes and no intervals" in text  # what the paper's numbers are
     for line in text.splitlines():
         if "](tables/" in line or "](figures/" in line:
             target = line.split("](")[1].split(")")[0]
@@ -156,8 +158,64 @@ def test_table_1_lists_every_variant_with_mean_and_spread(tmp_path):
     run_suite(suite, tmp_path, workers=1, progress=False, extra=extra)
     text = report.render(tmp_path, figures=False).read_text()
     header, rows = _md_table(text, "Table 1: ablation (mean ± sd over training seeds)")
-    assert header[:4] == ["Variant", "Seeds", "TAR %", "Paper TAR %"]
-    assert {"PFR %", "CR %", "Paper PFR %", "Paper CR %"} <= set(header)
+    assert header[:6] == ["Variant", "Seeds", "TAR %", "PFR %", "CR %", "Collisions %"]
+    assert header[6:] == ["Paper metric", "Paper change %", "Our change pp", "Our change rel %",
+                          "Δ pp"]
     assert [r[0] for r in rows] == [lab for _, lab in variants]
     assert rows[0][1] == "2" and " ± " in rows[0][2]
+    assert rows[0][6:8] == ["n/a", "n/a"]  # the paper reports changes, not the full model
+    # w/o velocity: the paper's PFR -28.7; the same stand-in model in both, so no change here
+    assert rows[1][6:] == ["PFR", "-28.7", "0.0", "0.0", "+28.7"]
     assert rows[2][2] == "not supported yet: no `network.residual`"
+    assert rows[2][6] == "n/a"  # the paper's Table 1 has no residual-block row
+
+
+@pytest.fixture(scope="module")
+def beside_paper(tmp_path_factory):
+    """Stand-in rows named like the paper's planners, so the paper columns fill."""
+    out = tmp_path_factory.mktemp("beside_paper")
+    cells = tuple(c for c in get_suite("paper").cells
+                  if (c.kind, c.difficulty) in (("rect", "simple"), ("mixed", "difficult")))
+    suite = replace(get_suite("paper"), cells=cells, episodes=2, training_logs=(),
+                    planners=(PlannerEntry("straight", alias="astar"),
+                              PlannerEntry("straight", alias="dqn-paper"),
+                              PlannerEntry("straight", alias="idqn-paper")))
+    run_suite(suite, out, workers=1, progress=False)
+    return out, report.render(out, figures=False).read_text()
+
+
+def test_paper_columns_and_differences_fill_from_the_package_data(beside_paper):
+    out, text = beside_paper
+    header, rows = _md_table(text, "Table 3: rect obstacles, 100 mm")
+    col = {h: i for i, h in enumerate(header)}
+    by = {(r[0], r[1]): r for r in rows}
+    a = by[("simple", "A*")]
+    assert a[col["Paper success %"]] == "93.2" and a[col["Paper length mm"]] == "85"
+    assert a[col["Paper time ms"]] == "1000"
+    with open(out / "tables" / "table3_rect.csv") as f:
+        raw = {(g["level"], g["planner"]): g for g in csv.DictReader(f)}
+    g = raw[("simple", "astar")]
+    # Δ = ours - paper: success in points, the *geometric* length for A*, time in ms
+    assert float(g["delta_success_pp"]) == pytest.approx(100 * float(g["success_rate"]) - 93.2,
+                                                         abs=1e-4)
+    assert float(g["delta_path_mm"]) == pytest.approx(float(g["plan_length_mm"]) - 85, abs=1e-3)
+    assert a[col["Δ success pp"]] == f"{100 * float(g['success_rate']) - 93.2:+.1f}"
+    q = raw[("simple", "idqn-paper")]  # the faithful run stands beside the paper's IDQN
+    assert float(q["paper_success_pct"]) == 93.6
+    # its length is the flown path's (the straight stand-in never arrives: no difference),
+    # never the geometric plan's
+    assert q["plan_length_mm"] != "" and q["path_length_mm"] == "" and q["delta_path_mm"] == ""
+    assert not any(r[0] == "medium" and r[2] not in ("missing", "no rows") for r in rows)
+
+
+def test_table_6_rates_include_the_faithful_pair(beside_paper):
+    _, text = beside_paper
+    header, rows = _md_table(text, "Table 6: difficult mixed scenes by workspace size")
+    col = {h: i for i, h in enumerate(header)}
+    r = next(r for r in rows if r[0] == "200" and r[1] == "idqn-paper")
+    assert r[col["Paper success %"]] == "94.3" and r[col["Paper nodes"]] == "12"
+    _, rates = _md_table(text, "Table 6 (cont.): IDQN against DQN")
+    pairs = [(r[0], r[1]) for r in rates]
+    assert ("100", "idqn-paper vs dqn-paper") in pairs and ("100", "IDQN vs DQN") in pairs
+    faithful = next(r for r in rates if r[1] == "idqn-paper vs dqn-paper" and r[0] == "100")
+    assert faithful[2] != "n/a" and faithful[3] == "11.5"  # (5.2 - 4.6) / 5.2 by the paper

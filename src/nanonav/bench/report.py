@@ -18,8 +18,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from nanonav.bench.paper import STATEMENT
 from nanonav.bench.results import Results, load_results
-from nanonav.bench.tables import PAPER_NOTE, Table, build_tables, label
+from nanonav.bench.tables import Table, build_tables, label
 from nanonav.world.files import atomic_write_text
 from nanonav.world.scenes import from_dict
 
@@ -129,7 +130,7 @@ def _report_text(res: Results, tables: Sequence[Table], figs: Sequence[tuple[str
     m = res.manifest
     lines = [f"# nanonav benchmark: `{m['suite']}` suite", "", m.get("description", ""), ""]
     lines += _run_facts(res)
-    lines += ["", "## Published figures", "", PAPER_NOTE, ""]
+    lines += ["", "## Published figures", "", STATEMENT, ""]
     notes_md = res.out / "notes.md"
     if notes_md.exists():
         lines += ["## Discussion", "", notes_md.read_text().strip(), ""]

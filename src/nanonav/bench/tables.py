@@ -7,10 +7,9 @@ length over the best known path, family x planner) and one long table of every c
 table renders as Markdown (formatted, with a *paper* column beside ours where the paper has
 a figure) and as CSV (raw numbers).
 
-Published figures come from :data:`PAPER`. The NP-IDQN paper's tables could not be found in
-the reference material available when this was written, so :data:`PAPER` is empty and every
-*paper* column reads ``n/a``; add the numbers there to fill them. The paper's headline ranges
-(:data:`PAPER_SUMMARY`) are quoted in the report's note instead.
+Published figures come from :mod:`nanonav.bench.paper` (the package data
+``bench/paper_data``): every *paper* column beside ours, with a *Δ* column (ours minus the
+paper's); :data:`~nanonav.bench.paper.STATEMENT` says what the two kinds of number are.
 """
 
 from __future__ import annotations
@@ -23,28 +22,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from nanonav.bench import metrics
+from nanonav.bench import paper as published_figures
 from nanonav.bench.metrics import CellStats
 from nanonav.bench.results import Results
 from nanonav.bench.suites import KINDS, LEVELS, PLANNER_LABELS
 
-#: Published figures keyed by (table, cell or variant, planner, metric); none found yet.
-PAPER: dict[tuple[str, str, str, str], float] = {}
-#: The paper's headline figures, as quoted in the project brief (ranges over its settings).
-PAPER_SUMMARY = {
-    "idqn_success": (0.915, 0.974),
-    "dqn_success": (0.508, 0.88),
-    "planning_time_s": (4.0, 5.0),
-}
-PAPER_NOTE = (
-    "The NP-IDQN paper's per-table numbers could not be found in the reference material "
-    "available to this project, so every *paper* column reads n/a (they can be added to "
-    "`PAPER` in `nanonav/bench/tables.py`). Its headline figures, as quoted in the project "
-    "brief, are ranges over its settings: IDQN {i0:.1f}-{i1:.1f}% success against "
-    "{d0:.1f}-{d1:.0f}% for a plain DQN, at {t0:g}-{t1:g} s of planning per path; compare them "
-    "with the success and planning-time columns of the tables below."
-).format(i0=100 * PAPER_SUMMARY["idqn_success"][0], i1=100 * PAPER_SUMMARY["idqn_success"][1],
-         d0=100 * PAPER_SUMMARY["dqn_success"][0], d1=100 * PAPER_SUMMARY["dqn_success"][1],
-         t0=PAPER_SUMMARY["planning_time_s"][0], t1=PAPER_SUMMARY["planning_time_s"][1])
 NA = "n/a"
 
 
@@ -106,9 +88,40 @@ def _ok(x: Any) -> bool:
     return isinstance(x, int | float) and math.isfinite(x)
 
 
-def paper(table: str, where: str, planner: str, metric: str) -> str:
-    v = PAPER.get((table, where, planner, metric))
-    return NA if v is None else f"{v:g}"
+def fig(x: float, digits: int = 1) -> str:
+    """A published figure (as printed, up to ``digits`` decimals) or n/a."""
+    if not _ok(x):
+        return NA
+    text = f"{x:.{digits}f}"
+    return text.rstrip("0").rstrip(".") if "." in text else text
+
+
+def delta(ours: float, theirs: float, digits: int = 1) -> str:
+    """``ours - theirs`` with its sign, or n/a when either is missing."""
+    return NA if not (_ok(ours) and _ok(theirs)) else f"{ours - theirs:+.{digits}f}"
+
+
+def comparable_length(s: CellStats, planner: str) -> float:
+    """Our length to set beside the paper's: the geometric plan for the planners the paper
+    measured as plans (A*, RRT*), the flown path for the rest."""
+    name = published_figures.PAPER_PLANNER.get(planner, planner)
+    return s.plan_length_mm if name in published_figures.GEOMETRIC else s.path_length_mm
+
+
+def _comparison(s: CellStats, pub: published_figures.Published | None,
+                planner: str) -> dict[str, float]:
+    """Paper figures beside ours and the differences (success in pp, length mm, time ms)."""
+    nan = math.nan
+    p_succ, p_len, p_time = (pub.success_pct, pub.path_mm, pub.time_s) if pub else (nan,) * 3
+    p_nodes = pub.nodes if pub else nan
+    ours_len = comparable_length(s, planner)
+    return {
+        "paper_success_pct": p_succ, "delta_success_pp": 100 * s.success_rate - p_succ,
+        "paper_path_mm": p_len, "delta_path_mm": ours_len - p_len,
+        "paper_time_ms": 1000 * p_time,
+        "delta_time_ms": 1000 * (s.planning_time_median_s - p_time),
+        "paper_nodes": p_nodes, "delta_nodes": s.waypoints - p_nodes,
+    }
 
 
 def label(planner: str) -> str:
@@ -135,10 +148,10 @@ def _raw(s: CellStats) -> dict[str, Any]:
 
 KIND_TABLES = {"rect": "Table 3", "sphere": "Table 4", "mixed": "Table 5"}
 KIND_HEADER = [
-    "Level", "Planner", "Success % [95% CI]", "Paper success %", "Executed length mm",
-    "Geometric length mm", "L/L*", "Paper length mm", "Plan time median ms", "p95 ms",
-    "Paper time ms", "Nodes", "Waypoints", "Energy used %", "E/E_min", "T/T_min", "PFR %",
-    "CR %", "Collisions %",
+    "Level", "Planner", "Success % [95% CI]", "Paper success %", "Δ success pp",
+    "Executed length mm", "Geometric length mm", "L/L*", "Paper length mm", "Δ length mm",
+    "Plan time median ms", "p95 ms", "Paper time ms", "Δ time ms", "Nodes", "Waypoints",
+    "Energy used %", "E/E_min", "T/T_min", "PFR %", "CR %", "Collisions %",
 ]
 
 
@@ -152,28 +165,37 @@ def kinds_tables(res: Results, size: float = 100.0) -> list[Table]:
         for level in LEVELS:
             key = f"{kind}/{level}/{size:g}"
             for p in res.planners:
-                t.rows.append(_kind_row(res, name, key, level, p))
                 s = res.cell(key, p)
-                t.raw.append({"level": level, "planner": p, **(_raw(s) if s else {})})
+                pub = published_figures.published(kind, level, size, p)
+                t.rows.append(_kind_row(res, s, pub, level, p))
+                cmp = _comparison(s, pub, p) if s else {}
+                t.raw.append({"level": level, "planner": p, **(_raw(s) if s else {}), **cmp})
         if any(r[2] not in ("missing", "no rows") for r in t.rows):
             t.notes.append(_definitions_note())
             tables.append(t)
     return tables
 
 
-def _kind_row(res: Results, table: str, key: str, level: str, p: str) -> list[str]:
-    s = res.cell(key, p)
+def _kind_row(res: Results, s: CellStats | None, pub: published_figures.Published | None,
+              level: str, p: str) -> list[str]:
     if s is None:
         why = "missing" if p in res.missing else "no rows"
         return [level, label(p), why] + [NA] * (len(KIND_HEADER) - 3)
+    c = _comparison(s, pub, p)
     return [
-        level, label(p), success_text(s), paper(table, key, p, "success"),
+        level, label(p), success_text(s), fig(c["paper_success_pct"]),
+        delta(100 * s.success_rate, c["paper_success_pct"]),
         num(s.path_length_mm), num(s.plan_length_mm), num(s.length_ratio, 3),
-        paper(table, key, p, "length"), ms(s.planning_time_median_s),
-        ms(s.planning_time_p95_s), paper(table, key, p, "time"), num(s.nodes, 0),
+        fig(c["paper_path_mm"]), delta(comparable_length(s, p), c["paper_path_mm"]),
+        ms(s.planning_time_median_s), ms(s.planning_time_p95_s), fig(c["paper_time_ms"], 0),
+        delta(1000 * s.planning_time_median_s, c["paper_time_ms"], 0), num(s.nodes, 0),
         num(s.waypoints, 1), pct(s.energy_used), num(s.energy_ratio, 2), num(s.time_ratio, 2),
         pct(s.pfr), pct(s.cr), pct(s.collision_rate),
     ]
+
+
+#: The (DQN, IDQN) pairs whose reduction rates Table 6 shows: ours, and the faithful run's.
+RATE_PAIRS = (("dqn", "idqn"), ("dqn-paper", "idqn-paper"))
 
 
 def scales_tables(res: Results, kind: str = "mixed", level: str = "difficult") -> list[Table]:
@@ -182,36 +204,48 @@ def scales_tables(res: Results, kind: str = "mixed", level: str = "difficult") -
     if len(sizes) < 2:
         return []
     main = Table("table6_scales", f"Table 6: {level} {kind} scenes by workspace size", [
-        "Size mm", "Planner", "Success % [95% CI]", "Paper success %", "Plan time median ms",
-        "Paper time ms", "Waypoints", "Paper waypoints",
+        "Size mm", "Planner", "Success % [95% CI]", "Paper success %", "Δ success pp",
+        "Plan time median ms", "Paper time ms", "Δ time ms", "Waypoints", "Paper nodes",
+        "Δ nodes",
     ])
     rates = Table("table6_rates", "Table 6 (cont.): IDQN against DQN", [
-        "Size mm", "Time reduction %", "Paper time reduction %", "Node reduction %",
-        "Paper node reduction %",
+        "Size mm", "Pair", "Time reduction %", "Paper time reduction %", "Δ time pp",
+        "Node reduction %", "Paper node reduction %", "Δ nodes pp",
     ])
+    pairs = [RATE_PAIRS[0]] + [pr for pr in RATE_PAIRS[1:] if set(pr) & set(res.planners)]
     for size in sizes:
         key = f"{kind}/{level}/{size:g}"
         for p in res.planners:
             s = res.cell(key, p)
             if s is None:
-                main.rows.append([f"{size:g}", label(p), "missing"] + [NA] * 5)
+                main.rows.append([f"{size:g}", label(p), "missing"] + [NA] * 8)
                 continue
+            c = _comparison(s, published_figures.published(kind, level, size, p), p)
             main.rows.append([
-                f"{size:g}", label(p), success_text(s), paper("Table 6", key, p, "success"),
-                ms(s.planning_time_median_s), paper("Table 6", key, p, "time"),
-                num(s.waypoints, 1), paper("Table 6", key, p, "waypoints"),
+                f"{size:g}", label(p), success_text(s), fig(c["paper_success_pct"]),
+                delta(100 * s.success_rate, c["paper_success_pct"]),
+                ms(s.planning_time_median_s), fig(c["paper_time_ms"], 0),
+                delta(1000 * s.planning_time_median_s, c["paper_time_ms"], 0),
+                num(s.waypoints, 1), fig(c["paper_nodes"], 0),
+                delta(s.waypoints, c["paper_nodes"]),
             ])
-            main.raw.append({"size_mm": size, "planner": p, **_raw(s)})
-        d, i = res.cell(key, "dqn"), res.cell(key, "idqn")
-        t_red = metrics.reduction_rate(i.planning_time_median_s, d.planning_time_median_s) \
-            if d and i else math.nan
-        n_red = metrics.reduction_rate(i.waypoints, d.waypoints) if d and i else math.nan
-        rates.rows.append([f"{size:g}", pct(t_red), paper("Table 6", key, "idqn", "t_red"),
-                           pct(n_red), paper("Table 6", key, "idqn", "n_red")])
-        rates.raw.append({"size_mm": size, "time_reduction": t_red, "node_reduction": n_red})
+            main.raw.append({"size_mm": size, "planner": p, **_raw(s), **c})
+        p_t, p_n = published_figures.reduction_rates(level, kind, size)
+        for dq, iq in pairs:
+            d, i = res.cell(key, dq), res.cell(key, iq)
+            t_red = metrics.reduction_rate(i.planning_time_median_s, d.planning_time_median_s) \
+                if d and i else math.nan
+            n_red = metrics.reduction_rate(i.waypoints, d.waypoints) if d and i else math.nan
+            rates.rows.append([f"{size:g}", f"{label(iq)} vs {label(dq)}", pct(t_red), pct(p_t),
+                               delta(100 * t_red, 100 * p_t), pct(n_red), pct(p_n),
+                               delta(100 * n_red, 100 * p_n)])
+            rates.raw.append({"size_mm": size, "dqn": dq, "idqn": iq, "time_reduction": t_red,
+                              "node_reduction": n_red, "paper_time_reduction": p_t,
+                              "paper_node_reduction": p_n})
     rates.notes.append(
         "Reduction rate = (DQN - IDQN) / DQN, of the median planning time and of the mean "
-        "waypoint count of successful paths (the paper's path *nodes*)."
+        "waypoint count of successful paths (the paper's path *nodes*); the paper's rates are "
+        "computed from its Table 6 figures (mean times, node counts)."
     )
     return [main, rates]
 
@@ -243,11 +277,16 @@ def hard_tables(res: Results) -> list[Table]:
     return [succ, ratio]
 
 
+ABLATION_METRICS = (("tar", "success_rate"), ("pfr", "pfr"), ("cr", "cr"),
+                    ("col", "collision_rate"))
+
+
 def ablation_tables(res: Results) -> list[Table]:
-    """Table 1: TAR, PFR and CR per variant, mean and spread over training seeds."""
+    """Table 1: TAR, PFR and CR per variant, mean and spread over training seeds, beside the
+    change the paper reports when that state group is removed."""
     t = Table("table1_ablation", "Table 1: ablation (mean ± sd over training seeds)", [
-        "Variant", "Seeds", "TAR %", "Paper TAR %", "PFR %", "Paper PFR %", "CR %",
-        "Paper CR %", "Collisions %",
+        "Variant", "Seeds", "TAR %", "PFR %", "CR %", "Collisions %", "Paper metric",
+        "Paper change %", "Our change pp", "Our change rel %", "Δ pp",
     ])
     by_variant: dict[str, set[str]] = defaultdict(set)
     for r in res.rows:
@@ -256,24 +295,46 @@ def ablation_tables(res: Results) -> list[Table]:
     labels = dict(res.manifest.get("variant_labels", {}))
     notes = dict(res.manifest.get("variant_notes", {}))
     order = list(res.manifest.get("variants", [])) or sorted(by_variant)
+    values: dict[str, dict[str, tuple[float, float]]] = {}
+    seeds: dict[str, int] = {}
+    for v in order:
+        if v in by_variant:
+            per_seed = [s for (c, p), s in res.stats.items() if p in by_variant[v]]
+            seeds[v] = len(per_seed)
+            values[v] = {m: metrics.mean_spread([getattr(s, a) for s in per_seed])
+                         for m, a in ABLATION_METRICS}
+    full = values.get("full", {})
     for v in order:
         name = labels.get(v, v)
-        if v not in by_variant:
+        change = published_figures.ablation_change(v)
+        p_metric, p_change = change if change else (NA, math.nan)
+        if v not in values:
             why = notes.get(v) or next(
                 (m for k, m in res.missing.items() if k.startswith(f"{v}/")), "no rows")
-            t.rows.append([name, "0", why] + [NA] * 6)
+            t.rows.append([name, "0", why] + [NA] * 3 + [p_metric, fig(p_change)] + [NA] * 3)
             continue
-        per_seed = [s for (c, p), s in res.stats.items() if p in by_variant[v]]
-        values = {m: metrics.mean_spread([getattr(s, a) for s in per_seed])
-                  for m, a in (("tar", "success_rate"), ("pfr", "pfr"), ("cr", "cr"),
-                               ("col", "collision_rate"))}
-        text = {m: f"{pct(mu)} ± {pct(sd)}" for m, (mu, sd) in values.items()}
-        t.rows.append([name, str(len(per_seed)), text["tar"], paper("Table 1", v, "idqn", "tar"),
-                       text["pfr"], paper("Table 1", v, "idqn", "pfr"), text["cr"],
-                       paper("Table 1", v, "idqn", "cr"), text["col"]])
-        t.raw.append({"variant": v, "seeds": len(per_seed),
-                      **{f"{m}_{w}": values[m][j] for m in values
-                         for j, w in enumerate(("mean", "sd"))}})
+        text = {m: f"{pct(mu)} ± {pct(sd)}" for m, (mu, sd) in values[v].items()}
+        key = p_metric.lower()
+        ours = values[v][key][0] if change else math.nan
+        base = full[key][0] if change and full else math.nan
+        pp = 100 * (ours - base)
+        rel = 100 * (ours - base) / base if _ok(base) and base else math.nan
+        t.rows.append([name, str(seeds[v]), text["tar"], text["pfr"], text["cr"], text["col"],
+                       p_metric, fig(p_change), num(pp), num(rel), delta(pp, p_change)])
+        t.raw.append({"variant": v, "seeds": seeds[v],
+                      **{f"{m}_{w}": values[v][m][j] for m in values[v]
+                         for j, w in enumerate(("mean", "sd"))},
+                      "paper_metric": p_metric if change else None, "paper_change_pct": p_change,
+                      "our_change_pp": pp, "our_change_rel_pct": rel})
+    t.notes.append(
+        "Paper change %: Table 1 of the paper, the change in one metric (TAR, PFR or CR) when "
+        "that state group is removed; the paper does not say whether it is in percentage "
+        "points or relative to the full model, so ours is given both ways (variant mean minus "
+        "the full model's mean), and Δ compares the percentage points. The paper removed "
+        "groups from its own 10-value state; ours are removed from our agents' sensor state "
+        "(position means the goal-relative position there). Our CR counts steps within "
+        "d_safe, the paper's obstacle contacts per motion step."
+    )
     t.notes.append(_definitions_note())
     return [t]
 
