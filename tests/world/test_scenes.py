@@ -295,10 +295,10 @@ def test_start_and_goal_not_inside_an_obstacle(end: str, where: list) -> None:
 
 
 def test_unknown_format() -> None:
-    assert "unknown format" in rejects(edited("format", "nanonav.scene/2"), "format")
+    assert "unknown format" in rejects(edited("format", "nanonav.scene/3"), "format")
     rejects(edited("format", 1), "format")
     # A file of another format fails on the format, not on the keys it does not know.
-    newer = {**edited("format", "nanonav.scene/2"), "lights": []}
+    newer = {**edited("format", "nanonav.scene/3"), "lights": []}
     assert "unknown format" in rejects(newer, "format")
 
 

@@ -1,9 +1,18 @@
-"""The :class:`Scene` value type and its JSON file format (``nanonav.scene/1``).
+"""The :class:`Scene` value type and its JSON file formats (``nanonav.scene/1`` and ``/2``).
 
 A scene is a workspace [0, Lx] x [0, Ly] x [0, Lz] (mm) with sphere and axis-aligned box
 obstacles, a start and a goal. Files are validated on read; every rejection is a
 :class:`SceneError` whose one-line message names the offending field, e.g.
 ``obstacles[3].radius: must be > 0``.
+
+Format ``/2`` adds the *conditions* of DESIGN.md: ``flow`` (:mod:`nanonav.world.flows`),
+``noise``, ``movers`` (:mod:`nanonav.world.movers`), ``robots``, ``robot_radius`` and
+``limits``. Their defaults are the calm world of ``/1`` (no flow, no extra noise, nothing
+moving, one point robot, the default budgets), a ``/1`` file means what it always meant, and
+a ``/1`` file carrying any of these keys is refused (unknown field). A scene is written as
+``/1`` when all its conditions are calm and as ``/2`` otherwise, each condition only when it
+differs from calm; so every file this module writes reads back to an equal scene and is
+written again byte for byte.
 """
 
 from __future__ import annotations
@@ -11,16 +20,35 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from nanonav.world.files import atomic_write_text
+from nanonav.world.flows import (
+    ABC_DEFAULTS,
+    AXES,
+    PROFILES,
+    ABCFlow,
+    FlowSpec,
+    PoiseuilleFlow,
+    TaylorGreenFlow,
+    UniformFlow,
+    flow_to_dict,
+)
 from nanonav.world.geometry import Obstacles, obstacle_distance
+from nanonav.world.movers import LinearMotion, Motion, Mover, OscillateMotion, mover_to_dict
+from nanonav.world.physics import PhysicsParams
 
 FORMAT = "nanonav.scene/1"
+FORMAT_V2 = "nanonav.scene/2"
+#: The keys that only a ``/2`` file may carry.
+CONDITION_KEYS = ("flow", "noise", "movers", "robots", "robot_radius", "limits")
+#: Clearance (mm) that movers keep from starts and goals at t = 0 and that separates the
+#: swarm's starts (and goals) beyond contact: the physics' default d_safe.
+D_SAFE = PhysicsParams().d_safe
 
 
 class SceneError(ValueError):
@@ -40,6 +68,35 @@ class Box:
 
 
 @dataclass(frozen=True)
+class Noise:
+    """Extra disturbance: ``disturbance_D`` (mm^2/s) is added to the thermal diffusion
+    (quoted as the Peclet number v_max * 1 mm / D)."""
+
+    disturbance_D: float = 0.0  # the file's key, as DESIGN.md spells it
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The episode's budget in workspace lengths L (None: the physics' default).
+
+    Attributes:
+        step_lengths: step limit ceil(step_lengths * L / (v_max dt)) (default 4).
+        energy_lengths: a full energy budget drives energy_lengths * L at v_max (default 3).
+    """
+
+    step_lengths: float | None = None
+    energy_lengths: float | None = None
+
+
+@dataclass(frozen=True)
+class Robot:
+    """One robot of a swarm scene: its start and goal (mm)."""
+
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class Scene:
     """An immutable planning problem. Lengths in mm.
 
@@ -47,9 +104,16 @@ class Scene:
         size: workspace extent ``(Lx, Ly, Lz)``.
         spheres: sphere obstacles.
         boxes: axis-aligned box obstacles.
-        start: start position.
-        goal: goal position.
+        start: start position (the first robot's in a swarm scene).
+        goal: goal position (the first robot's in a swarm scene).
         meta: free-form metadata (kind, difficulty, seed, ...).
+        flow: background flow field (None: still fluid).
+        noise: extra disturbance diffusion.
+        movers: moving spheres.
+        robots: the swarm's robots, the first one at ``start``/``goal`` (empty: one robot).
+        robot_radius: robot body radius for robot-robot and robot-mover contact, mm (0: a
+            point, as in ``/1``).
+        limits: the episode's step and energy budget (see :func:`scene_physics`).
     """
 
     size: tuple[float, float, float]
@@ -58,6 +122,17 @@ class Scene:
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
     meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+    flow: FlowSpec | None = None
+    noise: Noise = Noise()
+    movers: tuple[Mover, ...] = ()
+    robots: tuple[Robot, ...] = ()
+    robot_radius: float = 0.0
+    limits: Limits = Limits()
+
+    @property
+    def is_calm(self) -> bool:
+        """No conditions beyond ``/1``'s: such a scene is written as a ``/1`` file."""
+        return not _conditions_to_dict(self)
 
     @property
     def size_array(self) -> np.ndarray:
@@ -96,7 +171,8 @@ class Scene:
     # ------------------------------------------------------------------ JSON
 
     def to_json(self) -> str:
-        """The ``nanonav.scene/1`` JSON text (floats at ``repr`` precision: exact round trip).
+        """The scene's JSON text, ``nanonav.scene/1`` when calm, ``/2`` otherwise (floats at
+        ``repr`` precision: exact round trip).
 
         The scene is validated first, so no invalid file is ever written (:class:`SceneError`).
         """
@@ -147,8 +223,9 @@ def to_dict(scene: Scene) -> dict[str, Any]:
         {"type": "sphere", "center": list(s.center), "radius": s.radius} for s in scene.spheres
     ]
     obstacles += [{"type": "box", "min": list(b.min), "max": list(b.max)} for b in scene.boxes]
+    conditions = _conditions_to_dict(scene)
     out: dict[str, Any] = {
-        "format": FORMAT,
+        "format": FORMAT_V2 if conditions else FORMAT,
         "size": size,
         "obstacles": obstacles,
         "start": list(scene.start),
@@ -156,6 +233,7 @@ def to_dict(scene: Scene) -> dict[str, Any]:
     }
     if scene.meta:
         out["meta"] = scene.meta
+    out.update(conditions)
     return out
 
 
@@ -241,9 +319,18 @@ def from_dict(data: Any) -> Scene:
     # The format first: a file of another (say newer) format fails on that, not on its keys.
     if "format" not in data:
         raise SceneError(f"format: missing required field (expected {FORMAT!r})")
-    if data["format"] != FORMAT:
-        raise SceneError(f"format: unknown format {data['format']!r}, expected {FORMAT!r}")
-    _keys(data, "", {"format", "size", "obstacles", "start", "goal"}, frozenset({"meta"}))
+    if data["format"] not in (FORMAT, FORMAT_V2):
+        raise SceneError(
+            f"format: unknown format {data['format']!r}, expected {FORMAT!r} or {FORMAT_V2!r}"
+        )
+    if data["format"] == FORMAT:
+        for key in CONDITION_KEYS:
+            if key in data:
+                raise SceneError(
+                    f"{key}: unknown field in a {FORMAT!r} file (conditions need {FORMAT_V2!r})"
+                )
+    _keys(data, "", {"format", "size", "obstacles", "start", "goal"},
+          frozenset({"meta", *CONDITION_KEYS}))
     size = _size(data["size"])
     if not isinstance(data["obstacles"], list):
         raise SceneError(f"obstacles: must be a list, got {type(data['obstacles']).__name__}")
@@ -255,13 +342,210 @@ def from_dict(data: Any) -> Scene:
     meta = data.get("meta", {})
     if not isinstance(meta, dict):
         raise SceneError(f"meta: must be an object, got {type(meta).__name__}")
-    scene = Scene(size, spheres, boxes, start, goal, dict(meta))
+    scene = Scene(size, spheres, boxes, start, goal, dict(meta), **_conditions(data, size))
     obs = scene.obstacles()
-    for name, point in (("start", start), ("goal", goal)):
+    robot_ends = [(f"robots[{i}].{end}", getattr(r, end))
+                  for i, r in enumerate(scene.robots) for end in ("start", "goal")]
+    for name, point in (("start", start), ("goal", goal), *robot_ends):
         p = np.array(point)
         if np.any(p < 0) or np.any(p > np.array(size)):
             extent = " x ".join(f"[0, {s:g}]" for s in size)
             raise SceneError(f"{name}: {list(point)} lies outside the workspace {extent}")
         if obstacle_distance(p[None], obs)[0] <= 0.0:
             raise SceneError(f"{name}: {list(point)} lies inside (or on) an obstacle")
+    _check_placement(scene)
     return scene
+
+
+# ------------------------------------------------------------------ format /2: conditions
+
+
+def _conditions_to_dict(scene: Scene) -> dict[str, Any]:
+    """The ``/2`` keys of a scene, each only where it differs from calm."""
+    out: dict[str, Any] = {}
+    if scene.flow is not None:
+        out["flow"] = flow_to_dict(scene.flow)
+    if scene.noise != Noise():
+        out["noise"] = {"disturbance_D": scene.noise.disturbance_D}
+    if scene.movers:
+        out["movers"] = [mover_to_dict(m) for m in scene.movers]
+    if scene.robots:
+        out["robots"] = [{"start": list(r.start), "goal": list(r.goal)} for r in scene.robots]
+    if scene.robot_radius != 0.0:
+        out["robot_radius"] = scene.robot_radius
+    if scene.limits != Limits():
+        lim = scene.limits
+        out["limits"] = {k: v for k, v in (("step_lengths", lim.step_lengths),
+                                            ("energy_lengths", lim.energy_lengths))
+                         if v is not None}
+    return out
+
+
+def _bounded(value: Any, name: str, *, low: float = 0.0, strict: bool = True) -> float:
+    """A finite number > low (``strict``) or >= low."""
+    x = _number(value, name)
+    if x < low or (strict and x == low):
+        raise SceneError(f"{name}: must be {'>' if strict else '>='} {low:g}, got {x}")
+    return x
+
+
+def _choice(value: Any, name: str, options: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in options:
+        allowed = ", ".join(repr(o) for o in options)
+        raise SceneError(f"{name}: must be one of {allowed}, got {value!r}")
+    return value
+
+
+def _list(value: Any, name: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise SceneError(f"{name}: must be a list, got {type(value).__name__}")
+    if not value:
+        raise SceneError(f"{name}: must not be empty (leave the key out instead)")
+    return value
+
+
+def _flow(raw: Any) -> FlowSpec:
+    if not isinstance(raw, dict):
+        raise SceneError(f"flow: must be an object, got {type(raw).__name__}")
+    kind = _choice(raw.get("type"), "flow.type", ("uniform", "poiseuille", "taylor_green", "abc"))
+    if kind == "uniform":
+        _keys(raw, "flow", {"type", "velocity"})
+        return UniformFlow(_vec3(raw["velocity"], "flow.velocity"))
+    if kind == "poiseuille":
+        _keys(raw, "flow", {"type", "axis", "profile", "max_speed"}, frozenset({"normal"}))
+        axis = _choice(raw["axis"], "flow.axis", AXES)
+        profile = _choice(raw["profile"], "flow.profile", PROFILES)
+        speed = _number(raw["max_speed"], "flow.max_speed")
+        normal = None
+        if profile == "pipe" and "normal" in raw:
+            raise SceneError("flow.normal: only a slit has a wall normal (remove it for a pipe)")
+        if profile == "slit":
+            if "normal" not in raw:
+                raise SceneError("flow.normal: missing required field (the slit's wall-normal "
+                                 "axis, 'x', 'y' or 'z')")
+            normal = _choice(raw["normal"], "flow.normal", AXES)
+            if normal == axis:
+                raise SceneError(f"flow.normal: must differ from flow.axis ({axis!r})")
+        return PoiseuilleFlow(axis, profile, speed, normal)
+    optional = frozenset({"A", "B", "C"}) if kind == "abc" else frozenset()
+    _keys(raw, "flow", {"type", "speed", "wavelength"}, optional)
+    speed = _bounded(raw["speed"], "flow.speed", strict=False)
+    wavelength = _bounded(raw["wavelength"], "flow.wavelength")
+    if kind == "taylor_green":
+        return TaylorGreenFlow(speed, wavelength)
+    a, b, c = (_number(raw.get(k, d), f"flow.{k}") for k, d in zip("ABC", ABC_DEFAULTS,
+                                                                  strict=True))
+    if a == b == c == 0.0:
+        raise SceneError("flow.A: A, B and C must not all be 0")
+    return ABCFlow(speed, wavelength, a, b, c)
+
+
+def _motion(raw: Any, name: str) -> Motion:
+    if not isinstance(raw, dict):
+        raise SceneError(f"{name}: must be an object, got {type(raw).__name__}")
+    kind = _choice(raw.get("type"), f"{name}.type", ("linear", "oscillate"))
+    if kind == "linear":
+        _keys(raw, name, {"type", "velocity"})
+        return LinearMotion(_vec3(raw["velocity"], f"{name}.velocity"))
+    _keys(raw, name, {"type", "amplitude", "period"}, frozenset({"phase"}))
+    return OscillateMotion(_vec3(raw["amplitude"], f"{name}.amplitude"),
+                           _bounded(raw["period"], f"{name}.period"),
+                           _number(raw.get("phase", 0.0), f"{name}.phase"))
+
+
+def _mover(raw: Any, name: str, size: tuple[float, float, float]) -> Mover:
+    if not isinstance(raw, dict):
+        raise SceneError(f"{name}: must be an object, got {type(raw).__name__}")
+    _keys(raw, name, {"type", "center", "radius", "motion"})
+    _choice(raw["type"], f"{name}.type", ("sphere",))
+    center = _vec3(raw["center"], f"{name}.center")
+    radius = _bounded(raw["radius"], f"{name}.radius")
+    motion = _motion(raw["motion"], f"{name}.motion")
+    if isinstance(motion, LinearMotion):  # it reflects off the walls: it must fit between them
+        if 2.0 * radius > min(size):
+            raise SceneError(f"{name}.radius: a linear mover must fit the workspace "
+                             f"(radius <= {0.5 * min(size):g} mm), got {radius}")
+        if any(not radius <= c <= s - radius for c, s in zip(center, size, strict=True)):
+            raise SceneError(f"{name}.center: a linear mover's sphere must lie inside the "
+                             f"workspace (each coordinate in [radius, L - radius]), got "
+                             f"{list(center)}")
+    elif any(not 0.0 <= c <= s for c, s in zip(center, size, strict=True)):
+        raise SceneError(f"{name}.center: must lie inside the workspace, got {list(center)}")
+    return Mover(center, radius, motion)
+
+
+def _robot(raw: Any, name: str) -> Robot:
+    _keys(raw, name, {"start", "goal"})
+    return Robot(_vec3(raw["start"], f"{name}.start"), _vec3(raw["goal"], f"{name}.goal"))
+
+
+def _conditions(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, Any]:
+    """Parse the ``/2`` keys present in ``data`` into :class:`Scene` keyword arguments."""
+    out: dict[str, Any] = {}
+    if "flow" in data:
+        out["flow"] = _flow(data["flow"])
+    if "noise" in data:
+        _keys(data["noise"], "noise", {"disturbance_D"})
+        out["noise"] = Noise(_bounded(data["noise"]["disturbance_D"], "noise.disturbance_D",
+                                      strict=False))
+    if "movers" in data:
+        out["movers"] = tuple(_mover(m, f"movers[{i}]", size)
+                              for i, m in enumerate(_list(data["movers"], "movers")))
+    if "robots" in data:
+        out["robots"] = tuple(_robot(r, f"robots[{i}]")
+                              for i, r in enumerate(_list(data["robots"], "robots")))
+    if "robot_radius" in data:
+        out["robot_radius"] = _bounded(data["robot_radius"], "robot_radius", strict=False)
+    if "limits" in data:
+        raw = data["limits"]
+        _keys(raw, "limits", set(), frozenset({"step_lengths", "energy_lengths"}))
+        out["limits"] = Limits(*(_bounded(raw[k], f"limits.{k}") if k in raw else None
+                                 for k in ("step_lengths", "energy_lengths")))
+    return out
+
+
+def _check_placement(scene: Scene) -> None:
+    """The swarm's first robot is the top-level start/goal; starts (and goals) keep
+    2 robot_radius + d_safe apart; at t = 0 every mover keeps d_safe (beyond contact) from
+    every start and goal."""
+    robots = scene.robots
+    if robots and (robots[0].start != scene.start or robots[0].goal != scene.goal):
+        end = "start" if robots[0].start != scene.start else "goal"
+        raise SceneError(f"robots[0].{end}: must equal the top-level {end} (the first robot's)")
+    gap = 2.0 * scene.robot_radius + D_SAFE
+    for end in ("start", "goal"):
+        points = np.array([getattr(r, end) for r in robots]).reshape(-1, 3)
+        for i in range(1, len(points)):
+            dist = np.linalg.norm(points[:i] - points[i], axis=1)
+            j = int(np.argmin(dist))
+            if dist[j] < gap:
+                raise SceneError(f"robots[{i}].{end}: {dist[j]:.3g} mm from robots[{j}].{end}, "
+                                 f"must be at least 2 * robot_radius + d_safe = {gap:g} mm")
+    ends = [("start", scene.start), ("goal", scene.goal)]
+    ends += [(f"robots[{i}].{e}", getattr(r, e)) for i, r in enumerate(robots) for e in
+             ("start", "goal")]
+    for i, m in enumerate(scene.movers):
+        reach = m.radius + scene.robot_radius
+        for name, point in ends:
+            clearance = float(np.linalg.norm(np.subtract(point, m.center))) - reach
+            if clearance < D_SAFE:
+                raise SceneError(f"movers[{i}].center: at t = 0 the mover is {clearance:.3g} mm "
+                                 f"from {name}, must be at least d_safe = {D_SAFE:g} mm")
+
+
+def scene_physics(scene: Scene, base: PhysicsParams | None = None) -> PhysicsParams:
+    """The physics a scene implies: ``base`` (default :class:`PhysicsParams`) with the
+    scene's ``limits`` as ``step_limit_lengths``/``budget_lengths`` where given and its
+    ``noise.disturbance_D`` added to ``disturbance_d`` (a robustness study's own disturbance in
+    ``base`` stacks on the scene's). The flow field and movers are not physics parameters: the
+    simulator reads them from the scene (:func:`nanonav.world.flows.flow_record`,
+    :func:`nanonav.world.movers.pack_movers`)."""
+    base = PhysicsParams() if base is None else base
+    lim = scene.limits
+    return replace(
+        base,
+        step_limit_lengths=base.step_limit_lengths if lim.step_lengths is None
+        else lim.step_lengths,
+        budget_lengths=base.budget_lengths if lim.energy_lengths is None else lim.energy_lengths,
+        disturbance_d=base.disturbance_d + scene.noise.disturbance_D,
+    )
