@@ -41,6 +41,10 @@ from nanonav.world.physics import NOOP_ACTION, PhysicsParams
 from nanonav.world.scenes import Scene
 
 SHIPPED = ("dqn", "idqn")
+#: The faithful runs of the ``paper`` training preset (issue 16), shipped beside them and
+#: flown as the paper flies its agents: the greedy policy alone (no shield, no goal tie-break;
+#: both read the goal, which the paper's state does not carry).
+PAPER_MODELS = ("dqn-paper", "idqn-paper")
 
 
 def shipped_model(name: str) -> Path:
@@ -49,12 +53,15 @@ def shipped_model(name: str) -> Path:
 
 
 def resolve_checkpoint(spec: str | os.PathLike[str]) -> Path:
-    """A checkpoint path, or the shipped model of that name (``dqn``, ``idqn``)."""
-    if str(spec) in SHIPPED and not Path(spec).exists():
+    """A checkpoint path, or the shipped model of that name (``dqn``, ``idqn``, ``dqn-paper``,
+    ``idqn-paper``)."""
+    if str(spec) in SHIPPED + PAPER_MODELS and not Path(spec).exists():
         path = shipped_model(str(spec))
         if not path.is_file():
+            algo, _, preset = str(spec).partition("-")
+            how = f"--algo {algo}" + (f" --preset {preset}" if preset else "")
             raise CheckpointError(f"checkpoint: no shipped {spec!r} model in this install "
-                                  f"(train one with `nanonav train --algo {spec}`)")
+                                  f"(train one with `nanonav train {how}`)")
         return path
     return Path(spec)
 
@@ -289,9 +296,10 @@ def _position_decoder(layout: dict[str, slice], scenes: Sequence[Scene]) -> Any:
     return decode
 
 
-def _factory(name: str) -> Any:
+def _factory(name: str, shield_default: bool = SHIELD_DEFAULT,
+             tolerance_default: float = TOLERANCE_DEFAULT) -> Any:
     def make(checkpoint: str | os.PathLike[str] | None = None, *,
-             shield: bool = SHIELD_DEFAULT, tolerance: float = TOLERANCE_DEFAULT,
+             shield: bool = shield_default, tolerance: float = tolerance_default,
              **kw: Any) -> LearnedPlanner:
         """The ``name`` planner: a checkpoint (default: the shipped model), flown with the
         shield and the goal tie-break of :mod:`nanonav.agents.acting` (their defaults)."""
@@ -304,3 +312,5 @@ def _factory(name: str) -> Any:
 
 register_planner("dqn")(_factory("dqn"))
 register_planner("idqn")(_factory("idqn"))
+for _name in PAPER_MODELS:
+    register_planner(_name)(_factory(_name, shield_default=False, tolerance_default=0.0))
