@@ -143,6 +143,8 @@ class SumTree:
         vals = np.broadcast_to(np.asarray(values, dtype=np.float64), idx.shape)
         if np.any(~np.isfinite(vals)) or np.any(vals < 0):
             raise ValueError("priorities: must be finite and >= 0")
+        if idx.size == 0:  # nothing to set (an empty buffer restored from a checkpoint)
+            return
         node = idx + self.leaves
         self.tree[node] = vals  # fancy assignment: the last duplicate wins
         node = np.unique(node // 2)

@@ -65,8 +65,13 @@ def save_checkpoint(path: str | os.PathLike[str], ckpt: Checkpoint) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
-def load_checkpoint(path: str | os.PathLike[str]) -> Checkpoint:
-    """Read a checkpoint with ``weights_only=True``; :class:`CheckpointError` if unusable."""
+def load_checkpoint(path: str | os.PathLike[str], *, algo: str | None = None) -> Checkpoint:
+    """Read a checkpoint with ``weights_only=True``; :class:`CheckpointError` if unusable.
+
+    Refused as well: weights holding NaN or inf (a diverged run must not fly), and, when
+    ``algo`` is given (the label a planner will report, ``dqn`` or ``idqn``), a checkpoint of
+    another algorithm: results must never carry one network under another's name.
+    """
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint: no such file {str(path)!r}")
@@ -93,8 +98,24 @@ def load_checkpoint(path: str | os.PathLike[str]) -> Checkpoint:
         model = dict(payload["model"])
     except (KeyError, TypeError, json.JSONDecodeError) as exc:
         raise CheckpointError(f"checkpoint {str(path)!r}: damaged contents ({exc})") from None
+    _check_weights(path, model)
+    if algo is not None and isinstance(config, dict) and config.get("algo") != algo:
+        raise CheckpointError(f"checkpoint {str(path)!r}: holds a {config.get('algo')!r} "
+                              f"network, not {algo!r} (use --planner {config.get('algo')} "
+                              "with it, or a checkpoint of that algorithm)")
     return Checkpoint(config=config, model=model, state=state,
                       tensors=dict(payload.get("tensors") or {}))
+
+
+def _check_weights(path: Path, model: dict[str, Any]) -> None:
+    """Every entry a tensor, every floating one finite."""
+    for name, value in model.items():
+        if not isinstance(value, torch.Tensor):
+            raise CheckpointError(f"checkpoint {str(path)!r}: damaged contents (weight "
+                                  f"{name!r} is not a tensor)")
+        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            raise CheckpointError(f"checkpoint {str(path)!r}: weight {name!r} holds NaN or "
+                                  "inf (the run diverged; use an earlier checkpoint)")
 
 
 def export_inference(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> None:

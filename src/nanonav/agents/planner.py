@@ -110,7 +110,7 @@ class LearnedPlanner:
                         shield: bool = False, tolerance: float = 0.0) -> LearnedPlanner:
         """Load a model (``model.pt`` or a training ``checkpoint.pt``) or a shipped name."""
         path = resolve_checkpoint(spec)
-        ck = load_checkpoint(path)
+        ck = load_checkpoint(path, algo=name if name in SHIPPED else None)  # label = network
         try:
             cfg = ck.config
             net_cfg = NetworkConfig(**{k: tuple(v) if isinstance(v, list) else v

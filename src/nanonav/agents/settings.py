@@ -58,6 +58,11 @@ class EnvSettings:
 
         if self.goal_radius_mm is not None and not self.goal_radius_mm > 0:
             raise ValueError(f"env.goal_radius_mm: must be > 0 mm, got {self.goal_radius_mm!r}")
+        if self.reward in ("shaped", "paper") and isinstance(self.reward_overrides, dict):
+            from nanonav.agents.fields import check_values  # names and types of the reward's
+
+            check_values(type(default_config(self.reward)), self.reward_overrides,
+                         "env.reward_overrides")
 
         if not isinstance(self.drop, list | tuple):
             raise ValueError(f"env.drop: must be a list of group names, got {self.drop!r}")

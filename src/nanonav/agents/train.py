@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import signal
-import tempfile
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -36,6 +36,7 @@ import torch
 from nanonav.agents.checkpoints import Checkpoint, load_checkpoint, save_checkpoint
 from nanonav.agents.curriculum import Curriculum, CurriculumConfig
 from nanonav.agents.dqn import DQNConfig, DQNLearner
+from nanonav.agents.fields import check_values
 from nanonav.agents.networks import NetworkConfig, build_network
 from nanonav.agents.settings import (  # noqa: F401  (re-exported: the training API)
     EnvSettings,
@@ -44,7 +45,7 @@ from nanonav.agents.settings import (  # noqa: F401  (re-exported: the training 
     make_vector_env,
     policy_layout,
 )
-from nanonav.world.scenes import atomic_write_text
+from nanonav.world.files import FolderLock, atomic_save, atomic_write_text, fsync_dir
 
 ALGOS = ("dqn", "idqn")
 
@@ -77,6 +78,14 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
             raise ValueError(f"algo: unknown {self.algo!r} (choose from {', '.join(ALGOS)})")
+        top = ("seed", "torch_threads", "checkpoint_every_s", "log_every_s", "save_replay")
+        check_values(TrainConfig, {k: getattr(self, k) for k in top}, "config")
+        ranges = {"seed": self.seed >= 0, "torch_threads": 1 <= self.torch_threads <= 1024,
+                  "checkpoint_every_s": self.checkpoint_every_s > 0,
+                  "log_every_s": self.log_every_s >= 0}
+        for name, ok in ranges.items():
+            if not ok:
+                raise ValueError(f"config.{name}: out of range ({getattr(self, name)!r})")
         if self.network.arch != self.algo:
             object.__setattr__(self, "network",
                                dataclasses.replace(self.network, arch=self.algo))
@@ -105,11 +114,7 @@ class TrainConfig:
 def _build(cls: type, values: Any, where: str) -> Any:
     if not isinstance(values, dict):
         raise ValueError(f"config.{where}: must be a mapping, got {type(values).__name__}")
-    known = {f.name: f for f in dataclasses.fields(cls)}
-    for key in values:
-        if key not in known:
-            raise ValueError(f"config.{where}.{key}: unknown setting "
-                             f"(known: {', '.join(sorted(known))})")
+    check_values(cls, values, f"config.{where}")  # unknown keys and wrong types, one line
     fixed = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     return cls(**fixed)
 
@@ -136,10 +141,13 @@ class Budget:
     def __post_init__(self) -> None:
         if self.steps is None and self.minutes is None:
             raise ValueError("budget: give --steps or --minutes")
-        if self.steps is not None and self.steps < 1:
-            raise ValueError(f"steps: must be >= 1, got {self.steps}")
-        if self.minutes is not None and self.minutes <= 0:
-            raise ValueError(f"minutes: must be > 0, got {self.minutes}")
+        steps, minutes = self.steps, self.minutes
+        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int)
+                                  or steps < 1):
+            raise ValueError(f"steps: must be an integer >= 1, got {steps!r}")
+        if minutes is not None and not (isinstance(minutes, int | float)
+                                        and math.isfinite(minutes) and minutes > 0):
+            raise ValueError(f"minutes: must be a finite number > 0, got {minutes!r}")
 
 
 # ---------------------------------------------------------------------------- presets
@@ -162,10 +170,26 @@ def load_preset(name: str) -> dict[str, Any]:
         if path.suffix not in (".yaml", ".yml") or not path.is_file():
             raise ValueError(f"preset: unknown preset {name!r} "
                              f"(choose from {', '.join(available_presets())} or a .yaml file)")
-    data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except UnicodeDecodeError:
+        raise ValueError(f"preset {name!r}: not a UTF-8 text file") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"preset {name!r}: {_yaml_problem(exc)}") from None
     if not isinstance(data, dict):
         raise ValueError(f"preset {name!r}: must be a YAML mapping of sections")
     return data
+
+
+def _yaml_problem(exc: Exception) -> str:
+    """One line for a YAML error: where, and what (a refused ``!!python`` tag says so)."""
+    mark = getattr(exc, "problem_mark", None)
+    at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+    if "constructor for the tag" in problem:
+        return (f"a YAML tag{at} asks to build an object ({problem[:120]}); presets are plain "
+                "data, so tags are refused")
+    return f"not valid YAML{at} ({problem[:160]})"
 
 
 def config_from_preset(preset: str, algo: str, seed: int, **top: Any) -> TrainConfig:
@@ -210,10 +234,20 @@ def inference_config(config: TrainConfig, obs_dim: int, layout: dict[str, slice]
 
 
 class _Log:
-    """Append-only JSONL metrics (flushed per line) and optional TensorBoard."""
+    """Append-only JSONL metrics (flushed per line) and optional TensorBoard.
 
-    def __init__(self, out: Path) -> None:
-        self.fh = (out / "metrics.jsonl").open("a", encoding="utf-8")
+    ``keep_bytes``: cut the file back to that length first. A resumed run passes the length
+    the log had at its checkpoint, so the episodes between that checkpoint and the kill,
+    which the resumed run plays again differently, are not in the log twice.
+    """
+
+    def __init__(self, out: Path, keep_bytes: int | None = None) -> None:
+        path = out / METRICS
+        if keep_bytes is not None and path.exists() and path.stat().st_size > keep_bytes:
+            with open(path, "rb+") as f:
+                f.truncate(keep_bytes)
+                os.fsync(f.fileno())
+        self.fh = path.open("ab")
         self.tb = None
         try:  # TensorBoard only when installed
             from torch.utils.tensorboard import SummaryWriter
@@ -223,12 +257,18 @@ class _Log:
             self.tb = None
 
     def write(self, record: dict[str, Any], step: int) -> None:
-        self.fh.write(json.dumps(record) + "\n")
+        self.fh.write((json.dumps(record) + "\n").encode("utf-8"))
         self.fh.flush()
         if self.tb is not None and record.get("type") == "window":
             for k, v in record.items():
                 if isinstance(v, int | float) and k not in ("transitions",):
                     self.tb.add_scalar(k, v, step)
+
+    def sync(self) -> int:
+        """Flush and fsync the log; its length in bytes (what a checkpoint records)."""
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+        return self.fh.tell()
 
     def close(self) -> None:
         self.fh.close()
@@ -236,15 +276,61 @@ class _Log:
             self.tb.close()
 
 
-def _save_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+#: Files of a run folder (besides config.json and tb/).
+METRICS, REPLAY, REPLAY_NEXT = "metrics.jsonl", "replay.npz", "replay.next.npz"
+#: Seconds to the first periodic checkpoint (then every ``checkpoint_every_s``).
+FIRST_CHECKPOINT_S = 30.0
+#: Settings a resumed run may change: they decide when files are written, not what is learned.
+RESUMABLE_CHANGES = ("checkpoint_every_s", "log_every_s")
+_FAULTS: dict[str, int] = {}
+
+
+def _fault(point: str) -> None:
+    """Test hook for kill tests: ``NANONAV_FAULT=point[:n]`` SIGKILLs this process the n-th
+    time (default the first) it reaches ``point`` (``after_replay``, ``after_checkpoint``)."""
+    spec = os.environ.get("NANONAV_FAULT")
+    if not spec or spec.split(":")[0] != point:
+        return
+    _FAULTS[point] = _FAULTS.get(point, 0) + 1
+    nth = spec.split(":")[1] if ":" in spec else "1"
+    if str(_FAULTS[point]) == nth:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+def config_differences(saved: TrainConfig, asked: TrainConfig) -> list[str]:
+    """Dotted settings where ``asked`` differs from ``saved`` (``env.n_envs: 8 -> 16``),
+    leaving out :data:`RESUMABLE_CHANGES`."""
+
+    def flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            if isinstance(v, dict) and k != "reward_overrides":
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    a, b = flat(saved.to_dict()), flat(asked.to_dict())
+    return [f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in sorted(set(a) | set(b))
+            if a.get(k) != b.get(k) and k not in RESUMABLE_CHANGES]
+
+
+def saved_config(out: str | os.PathLike[str]) -> TrainConfig:
+    """The :class:`TrainConfig` of the run whose checkpoint is in ``out`` (for ``--resume``)."""
+    path = Path(out) / "checkpoint.pt"
+    if not path.is_file():
+        raise ValueError(f"--resume: {str(out)!r} holds no checkpoint.pt to resume "
+                         "(start the run without --resume)")
+    return TrainConfig.from_dict(load_checkpoint(path).config["train"])
+
+
+def _replay_seq(path: Path) -> int | None:
+    """The checkpoint number a replay file was written for (None: unreadable or older)."""
     try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        with np.load(path, allow_pickle=False) as z:
+            return int(z["checkpoint_seq"]) if "checkpoint_seq" in z.files else None
+    except (OSError, ValueError, KeyError):
+        return None
 
 
 # ------------------------------------------------------------------------------ train
@@ -296,16 +382,33 @@ class _Run:
     def __init__(self, config: TrainConfig, budget: Budget, out: Path, resume: bool) -> None:
         self.out, self.budget = out, budget
         self.ckpt_path = out / "checkpoint.pt"
+        self.lock = FolderLock(out, "out").acquire()  # one writer per run folder
+        try:
+            self._setup(config, resume)
+        except BaseException:
+            self.lock.release()
+            raise
+
+    def _setup(self, config: TrainConfig, resume: bool) -> None:
+        out = self.out
         prior: Checkpoint | None = None
         if resume:
+            saved = saved_config(out)
+            diffs = config_differences(saved, config)
+            if diffs:
+                more = f" and {len(diffs) - 3} more" if len(diffs) > 3 else ""
+                raise ValueError(f"--resume: {str(out)!r} holds a run with other settings "
+                                 f"({'; '.join(diffs[:3])}{more}); leave those options out "
+                                 "to continue it as it was, or train into a new --out")
             prior = load_checkpoint(self.ckpt_path)
-            config = TrainConfig.from_dict(prior.config["train"])
-        elif self.ckpt_path.exists():
-            raise ValueError(f"out: {str(out)!r} already holds a run "
-                             "(use --resume or a new --out)")
+        else:
+            self._check_fresh(out)
         self.config = config
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(out / "config.json", json.dumps(config.to_dict(), indent=2) + "\n")
+        self.seq = 0  # checkpoints written by this run (all sessions), ties replay to state
+        if prior is None:
+            for name in (REPLAY, REPLAY_NEXT):
+                (out / name).unlink(missing_ok=True)  # left by a run killed before any state
+            atomic_write_text(out / "config.json", json.dumps(config.to_dict(), indent=2) + "\n")
         torch.set_num_threads(config.torch_threads)
 
         # Seeds: one child each for the env, the learner and the network init.
@@ -320,29 +423,58 @@ class _Run:
         self.learner = DQNLearner(self.net, config.dqn, self.obs_dim, self.env.num_envs,
                                   np.random.default_rng(learner_ss))
         self.elapsed_before, self.episodes = 0.0, 0
+        keep_bytes = 0  # a fresh run starts an empty log
         if prior is not None:
-            self._restore(prior)
+            keep_bytes = self._restore(prior)
         # A resumed run resets its envs from a seed that depends on how far it got.
         self.env_seed = int(np.random.SeedSequence(
             [*env_ss.generate_state(2), self.learner.transitions]).generate_state(1)[0])
-        self.log = _Log(out)
+        self.log = _Log(out, keep_bytes)
         self.t0 = time.monotonic()
         self.recent: deque[bool] = deque(maxlen=200)  # rolling success, last 200 episodes
         self.ep_return = np.zeros(self.env.num_envs)
         self._reset_window()
 
-    def _restore(self, prior: Checkpoint) -> None:
-        """Weights, optimizer, schedules, curriculum and replay from the last checkpoint."""
+    @staticmethod
+    def _check_fresh(out: Path) -> None:
+        """A new run needs a folder without another run's state or log in it."""
+        metrics = out / METRICS
+        if ((out / "checkpoint.pt").exists() or (out / "model.pt").exists()
+                or (metrics.exists() and metrics.stat().st_size > 0)):
+            raise ValueError(f"out: {str(out)!r} already holds a run "
+                             "(use --resume to continue it, or a new --out)")
+
+    def _restore(self, prior: Checkpoint) -> int | None:
+        """Weights, optimizer, schedules, curriculum and replay from the last checkpoint;
+        returns the length the metrics log had then (None: not recorded)."""
         state = prior.state
         self.net.load_state_dict(prior.model)
         self.learner.load(state["learner"], prior.tensors)
         self.curriculum.load_state_dict(state["curriculum"])
         self.elapsed_before = float(state.get("elapsed_s", 0.0))
         self.episodes = int(state.get("episodes", 0))
-        replay = self.out / "replay.npz"
-        if replay.exists():
+        seq = state.get("checkpoint_seq")
+        self.seq = int(seq or 0)
+        replay, nxt = self.out / REPLAY, self.out / REPLAY_NEXT
+        if nxt.exists():  # a kill came between the replay write and its rename
+            if seq is not None and _replay_seq(nxt) == seq:  # ... after the checkpoint
+                os.replace(nxt, replay)
+                fsync_dir(self.out)
+            else:  # ... before it: that buffer is newer than the state, drop it
+                nxt.unlink()
+        if self.config.save_replay:
+            if not replay.exists():
+                raise ValueError(f"--resume: {str(replay)!r} is missing, so the run cannot "
+                                 "continue exactly (restore it, or start a new --out)")
+            found = _replay_seq(replay)
+            if seq is not None and found != seq:
+                raise ValueError(f"--resume: {str(replay)!r} belongs to checkpoint "
+                                 f"{found}, checkpoint.pt is number {seq}; they disagree, "
+                                 "so the run cannot continue exactly (start a new --out)")
             with np.load(replay, allow_pickle=False) as z:
                 self.learner.buffer.load_state_arrays(dict(z))
+        keep = state.get("metrics_bytes")
+        return None if keep is None else int(keep)
 
     def elapsed(self) -> float:
         return self.elapsed_before + time.monotonic() - self.t0
@@ -357,7 +489,10 @@ class _Run:
     def loop(self, progress: bool) -> TrainResult:
         cfg, learner = self.config, self.learner
         obs, _ = self.env.reset(seed=self.env_seed)
+        if self.seq == 0:
+            self.checkpoint()  # a run killed from now on can resume
         last_ckpt = last_log = time.monotonic()
+        every = min(FIRST_CHECKPOINT_S, cfg.checkpoint_every_s)  # the first one comes early
         bar = _progress_bar(progress, self.budget, learner.transitions)
         try:
             while not self.finished():
@@ -380,9 +515,9 @@ class _Run:
                 if bar is not None:
                     done = learner.transitions if self.budget.steps else round(self.elapsed())
                     bar.update(max(0, min(done, bar.total) - bar.n))
-                if now - last_ckpt >= cfg.checkpoint_every_s:
+                if now - last_ckpt >= every:
                     self.checkpoint()
-                    last_ckpt = now
+                    last_ckpt, every = now, cfg.checkpoint_every_s
             self.checkpoint(final=True)
         except KeyboardInterrupt:  # Ctrl-C: keep what was learned, then stop
             self.checkpoint()
@@ -420,15 +555,29 @@ class _Run:
                             "time_s": round(self.elapsed(), 3)}, t)
 
     def checkpoint(self, final: bool = False) -> None:
-        """Resumable checkpoint (+ replay) atomically; at the end also the inference model."""
+        """Resumable checkpoint (+ replay) atomically; at the end also the inference model.
+
+        The replay buffer is written first as ``replay.next.npz``, then ``checkpoint.pt``,
+        then the buffer is renamed to ``replay.npz``. Both carry the checkpoint's number, so
+        whichever step a kill interrupts, ``--resume`` finds a buffer and a state that agree
+        (see :meth:`_restore`). The state also records the metrics log's length.
+        """
         learner = self.learner
+        self.seq += 1
         st = {"learner": learner.state(), "curriculum": self.curriculum.state_dict(),
-              "elapsed_s": self.elapsed(), "episodes": self.episodes}
+              "elapsed_s": self.elapsed(), "episodes": self.episodes,
+              "checkpoint_seq": self.seq, "metrics_bytes": self.log.sync()}
         cfg = inference_config(self.config, self.obs_dim, self.layout)
         if self.config.save_replay:
-            _save_npz_atomic(self.out / "replay.npz", learner.buffer.state_arrays())
+            arrays = {**learner.buffer.state_arrays(), "checkpoint_seq": np.array(self.seq)}
+            atomic_save(self.out / REPLAY_NEXT, lambda fh: np.savez(fh, **arrays))
+            _fault("after_replay")
         save_checkpoint(self.ckpt_path, Checkpoint(cfg, self.net.state_dict(), st,
                                                    learner.tensors()))
+        _fault("after_checkpoint")
+        if self.config.save_replay:
+            os.replace(self.out / REPLAY_NEXT, self.out / REPLAY)
+            fsync_dir(self.out)
         if final:
             summary = {"transitions": learner.transitions, "elapsed_s": self.elapsed(),
                        "episodes": self.episodes, "success_rate": self.success_rate(),
@@ -439,6 +588,7 @@ class _Run:
     def close(self) -> None:
         self.log.close()
         self.env.close()
+        self.lock.release()
 
 
 def _show(bar: Any, rec: dict[str, Any], recent: deque[bool], learner: DQNLearner) -> None:

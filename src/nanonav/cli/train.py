@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 from nanonav.cli import UsageError
 from nanonav.cli.options import CHECKPOINT_EVERY_S, MINUTES, N_ENVS, SEED, STEPS, THREADS
@@ -13,12 +14,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train", help="train a learned planner (dqn or idqn)",
                        description="Train a DQN/IDQN agent on generated scenes. Writes "
                        "config.json, metrics.jsonl, checkpoint.pt and model.pt into --out.")
-    p.add_argument("--algo", choices=("dqn", "idqn"), default="idqn", help="which agent")
-    p.add_argument("--preset", default="default",
-                   help="settings: a shipped preset (default, paper) or a YAML file")
+    p.add_argument("--algo", choices=("dqn", "idqn"), default=None,
+                   help="which agent (default idqn; with --resume: the run's own)")
+    p.add_argument("--preset", default=None,
+                   help="settings: a shipped preset (default, paper) or a YAML file "
+                   "(default: default; with --resume: the run's own settings)")
     p.add_argument("--steps", type=STEPS, default=None, help="budget in env transitions")
     p.add_argument("--minutes", type=MINUTES, default=None, help="budget in wall-clock minutes")
-    p.add_argument("--seed", type=SEED, default=0, help="master seed (same seed, same run)")
+    p.add_argument("--seed", type=SEED, default=None,
+                   help="master seed, same seed same run (default 0; with --resume: the run's)")
     p.add_argument("--out", required=True, help="run folder, e.g. runs/idqn")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in --out from its last checkpoint")
@@ -35,18 +39,24 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _train(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from nanonav.agents.train import Budget, config_from_preset, train
+    from nanonav.agents.train import Budget, config_from_preset, saved_config, train
 
     if args.steps is None and args.minutes is None and not args.print_config:
         raise UsageError("give a budget: --steps N or --minutes M")
-    config = config_from_preset(args.preset, args.algo, args.seed)
+    if args.resume:  # options left out mean the run's own; given ones must match it
+        saved = saved_config(args.out)
+        algo = args.algo or saved.algo
+        seed = saved.seed if args.seed is None else args.seed
+        config = (config_from_preset(args.preset, algo, seed) if args.preset is not None
+                  else dataclasses.replace(saved, algo=algo, seed=seed))
+    else:
+        config = config_from_preset(args.preset or "default", args.algo or "idqn",
+                                    args.seed or 0)
     if args.n_envs is not None:
-        if args.n_envs < 1:
-            raise UsageError(f"--n-envs: must be >= 1, got {args.n_envs}")
         config = dataclasses.replace(config, env=dataclasses.replace(config.env,
                                                                       n_envs=args.n_envs))
     if args.threads is not None:
-        config = dataclasses.replace(config, torch_threads=max(1, args.threads))
+        config = dataclasses.replace(config, torch_threads=args.threads)
     if args.checkpoint_every is not None:
         config = dataclasses.replace(config, checkpoint_every_s=args.checkpoint_every)
     if args.print_config:
@@ -57,6 +67,7 @@ def _train(args: argparse.Namespace) -> int:
     print(json.dumps({"out": str(result.out), "transitions": result.transitions,
                       "updates": result.updates, "episodes": result.episodes,
                       "elapsed_s": round(result.elapsed_s, 1),
-                      "success_rate_last200": round(result.success_rate, 4),
+                      "success_rate_last200": (round(result.success_rate, 4)
+                                               if math.isfinite(result.success_rate) else None),
                       "stage": result.stage, "model": str(result.out / "model.pt")}))
     return 0
