@@ -212,10 +212,11 @@ def test_table_6_rates_include_the_faithful_pair(beside_paper):
     _, text = beside_paper
     header, rows = _md_table(text, "Table 6: difficult mixed scenes by workspace size")
     col = {h: i for i, h in enumerate(header)}
-    r = next(r for r in rows if r[0] == "200" and r[1] == "idqn-paper")
+    r = next(r for r in rows if r[0] == "200" and r[1] == "IDQN paper preset")
     assert r[col["Paper success %"]] == "94.3" and r[col["Paper nodes"]] == "12"
     _, rates = _md_table(text, "Table 6 (cont.): IDQN against DQN")
     pairs = [(r[0], r[1]) for r in rates]
-    assert ("100", "idqn-paper vs dqn-paper") in pairs and ("100", "IDQN vs DQN") in pairs
-    faithful = next(r for r in rates if r[1] == "idqn-paper vs dqn-paper" and r[0] == "100")
+    faithful_pair = "IDQN paper preset vs DQN paper preset"
+    assert ("100", faithful_pair) in pairs and ("100", "IDQN vs DQN") in pairs
+    faithful = next(r for r in rates if r[1] == faithful_pair and r[0] == "100")
     assert faithful[2] != "n/a" and faithful[3] == "11.5"  # (5.2 - 4.6) / 5.2 by the paper

@@ -112,7 +112,8 @@ def test_suites_are_paired_and_disjoint_from_training():
         suite = get_suite(name)
         assert min(suite.scene_seeds()) >= EVAL_SEED_OFFSET
     paper = get_suite("paper")
-    assert {p.name for p in paper.planners} == {"astar", "rrtstar", "apf", "dqn", "idqn"}
+    assert {p.name for p in paper.planners} == {"astar", "rrtstar", "apf", "dqn", "idqn",
+                                                "dqn-paper", "idqn-paper"}
     assert len(paper.cells) == 11 and paper.episodes >= 100
     hard = get_suite("hard")
     assert {c.kind for c in hard.cells} == {"porous", "fibre", "maze", "trap"}

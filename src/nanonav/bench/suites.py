@@ -43,6 +43,8 @@ PLANNER_LABELS = {
     "idqn": "IDQN",
     "dqn-argmax": "DQN argmax",
     "idqn-argmax": "IDQN argmax",
+    "dqn-paper": "DQN paper preset",
+    "idqn-paper": "IDQN paper preset",
 }
 
 KINDS = ("rect", "sphere", "mixed")
@@ -281,6 +283,12 @@ def _learned() -> tuple[PlannerEntry, ...]:
     return (PlannerEntry("dqn"), PlannerEntry("idqn"))
 
 
+def _faithful() -> tuple[PlannerEntry, ...]:
+    """The ``paper`` training preset's models (issue 16), flown bare as the paper flies its
+    agents (their registered defaults: no shield, no goal tie-break)."""
+    return (PlannerEntry("dqn-paper"), PlannerEntry("idqn-paper"))
+
+
 def _argmax() -> tuple[PlannerEntry, ...]:
     """The learned planners without the goal tie-break (plain argmax, shield on): heading for
     the goal among near-greedy actions shortens paths but walks into traps."""
@@ -296,8 +304,9 @@ def paper_suite() -> Suite:
     dqn, idqn = _learned()
     return Suite(
         name="paper",
-        description="NP-IDQN paper, Tables 3-6: five planners on the paper's scene families",
-        planners=(astar, rrt, dqn, idqn, apf),
+        description="NP-IDQN paper, Tables 3-6: the paper's planners, ours and the paper "
+                    "preset's models, on the paper's scene families",
+        planners=(astar, rrt, dqn, idqn, *_faithful(), apf),
         cells=cells,
         episodes=100,
         tables=("kinds", "scales"),

@@ -46,7 +46,9 @@ class Table:
         lines.append("| " + " | ".join(self.header) + " |")
         lines.append("|" + "|".join("---" for _ in self.header) + "|")
         lines += ["| " + " | ".join(r) + " |" for r in self.rows]
-        lines += [""] + [f"{n}" for n in self.notes]
+        lines.append("")
+        for n in self.notes:  # one paragraph each
+            lines += [n, ""]
         return "\n".join(lines).rstrip() + "\n"
 
     def csv(self) -> str:
@@ -311,7 +313,8 @@ def ablation_tables(res: Results) -> list[Table]:
         if v not in values:
             why = notes.get(v) or next(
                 (m for k, m in res.missing.items() if k.startswith(f"{v}/")), "no rows")
-            t.rows.append([name, "0", why] + [NA] * 3 + [p_metric, fig(p_change)] + [NA] * 3)
+            t.rows.append([name, "0", why] + [NA] * 3 + [p_metric, delta(p_change, 0.0)]
+                          + [NA] * 3)
             continue
         text = {m: f"{pct(mu)} ± {pct(sd)}" for m, (mu, sd) in values[v].items()}
         key = p_metric.lower()
@@ -320,7 +323,7 @@ def ablation_tables(res: Results) -> list[Table]:
         pp = 100 * (ours - base)
         rel = 100 * (ours - base) / base if _ok(base) and base else math.nan
         t.rows.append([name, str(seeds[v]), text["tar"], text["pfr"], text["cr"], text["col"],
-                       p_metric, fig(p_change), num(pp), num(rel), delta(pp, p_change)])
+                       p_metric, delta(p_change, 0.0), num(pp), num(rel), delta(pp, p_change)])
         t.raw.append({"variant": v, "seeds": seeds[v],
                       **{f"{m}_{w}": values[v][m][j] for m in values[v]
                          for j, w in enumerate(("mean", "sd"))},
