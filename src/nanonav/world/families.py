@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from nanonav.world.generators import ScenarioSpec, clear_of, make_scene, register_family
 from nanonav.world.geometry import Obstacles, segment_hits
-from nanonav.world.scenes import Scene
+from nanonav.world.scenes import Limits, Scene
 
 Vec = np.ndarray
 BoxList = list[tuple[Vec, Vec]]
@@ -76,6 +77,9 @@ MAZE_DETOUR = (2.4, 2.7)
 MAZE_MIN_DETOUR = 2.0
 #: Smallest workspace side (mm) that holds a maze with a 2x detour.
 MAZE_MIN_SIZE = 40.0
+#: Every maze scene carries this budget (steps and energy, in workspace lengths): its paths
+#: are long by design (2.4-2.7 straight lengths through the openings, more when flown).
+MAZE_LIMITS = Limits(step_lengths=10.0, energy_lengths=10.0)
 
 # ------------------------------------------------------------------------------- trap
 
@@ -342,7 +346,8 @@ def maze_family(spec: ScenarioSpec, rng: np.random.Generator) -> Scene | None:
     2.4-2.7 straight lengths (short enough to fly on the default energy budget). A candidate
     whose lower bound for paths with clearance ``d_safe`` (:func:`maze_lower_bound`) is below
     twice the straight line is redrawn, so the straight line is always blocked and every
-    path is at least 2x as long.
+    path is at least 2x as long. Maze scenes carry ``limits`` of 10 and 10 workspace lengths
+    (:data:`MAZE_LIMITS`), so any navigator gets the budget a maze needs without a suite.
     """
     size = spec.size
     _require_size(spec, MAZE_MIN_SIZE)
@@ -377,7 +382,8 @@ def maze_family(spec: ScenarioSpec, rng: np.random.Generator) -> Scene | None:
     frame = _Frame(size, rng)
     world_boxes = [frame.box(lo, hi) for lo, hi in boxes]
     scene = make_scene(spec, frame.point(start), frame.point(goal), [], world_boxes)
-    return _with_meta(scene, walls=n, detour_lower_bound=round(bound / straight, 6))
+    scene = _with_meta(scene, walls=n, detour_lower_bound=round(bound / straight, 6))
+    return replace(scene, limits=MAZE_LIMITS)
 
 
 # ------------------------------------------------------------------------------- trap

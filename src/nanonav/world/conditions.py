@@ -1,0 +1,275 @@
+"""Uncertain-world conditions added to any generated scene: flow, disturbance, movers, gates,
+swarm robots (:class:`ConditionsSpec`, :func:`apply_conditions`, :func:`generate_with`).
+
+The family generator makes the obstacles, start and goal first; the conditions are drawn
+afterwards from their own child stream of the scene seed (:func:`conditions_rng`), so adding,
+removing or changing a condition never changes the obstacles, and the same spec and seed give
+the same scene everywhere. Speeds are given in units of v_max (``PhysicsParams().v_max``,
+about 1 mm/s), the way benchmarks quote them:
+
+- ``flow``: ``uniform`` (speed S across the start-goal line, its direction drawn at random
+  perpendicular to the line), ``poiseuille`` (centre-line speed S along the coordinate axis
+  most across the line; ``flow_profile`` pipe, or slit whose normal is the remaining axis
+  most along the line), ``taylor_green`` and ``abc`` (RMS speed S, ``wavelength`` mm).
+- ``movers``: spheres of radius ``mover_radius`` on linear wall-reflected motion at
+  ``mover_speed`` in a random direction, centres uniform in [r, L - r].
+- ``gates``: oscillating spheres centred on the start-goal segment at fractions
+  1/(n+1) ... n/(n+1) of it, swinging ``gate_amplitude`` mm across the line with period
+  ``gate_period`` s and a random phase: each crosses the straight line twice per period.
+- ``disturbance_pe``: the Peclet number Pe = v_max * 1 mm / D of the added diffusion D.
+- ``robots``: a swarm of this many robots (the first at the scene's start and goal); the
+  others get free, mutually separated endpoints 0.5 L apart joined by a ``d_safe`` path.
+
+Movers and gates keep ``d_safe`` (beyond contact) from every start and goal at t = 0, as the
+scene format requires; a placement that cannot be met raises
+:class:`~nanonav.world.generators.GenerationError`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from nanonav.world.flows import (
+    AXES,
+    PROFILES,
+    ABCFlow,
+    FlowSpec,
+    PoiseuilleFlow,
+    TaylorGreenFlow,
+    UniformFlow,
+)
+from nanonav.world.generators import (
+    GENERATOR_VERSION,
+    GenerationError,
+    ScenarioSpec,
+    clear_of,
+    generate,
+    is_feasible,
+    sample_endpoints,
+)
+from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
+from nanonav.world.physics import PhysicsParams
+from nanonav.world.scenes import D_SAFE, Noise, Robot, Scene
+
+FLOWS = ("none", "uniform", "poiseuille", "taylor_green", "abc")
+#: The child stream of a scene seed that conditions draw from (the family draws from the
+#: root stream ``SeedSequence([GENERATOR_VERSION, seed])`` itself).
+CONDITIONS_STREAM = 11
+#: Extra clearance (mm) beyond the format's d_safe when placing movers, so that rounding in
+#: the written file can never break the rule.
+PLACEMENT_MARGIN = 0.5
+_TRIES = 1000
+
+
+def _check(ok: bool, name: str, rule: str, value: object) -> None:
+    if not ok:
+        raise ValueError(f"{name}: must be {rule}, got {value!r}")
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class ConditionsSpec:
+    """What uncertainty to add to a generated scene (the defaults add nothing).
+
+    Attributes:
+        flow: flow field: none, uniform, poiseuille, taylor_green or abc.
+        flow_speed: flow strength S in units of v_max (uniform speed, Poiseuille centre-line
+            speed, RMS speed of Taylor-Green and ABC).
+        wavelength: period of the Taylor-Green and ABC cells, mm.
+        flow_profile: Poiseuille channel: pipe or slit.
+        movers: number of linear (wall-reflected) moving spheres.
+        mover_speed: their speed in units of v_max.
+        mover_radius: their radius, mm.
+        gates: number of oscillating spheres on the start-goal line.
+        gate_radius: their radius, mm.
+        gate_amplitude: their swing across the line, mm.
+        gate_period: their period, s.
+        disturbance_pe: Peclet number of the added disturbance diffusion (None: none).
+        robots: robots in the scene (more than 1: a swarm).
+        robot_radius: body radius of swarm robots, mm (used when robots > 1).
+    """
+
+    flow: str = "none"
+    flow_speed: float = 0.0
+    wavelength: float = 50.0
+    flow_profile: str = "pipe"
+    movers: int = 0
+    mover_speed: float = 0.3
+    mover_radius: float = 4.0
+    gates: int = 0
+    gate_radius: float = 5.0
+    gate_amplitude: float = 15.0
+    gate_period: float = 40.0
+    disturbance_pe: float | None = None
+    robots: int = 1
+    robot_radius: float = 0.5
+
+    def __post_init__(self) -> None:
+        _check(self.flow in FLOWS, "flow", f"one of {', '.join(FLOWS)}", self.flow)
+        _check(self.flow_profile in PROFILES, "flow_profile", "pipe or slit", self.flow_profile)
+        for name in ("flow_speed", "mover_speed"):
+            value = getattr(self, name)
+            _check(_real(value) and value >= 0, name, "a finite number >= 0 (v_max units)", value)
+        for name in ("wavelength", "mover_radius", "gate_radius", "gate_period"):
+            value = getattr(self, name)
+            _check(_real(value) and value > 0, name, "a finite number > 0", value)
+        _check(_real(self.gate_amplitude) and self.gate_amplitude >= 0, "gate_amplitude",
+               "a finite number >= 0 mm", self.gate_amplitude)
+        _check(_real(self.robot_radius) and self.robot_radius >= 0, "robot_radius",
+               "a finite number >= 0 mm", self.robot_radius)
+        pe = self.disturbance_pe
+        _check(pe is None or (_real(pe) and pe > 0), "disturbance_pe", "a number > 0 or None",
+               pe)
+        for name, low in (("movers", 0), ("gates", 0), ("robots", 1)):
+            value = getattr(self, name)
+            _check(isinstance(value, int) and not isinstance(value, bool) and value >= low,
+                   name, f"an integer >= {low}", value)
+
+    @property
+    def is_calm(self) -> bool:
+        return (self.flow == "none" and not self.movers and not self.gates
+                and self.disturbance_pe is None and self.robots == 1)
+
+    def changed(self) -> dict[str, object]:
+        """The fields that differ from the defaults (recorded in the scene's meta)."""
+        default = ConditionsSpec()
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if getattr(self, f.name) != getattr(default, f.name)}
+
+
+def conditions_rng(seed: int) -> np.random.Generator:
+    """The conditions' own stream of scene seed ``seed`` (independent of the family's)."""
+    return np.random.default_rng(np.random.SeedSequence(
+        [GENERATOR_VERSION, int(seed)], spawn_key=(CONDITIONS_STREAM,)))
+
+
+def _across(direction: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A random unit vector perpendicular to ``direction``."""
+    unit = direction / np.linalg.norm(direction)
+    for _ in range(_TRIES):
+        v = rng.standard_normal(3)
+        v -= np.dot(v, unit) * unit
+        n = np.linalg.norm(v)
+        if n > 1e-6:
+            return v / n
+    raise GenerationError("flow: no direction across the start-goal line")  # pragma: no cover
+
+
+def _tuple(v: np.ndarray, digits: int = 6) -> tuple[float, float, float]:
+    x, y, z = (round(float(c), digits) for c in v)
+    return (x, y, z)
+
+
+def _flow(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> FlowSpec | None:
+    speed = round(cond.flow_speed * PhysicsParams().v_max, 9)
+    line = scene.goal_array - scene.start_array
+    if cond.flow == "uniform":
+        return UniformFlow(_tuple(speed * _across(line, rng), 9))
+    if cond.flow == "poiseuille":
+        order = np.argsort(np.abs(line))  # the axis most across the line first
+        axis = AXES[int(order[0])]
+        normal = AXES[int(order[2])] if cond.flow_profile == "slit" else None
+        return PoiseuilleFlow(axis, cond.flow_profile, speed, normal)
+    if cond.flow == "taylor_green":
+        return TaylorGreenFlow(speed, float(cond.wavelength))
+    if cond.flow == "abc":
+        return ABCFlow(speed, float(cond.wavelength))
+    return None
+
+
+def _ends(scene: Scene) -> np.ndarray:
+    robots = scene.robots or (Robot(scene.start, scene.goal),)
+    return np.array([p for r in robots for p in (r.start, r.goal)], dtype=np.float64)
+
+
+def _clear(centre: np.ndarray, radius: float, ends: np.ndarray, robot_radius: float) -> bool:
+    gap = np.linalg.norm(ends - centre, axis=1) - radius - robot_radius
+    return bool(np.all(gap >= D_SAFE + PLACEMENT_MARGIN))
+
+
+def _movers(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list[Mover]:
+    size, r = scene.size_array, float(cond.mover_radius)
+    if 2 * r > size.min():
+        raise GenerationError(f"mover_radius: {r:g} mm does not fit a {size.min():g} mm side")
+    ends, speed = _ends(scene), cond.mover_speed * PhysicsParams().v_max
+    out = []
+    for i in range(cond.movers):
+        for _ in range(_TRIES):
+            c = rng.uniform(r, size - r)
+            if _clear(c, r, ends, scene.robot_radius):
+                break
+        else:
+            raise GenerationError(f"movers: no room for mover {i} clear of the starts and goals")
+        v = rng.standard_normal(3)
+        out.append(Mover(_tuple(c), r, LinearMotion(_tuple(speed * v / np.linalg.norm(v), 9))))
+    return out
+
+
+def _gates(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list[Mover]:
+    s, g = scene.start_array, scene.goal_array
+    ends, r, n = _ends(scene), float(cond.gate_radius), cond.gates
+    out = []
+    for i in range(n):
+        centre = s + (i + 1) / (n + 1) * (g - s)
+        swing = cond.gate_amplitude * _across(g - s, rng)
+        for _ in range(_TRIES):
+            phase = float(rng.uniform(0.0, 2.0 * math.pi))
+            if _clear(centre + swing * math.sin(phase), r, ends, scene.robot_radius):
+                break
+        else:
+            raise GenerationError(f"gates: gate {i} cannot clear the starts and goals at t = 0")
+        motion = OscillateMotion(_tuple(swing), float(cond.gate_period), round(phase, 9))
+        out.append(Mover(_tuple(centre), r, motion))
+    return out
+
+
+def _robots(cond: ConditionsSpec, scene: Scene, spec: ScenarioSpec,
+            rng: np.random.Generator) -> tuple[Robot, ...]:
+    robots = [Robot(scene.start, scene.goal)]
+    gap = 2 * cond.robot_radius + D_SAFE + PLACEMENT_MARGIN
+    obs = scene.obstacles()
+    while len(robots) < cond.robots:
+        for _ in range(_TRIES):
+            start, goal = sample_endpoints(spec, rng)
+            starts = np.array([r.start for r in robots])
+            goals = np.array([r.goal for r in robots])
+            if (np.linalg.norm(starts - start, axis=1).min() >= gap
+                    and np.linalg.norm(goals - goal, axis=1).min() >= gap
+                    and clear_of(np.stack([start, goal]), obs, spec.endpoint_margin)):
+                cand = replace(scene, start=_tuple(start), goal=_tuple(goal))
+                if is_feasible(cand, spec.d_safe, spec.check_resolution):
+                    robots.append(Robot(cand.start, cand.goal))
+                    break
+        else:
+            raise GenerationError(f"robots: no room for robot {len(robots)} (fewer robots?)")
+    return tuple(robots)
+
+
+def apply_conditions(scene: Scene, cond: ConditionsSpec, spec: ScenarioSpec) -> Scene:
+    """``scene`` (made by ``spec``'s family) with the conditions of ``cond`` drawn from the
+    conditions' stream of ``spec.seed``; obstacles, start and goal are unchanged."""
+    if cond.is_calm:
+        return scene
+    rng = conditions_rng(spec.seed)
+    out = scene
+    if cond.robots > 1:  # first: movers must clear every robot's endpoints
+        out = replace(out, robot_radius=float(cond.robot_radius))
+        out = replace(out, robots=_robots(cond, out, spec, rng))
+    flow = _flow(cond, out, rng)
+    movers = _movers(cond, out, rng) + _gates(cond, out, rng)
+    noise = out.noise
+    if cond.disturbance_pe is not None:
+        noise = Noise(PhysicsParams().v_max * 1.0 / cond.disturbance_pe)
+    meta = {**out.meta, "conditions": cond.changed()}
+    return replace(out, flow=flow, movers=tuple(movers), noise=noise, meta=meta)
+
+
+def generate_with(spec: ScenarioSpec, cond: ConditionsSpec) -> Scene:
+    """:func:`~nanonav.world.generators.generate` followed by :func:`apply_conditions`."""
+    return apply_conditions(generate(spec), cond, spec)
