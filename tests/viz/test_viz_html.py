@@ -34,8 +34,8 @@ def _walk(rng: np.random.Generator, n: int, size: float = 40.0) -> np.ndarray:
     return np.clip(np.cumsum(steps, axis=0) + size / 2, 0.5, size - 0.5)
 
 
-def _by_role(fig, role):
-    return [t for t in fig.data if (t.meta or {}).get("role") == role]
+def _by_role(view, role):
+    return view.trace(role)
 
 
 # ------------------------------------------------------------------ decimation
@@ -101,7 +101,7 @@ def test_one_flown_trace_and_one_marker_trace_per_navigator():
     x = np.asarray(flown[1].x, dtype=float)
     assert np.isnan(x).sum() == 2 and np.isfinite(x).sum() == 31 + 41 + 51
     assert len(_by_role(fig, "obstacles")) == 2
-    assert {t.name for t in fig.data} >= {"start", "goal"}
+    assert {t.name for t in fig.figure.data} >= {"start", "goal"}
 
 
 def test_plan_is_drawn_on_demand_only():
@@ -126,19 +126,20 @@ def test_frames_move_the_markers_and_hold_the_end():
     flights = _flights()
     fig = build_view(SCENE, flights)
     assert len(fig.frames) == 61  # one per physics step of the longest flight (60 s)
-    robot_idx = [i for i, t in enumerate(fig.data) if (t.meta or {}).get("role") == "robot"]
+    robot_idx = [i for i, t in enumerate(fig.figure.data) if t.meta.get("role") == "robot"]
     for k in (0, 30, 60):
         fr = fig.frames[k]
-        assert list(fr.traces) == robot_idx
-        astar, swarm = fr.data
-        assert np.allclose([astar.x[0], astar.y[0], astar.z[0]], flights[0].trajectory[k],
-                           atol=1e-4)
+        assert fr["traces"] == robot_idx and fr["name"] == str(k)
+        astar, swarm = fr["data"]
+        assert np.allclose([astar["x"][0], astar["y"][0], astar["z"][0]],
+                           flights[0].trajectory[k], atol=1e-4)
         # Robot 0 of the swarm ended at step 30: it stays at its last point.
-        assert np.allclose([swarm.x[0], swarm.y[0], swarm.z[0]],
+        assert np.allclose([swarm["x"][0], swarm["y"][0], swarm["z"][0]],
                            flights[1].trajectory[min(k, 30)], atol=1e-4)
-    slider = fig.layout.sliders[0]
+        assert swarm["customdata"][0, 1] == min(k, 30)  # the time shown is the robot's own
+    slider = fig.figure.layout.sliders[0]
     assert len(slider.steps) == 61 and list(slider.steps[-1].args[0]) == ["60"]
-    assert [b.label for b in fig.layout.updatemenus[0].buttons] == ["play", "pause"]
+    assert [b.label for b in fig.figure.layout.updatemenus[0].buttons] == ["play", "pause"]
 
 
 def test_frames_are_bounded():
@@ -151,7 +152,7 @@ def test_frames_are_bounded():
 
 def test_scene_alone_has_no_animation():
     fig = build_view(SCENE)
-    assert not fig.frames and not fig.layout.sliders
+    assert not fig.frames and not fig.figure.layout.sliders
     assert not _by_role(fig, "flown")
 
 
@@ -185,11 +186,11 @@ def test_movers_move_with_the_frames_and_count_in_clearance():
     mover = MoverTrack(centers, radius=2.0)
     robot = Flight("a", np.repeat([[10.0, 10.0, 26.0]], 21, axis=0))
     fig = build_view(SCENE, [robot], movers=[mover])
-    mesh_idx = next(i for i, t_ in enumerate(fig.data) if (t_.meta or {}).get("role") == "mover")
-    assert mesh_idx in fig.frames[0].traces
+    mesh_idx = next(i for i, t_ in enumerate(fig.figure.data) if t_.meta.get("role") == "mover")
+    assert mesh_idx == fig.frames[0]["traces"][-1]
     for k in (0, 10, 20):
-        mesh = fig.frames[k].data[-1]
-        verts = np.column_stack([mesh.x, mesh.y, mesh.z]).astype(float)
+        mesh = fig.frames[k]["data"][-1]
+        verts = np.column_stack([mesh["x"], mesh["y"], mesh["z"]]).astype(float)
         assert np.allclose(verts.mean(axis=0)[[1, 2]], centers[k, 1:], atol=0.3)
         assert abs(verts[:, 0].min() - (centers[k, 0] - 2.0)) < 1e-4
     # At t = 0 the mover's surface is 2 mm above the robot (closer than any wall or obstacle).
@@ -240,3 +241,14 @@ def test_a_128_robot_flight_stays_under_20_mb(tmp_path):
     assert len(fig.frames) == cfg.max_frames
     size = write_view(fig, tmp_path / "swarm.html").stat().st_size
     assert size < 20e6, f"{size / 1e6:.1f} MB"
+
+
+def test_frames_serialise_as_typed_arrays_that_decode_to_the_positions():
+    import base64
+
+    flights = _flights()
+    spec = build_view(SCENE, flights).to_dict()
+    fr = spec["frames"][45]["data"][0]
+    assert fr["x"]["dtype"] == "f4" and fr["customdata"]["shape"] == "1, 4"
+    x = np.frombuffer(base64.b64decode(fr["x"]["bdata"]), dtype="<f4")
+    assert np.allclose(x, flights[0].trajectory[45, 0], atol=1e-4)

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 #: Subcommand modules, in the order ``--help`` lists them. Missing ones are skipped, so a
 #: partial install still runs the rest.
-SUBCOMMANDS = ("scene", "plan", "train", "eval", "bench", "report", "demo")
+SUBCOMMANDS = ("scene", "plan", "view", "train", "eval", "bench", "report", "demo")
 
 
 class UsageError(ValueError):

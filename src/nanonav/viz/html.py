@@ -24,6 +24,7 @@ any floor above can draw what it flew.
 
 from __future__ import annotations
 
+import base64
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -31,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 import plotly.graph_objects as go
+import plotly.io as pio
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.world.files import atomic_write_text
@@ -39,6 +41,8 @@ from nanonav.world.scenes import Scene
 
 #: A background flow: ``(n, 3)`` positions (mm) -> ``(n, 3)`` velocities (mm/s).
 FlowField = Callable[[NDArray[np.float64]], ArrayLike]
+#: plotly.js options of every view: no logo link, fits its box, the wheel zooms.
+PLOTLY_CONFIG = {"displaylogo": False, "responsive": True, "scrollZoom": True}
 #: The id of the plot's ``<div>`` in a written view (the browser tests look it up).
 DIV_ID = "nanonav-view"
 _COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#e377c2",
@@ -315,30 +319,30 @@ def _robot_states(flights: Sequence[Flight], times: NDArray[np.float64], scene: 
 
 
 def _marker(navigator: str, pos: NDArray[np.float32], data: NDArray[np.float32],
-            color: str | None = None) -> go.Scatter3d:
-    """The robots' markers at one frame (the full trace, or a frame's update of it)."""
-    kw = {} if color is None else {
-        "mode": "markers", "name": f"{navigator} robots", "legendgroup": navigator,
-        "showlegend": False, "hovertemplate": _HOVER,
-        "marker": {"size": 7, "color": color, "symbol": "diamond",
-                   "line": {"color": "black", "width": 1}},
-        "meta": {"role": "robot", "navigator": navigator},
-    }
-    return go.Scatter3d(x=pos[:, 0], y=pos[:, 1], z=pos[:, 2], customdata=data, **kw)
+            color: str) -> go.Scatter3d:
+    """The trace of a navigator's robot markers (frames then move them)."""
+    return go.Scatter3d(
+        x=pos[:, 0], y=pos[:, 1], z=pos[:, 2], customdata=data, mode="markers",
+        name=f"{navigator} robots", legendgroup=navigator, showlegend=False,
+        hovertemplate=_HOVER, meta={"role": "robot", "navigator": navigator},
+        marker={"size": 7, "color": color, "symbol": "diamond",
+                "line": {"color": "black", "width": 1}},
+    )
 
 
 # ------------------------------------------------------------------ movers and flow
 
 
-def _mover_mesh(movers: Sequence[MoverTrack], times: NDArray[np.float64], k: int, res: int,
-                full: bool) -> go.Mesh3d:
-    centers = np.array([m.centers[_at(times[k:k + 1], m.dt, len(m.centers))[0]] for m in movers])
+def _mover_verts(movers: Sequence[MoverTrack], times: NDArray[np.float64], res: int):
+    """Mesh vertices ``(F, k, 3)`` of every mover at each frame time, and the triangles."""
     radii = np.array([m.radius for m in movers])
-    verts, faces = _sphere_mesh(centers, radii, res)
-    if full:
-        return _mesh(verts, faces, f"movers ({len(movers)})", "#7a7a7a", "mover", 0.55)
-    v = verts.astype(np.float32)
-    return go.Mesh3d(x=v[:, 0], y=v[:, 1], z=v[:, 2])
+    verts, faces = [], None
+    for t in times:
+        centers = np.array([m.centers[_at(np.array([t]), m.dt, len(m.centers))[0]]
+                            for m in movers])
+        v, faces = _sphere_mesh(centers, radii, res)
+        verts.append(v)
+    return np.asarray(verts, dtype=np.float32), faces
 
 
 def _mover_paths(movers: Sequence[MoverTrack]) -> go.Scatter3d:
@@ -457,10 +461,54 @@ def _title(scene: Scene) -> str:
     return f"nanonav: {what + ' ' if what else ''}{side} mm, {scene.n_obstacles} obstacles"
 
 
+@dataclass(frozen=True)
+class View:
+    """A view: the plotly figure (data and layout, validated by plotly) and its animation
+    frames as plain dicts (``{"name", "data", "traces"}``, arrays as NumPy arrays; plotly's
+    own frame objects validate every array and took seconds for a few hundred frames)."""
+
+    figure: go.Figure
+    frames: tuple[dict, ...] = ()
+
+    def trace(self, role: str) -> list[go.BaseTraceType]:
+        """The traces whose ``meta.role`` is ``role``, in drawing order."""
+        return [t for t in self.figure.data if (t.meta or {}).get("role") == role]
+
+    def to_dict(self) -> dict:
+        """The figure dict plotly.js draws; arrays as base64 typed arrays."""
+        fig = self.figure.to_dict()
+        fig["frames"] = [{**f, "data": [{k: _typed(v) for k, v in d.items()} for d in f["data"]]}
+                         for f in self.frames]
+        return fig
+
+
+def _typed(v: object) -> object:
+    """A NumPy array as a plotly.js typed-array spec (dtype, base64 data, shape); else as is."""
+    if not isinstance(v, np.ndarray):
+        return v
+    a = np.ascontiguousarray(v, dtype="<f4")
+    spec = {"dtype": "f4", "bdata": base64.b64encode(a.tobytes()).decode("ascii")}
+    if a.ndim > 1:
+        spec["shape"] = ", ".join(map(str, a.shape))
+    return spec
+
+
+def _frames(states, mover_verts, times: NDArray[np.float64], moving: list[int]) -> tuple:
+    frames = []
+    for k in range(len(times)):
+        data: list[dict] = [{"type": "scatter3d", "x": pos[k, :, 0], "y": pos[k, :, 1],
+                             "z": pos[k, :, 2], "customdata": d[k]} for pos, d in states]
+        if mover_verts is not None:
+            v = mover_verts[k]
+            data.append({"type": "mesh3d", "x": v[:, 0], "y": v[:, 1], "z": v[:, 2]})
+        frames.append({"name": str(k), "data": data, "traces": moving})
+    return tuple(frames)
+
+
 def build_view(scene: Scene, flights: Sequence[Flight] = (), *,
                movers: Sequence[MoverTrack] = (), flow: FlowField | None = None,
-               config: ViewConfig | None = None) -> go.Figure:
-    """The interactive figure of ``scene`` with ``flights`` (and movers, flow arrows).
+               config: ViewConfig | None = None) -> View:
+    """The interactive view of ``scene`` with ``flights`` (and movers, flow arrows).
 
     Every trace carries ``meta.role`` (``obstacles``, ``start``, ``goal``, ``flown``, ``plan``,
     ``robot``, ``mover``, ``mover_path``, ``flow``) and, for a navigator's traces,
@@ -485,34 +533,38 @@ def build_view(scene: Scene, flights: Sequence[Flight] = (), *,
         pos, data = _robot_states(group, times, scene, movers)
         moving.append(len(traces))
         traces.append(_marker(nav, pos[0], data[0], color))
-        states.append((nav, pos, data))
+        states.append((pos, data))
+    mover_verts = None
     if movers:
+        mover_verts, faces = _mover_verts(movers, times, cfg.sphere_res)
         traces.append(_mover_paths(movers))
         moving.append(len(traces))
-        traces.append(_mover_mesh(movers, times, 0, cfg.sphere_res, full=True))
-    frames = []
-    if len(times) > 1:
-        for k in range(len(times)):
-            data = [_marker(nav, pos[k], d[k]) for nav, pos, d in states]
-            if movers:
-                data.append(_mover_mesh(movers, times, k, cfg.sphere_res, full=False))
-            frames.append(go.Frame(name=str(k), data=data, traces=moving))
-    return go.Figure(data=traces, frames=frames,
-                     layout=_layout(scene, cfg.title or _title(scene), times, cfg))
+        traces.append(_mesh(mover_verts[0], faces, f"movers ({len(movers)})", "#7a7a7a",
+                            "mover", 0.55))
+    frames = _frames(states, mover_verts, times, moving) if len(times) > 1 else ()
+    layout = _layout(scene, cfg.title or _title(scene), times, cfg)
+    return View(go.Figure(data=traces, layout=layout), frames)
 
 
-def view_html(fig: go.Figure, *, include_plotlyjs: bool = True, full_html: bool = True,
+def view_html(view: View, *, include_plotlyjs: bool = True, full_html: bool = True,
               div_id: str = DIV_ID) -> str:
-    """The figure as HTML; with the defaults a whole page with plotly.js embedded (offline)."""
-    return fig.to_html(
-        include_plotlyjs=include_plotlyjs, full_html=full_html, div_id=div_id,
-        auto_play=False, default_width="100%", default_height="92vh",
-        config={"displaylogo": False, "responsive": True, "scrollZoom": True},
+    """The view as HTML; with the defaults a whole page with plotly.js embedded (offline)."""
+    return pio.to_html(
+        view.to_dict(), validate=False, include_plotlyjs=include_plotlyjs, full_html=full_html,
+        div_id=div_id, auto_play=False, default_width="100%", default_height="92vh",
+        config=PLOTLY_CONFIG,
     )
 
 
-def write_view(fig: go.Figure, path: str | Path) -> Path:
-    """Write ``fig`` as one self-contained HTML file, atomically; returns the path."""
+def figure_json(view: View) -> str:
+    """``{data, layout, frames, config}`` for ``Plotly.newPlot(div, spec)``, safe to put in a
+    ``<script type="application/json">`` element (no ``</`` inside)."""
+    spec = {**view.to_dict(), "config": PLOTLY_CONFIG}
+    return pio.to_json(spec, validate=False).replace("</", "<\\/")
+
+
+def write_view(view: View, path: str | Path) -> Path:
+    """Write ``view`` as one self-contained HTML file, atomically; returns the path."""
     out = Path(path)
-    atomic_write_text(out, view_html(fig))
+    atomic_write_text(out, view_html(view))
     return out

@@ -1,0 +1,89 @@
+"""``nanonav view SCENE [--planner all|astar,idqn] -o view.html``: fly a scene, write a 3D view.
+
+Each named navigator plans the scene and flies it under the physics
+(:func:`nanonav.planners.solve`, as ``nanonav plan`` does), and the flights are drawn by
+:mod:`nanonav.viz.html` into one HTML file that opens offline: the obstacles, one trace per
+navigator (click the legend to hide it), its planned polyline on demand, a time slider and
+play button that move the robots, and a hover readout of position, time, speed and clearance.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from nanonav.cli import UsageError
+from nanonav.cli.options import BUDGET_S, SEED, integer
+
+MAX_FRAMES = integer(2, 2000, unit="frames")
+MAX_POINTS = integer(2, 100_000, unit="points")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("view", help="fly a scene with some navigators and write an "
+                       "interactive 3D view (one HTML file, works offline)")
+    p.add_argument("scene", help="scene JSON file (nanonav.scene/1)")
+    p.add_argument("--planner", default="all",
+                   help="comma-separated navigators (astar,idqn) or 'all' (default)")
+    p.add_argument("--seed", type=SEED, default=0, help="seed of the planners and the noise")
+    p.add_argument("--budget", type=BUDGET_S, default=None,
+                   help=f"planning time budget for anytime planners, {BUDGET_S.describe()}")
+    p.add_argument("-o", "--out", default="view.html", help="HTML file to write")
+    p.add_argument("--max-frames", type=MAX_FRAMES, default=200,
+                   help=f"animation frames at most, {MAX_FRAMES.describe()}")
+    p.add_argument("--max-points", type=MAX_POINTS, default=800,
+                   help="drawn points per robot path at most (the path is decimated for "
+                   f"display, keeping its turns), {MAX_POINTS.describe()}")
+    p.set_defaults(func=run)
+
+
+def _selected(choice: str) -> list[str]:
+    """The navigators named by ``--planner`` (``all``, or a comma-separated list)."""
+    from nanonav.cli.plan import _names
+
+    parts = [c.strip() for c in choice.split(",") if c.strip()]
+    if not parts:
+        raise UsageError("--planner: give at least one navigator name, or all")
+    names: list[str] = []
+    for part in parts:
+        names += [n for n in _names(part) if n not in names]
+    return names
+
+
+def run(args: argparse.Namespace) -> int:
+    from nanonav.cli.plan import _load_learned
+    from nanonav.planners import make_planner, solve, warm_up
+    from nanonav.viz.html import Flight, ViewConfig, build_view, write_view
+    from nanonav.world import PhysicsParams, Scene
+
+    out = Path(args.out)
+    if out.is_dir():
+        raise UsageError(f"-o/--out: {str(out)!r} is a folder; give a file name such as "
+                         f"{str(out / 'view.html')!r}")
+    scene = Scene.load(args.scene)
+    _load_learned()
+    names = _selected(args.planner)
+    physics = PhysicsParams()
+    warm_up()
+    flights = []
+    for name in names:
+        try:
+            planner = make_planner(name)
+        except (ValueError, OSError) as exc:
+            if args.planner != "all":
+                raise
+            print(f"nanonav view: skipping {name}: {exc}", file=sys.stderr)
+            continue
+        o = solve(planner, scene, seed=args.seed, physics=physics, budget=args.budget)
+        ex = o.execution
+        flights.append(Flight(name, ex.trajectory, plan=o.plan.path, dt=physics.dt,
+                              outcome=ex.reason))
+        print(f"{name:<9} {ex.reason:<9} {ex.steps:>5d} steps {ex.path_length_mm:>8.2f} mm flown")
+    cfg = ViewConfig(max_frames=args.max_frames, max_points_per_robot=args.max_points,
+                     title=f"nanonav view: {Path(args.scene).name}, {scene.n_obstacles} "
+                     f"obstacles, seed {args.seed}")
+    path = write_view(build_view(scene, flights, config=cfg), out)
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, {len(flights)} navigators; "
+          "open it in a browser, nothing is fetched)")
+    return 0
