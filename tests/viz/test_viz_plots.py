@@ -36,3 +36,30 @@ def test_render_rgb_shape_and_content():
     assert img.std() > 10
     blank_path = render_rgb(SCENE, None, width=320, height=240)
     assert not np.array_equal(img, blank_path)
+
+
+def test_plot_scene_draws_flow_arrows_mover_tracks_and_the_swarm():
+    from dataclasses import replace
+
+    from nanonav.world.flows import TaylorGreenFlow
+    from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
+    from nanonav.world.scenes import Robot
+
+    mover = Mover((10.0, 4.0, 15.0), 1.5, LinearMotion((0.5, 0.2, 0.0)))
+    gate = Mover((10.0, 15.0, 5.0), 1.0, OscillateMotion((0.0, 0.0, 3.0), 10.0))
+    robots = (Robot(SCENE.start, SCENE.goal), Robot((1.0, 19.0, 1.0), (19.0, 1.0, 19.0)))
+    scene = replace(SCENE, flow=TaylorGreenFlow(0.5, 20.0), movers=(mover, gate), robots=robots)
+    fig = plot_scene(scene, flow_arrows=3)
+    fig.canvas.draw()  # 3D collections project their segments when drawn
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any(lab.startswith("flow (taylor_green") for lab in labels)
+    assert {"mover tracks", "other starts", "other goals"} <= set(labels)
+    arrows = [c for c in ax.collections if c.get_label().startswith("flow")]
+    assert len(arrows) == 1 and len(arrows[0].get_segments()) >= 27  # shafts (+ heads)
+    # The first track follows the mover's reflected motion over one episode.
+    track = next(line for line in ax.get_lines() if line.get_label() == "mover tracks")
+    xs, _, _ = track.get_data_3d()
+    assert xs.max() <= 20.0 - 1.5 + 1e-9 and xs.min() >= 1.5 - 1e-9 and len(xs) > 10
+    calm = plot_scene(scene, flow_arrows=0).axes[0]
+    assert not [c for c in calm.collections if c.get_label().startswith("flow")]

@@ -1,13 +1,28 @@
-"""``nanonav scene generate|show``: make scene files from the seeded generators."""
+"""``nanonav scene generate|show``: make scene files from the seeded generators, draw them.
+
+``generate`` takes the uncertain-world conditions of :class:`~nanonav.world.conditions.
+ConditionsSpec` (``--flow abc --flow-speed 0.6 --movers 6 --gates 3 --disturbance-pe 20
+--robots 8``, speeds in units of v_max), drawn from their own child seed so the obstacles are
+those of the same ``--kind``/``--seed`` without them. ``show`` validates a file, prints a JSON
+summary and, with ``-o``, draws it (obstacles, start/goal, flow arrows, mover tracks).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 
-from nanonav.cli.options import GENERATE_SIZE, SEED
+from nanonav.cli.options import GENERATE_SIZE, SEED, finite_number, integer
 from nanonav.world import ScenarioSpec, Scene, families, generate
+from nanonav.world.conditions import FLOWS, ConditionsSpec, apply_conditions
+from nanonav.world.flows import PROFILES, rms_speed
 from nanonav.world.generators import DIFFICULTIES
+from nanonav.world.physics import PhysicsParams
+
+SPEED = finite_number(0.0, 100.0, unit="v_max")
+LENGTH = finite_number(0.0, 10_000.0, lo_open=True, unit="mm")
+COUNT = integer(0, 1000)
+_DEFAULT = ConditionsSpec()
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,19 +35,82 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--difficulty", default="difficult", help=", ".join(DIFFICULTIES))
     g.add_argument("--seed", type=SEED, default=0, help="scene seed (same seed, same scene)")
     g.add_argument("-o", "--out", required=True, help="output JSON file")
+    _conditions_options(g)
     g.set_defaults(func=_generate)
-    s = ssub.add_parser("show", help="validate a scene file and print a summary")
+    s = ssub.add_parser("show", help="validate a scene file, print a summary, draw it with -o")
     s.add_argument("scene", help="scene JSON file")
+    s.add_argument("-o", "--out", help="write a PNG picture of the scene here")
+    s.add_argument("--flow-arrows", type=integer(0, 20), default=5,
+                   help="flow arrows per axis in the picture (0: none)")
     s.set_defaults(func=_show)
+
+
+def _conditions_options(g: argparse.ArgumentParser) -> None:
+    c = g.add_argument_group("conditions (scene format nanonav.scene/2; speeds in v_max units)")
+    c.add_argument("--flow", choices=FLOWS, default=_DEFAULT.flow, help="background flow field")
+    c.add_argument("--flow-speed", type=SPEED, default=_DEFAULT.flow_speed,
+                   help="flow strength S / v_max (uniform speed, Poiseuille centre line, RMS)")
+    c.add_argument("--wavelength", type=LENGTH, default=_DEFAULT.wavelength,
+                   help="Taylor-Green / ABC period, mm")
+    c.add_argument("--flow-profile", choices=PROFILES, default=_DEFAULT.flow_profile,
+                   help="Poiseuille channel")
+    c.add_argument("--movers", type=COUNT, default=0, help="linear wall-reflected spheres")
+    c.add_argument("--mover-speed", type=SPEED, default=_DEFAULT.mover_speed,
+                   help="mover speed / v_max")
+    c.add_argument("--mover-radius", type=LENGTH, default=_DEFAULT.mover_radius,
+                   help="mover radius, mm")
+    c.add_argument("--gates", type=COUNT, default=0,
+                   help="oscillating spheres on the start-goal line")
+    c.add_argument("--gate-amplitude", type=finite_number(0.0, 10_000.0, unit="mm"),
+                   default=_DEFAULT.gate_amplitude, help="gate swing across the line, mm")
+    c.add_argument("--gate-period", type=finite_number(0.0, 1e6, lo_open=True, unit="s"),
+                   default=_DEFAULT.gate_period, help="gate period, s")
+    c.add_argument("--disturbance-pe", type=finite_number(0.0, 1e12, lo_open=True),
+                   default=None, help="add disturbance diffusion of this Peclet number")
+    c.add_argument("--robots", type=integer(1, 1000), default=1, help="robots (>1: a swarm)")
+    c.add_argument("--robot-radius", type=finite_number(0.0, 100.0, unit="mm"),
+                   default=_DEFAULT.robot_radius, help="swarm robot body radius, mm")
+
+
+def _conditions(args: argparse.Namespace) -> ConditionsSpec:
+    return ConditionsSpec(
+        flow=args.flow, flow_speed=args.flow_speed, wavelength=args.wavelength,
+        flow_profile=args.flow_profile, movers=args.movers, mover_speed=args.mover_speed,
+        mover_radius=args.mover_radius, gates=args.gates, gate_amplitude=args.gate_amplitude,
+        gate_period=args.gate_period, disturbance_pe=args.disturbance_pe, robots=args.robots,
+        robot_radius=args.robot_radius)
+
+
+def _summary(scene: Scene) -> str:
+    """The conditions in a few words, after a comma (empty for a calm scene)."""
+    vmax = PhysicsParams().v_max
+    parts = []
+    if scene.flow is not None:
+        parts.append(f"{scene.flow.type} flow {rms_speed(scene.flow) / vmax:.2g} v_max")
+    gates = sum(m.motion.type == "oscillate" for m in scene.movers)
+    if len(scene.movers) > gates:
+        parts.append(f"{len(scene.movers) - gates} movers")
+    if gates:
+        parts.append(f"{gates} gates")
+    if scene.noise.disturbance_D > 0:
+        parts.append(f"Pe {vmax / scene.noise.disturbance_D:.3g}")
+    if scene.robots:
+        parts.append(f"{len(scene.robots)} robots")
+    lim = scene.limits
+    if lim.step_lengths is not None or lim.energy_lengths is not None:
+        parts.append(f"limits {lim.step_lengths or 'default'} L steps, "
+                     f"{lim.energy_lengths or 'default'} L energy")
+    return ", " + ", ".join(parts) if parts else ""
 
 
 def _generate(args: argparse.Namespace) -> int:
     spec = ScenarioSpec(size=args.size, kind=args.kind, difficulty=args.difficulty, seed=args.seed)
-    scene = generate(spec)
+    scene = apply_conditions(generate(spec), _conditions(args), spec)
     scene.save(args.out)
     print(
         f"wrote {args.out}: {spec.kind} {spec.difficulty} {spec.size:g} mm, "
         f"{scene.n_obstacles} obstacles, start-goal {scene.straight_distance:.1f} mm"
+        f"{_summary(scene)}"
     )
     return 0
 
@@ -49,7 +127,15 @@ def _show(args: argparse.Namespace) -> int:
                 "goal": scene.goal,
                 "straight_distance_mm": round(scene.straight_distance, 3),
                 "meta": scene.meta,
+                "conditions": _summary(scene).removeprefix(", ") or "calm",
             }
         )
     )
+    if args.out:
+        from nanonav.viz.plots import plot_scene, save_figure  # matplotlib only when drawing
+
+        title = f"{scene.meta.get('kind', 'scene')} {scene.meta.get('difficulty', '')}".strip()
+        fig = plot_scene(scene, title=title + _summary(scene), flow_arrows=args.flow_arrows)
+        save_figure(fig, args.out)
+        print(f"figure: {args.out}")
     return 0

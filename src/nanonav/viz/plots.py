@@ -1,4 +1,6 @@
-"""3D pictures of a scene: spheres, boxes, start, goal and any number of named paths.
+"""3D pictures of a scene: spheres, boxes, start, goal and any number of named paths, plus a
+``/2`` scene's conditions: flow arrows on a coarse grid, movers (their spheres at t = 0 and
+their tracks over one episode) and every swarm robot's start and goal.
 
 Figures are made with :class:`matplotlib.figure.Figure` and the Agg canvas directly (no pyplot
 state, no display), so plotting is safe in tests, workers and headless machines. Only
@@ -20,7 +22,9 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.world.files import atomic_write_bytes
-from nanonav.world.scenes import Scene
+from nanonav.world.flows import cell_centres, flow_velocity
+from nanonav.world.movers import mover_position
+from nanonav.world.scenes import Scene, scene_physics
 
 PathsArg = Mapping[str, ArrayLike] | Sequence[ArrayLike] | None
 _SPHERE_RES = 12  # mesh lines per sphere: enough to read as round, cheap to draw
@@ -47,24 +51,57 @@ def _named(paths: PathsArg) -> list[tuple[str, NDArray[np.float64]]]:
     return out
 
 
-def draw_scene(ax: Axes, scene: Scene, paths: PathsArg = None, title: str | None = None) -> None:
-    """Draw ``scene`` (and ``paths``: name -> (n, 3) mm) on a 3D axes."""
+def _sphere_mesh(c: Sequence[float], r: float) -> tuple[NDArray[np.float64], ...]:
     u = np.linspace(0.0, 2.0 * np.pi, _SPHERE_RES)
     w = np.linspace(0.0, np.pi, _SPHERE_RES // 2 + 1)
+    return (c[0] + r * np.outer(np.cos(u), np.sin(w)), c[1] + r * np.outer(np.sin(u), np.sin(w)),
+            c[2] + r * np.outer(np.ones_like(u), np.cos(w)))
+
+
+def _draw_conditions(ax: Axes, scene: Scene, flow_arrows: int) -> None:
+    """Flow arrows (a ``flow_arrows``^3 grid, the longest arrow 0.8 of a cell), each mover's
+    sphere at t = 0 and its track over one episode's step limit, the swarm's endpoints."""
+    if scene.flow is not None and flow_arrows > 0:
+        p = cell_centres(scene.size, flow_arrows)
+        u = flow_velocity(scene.flow, p, scene.size)
+        top = float(np.max(np.linalg.norm(u, axis=1)))
+        if top > 0:
+            k = 0.8 * min(scene.size) / flow_arrows / top
+            ax.quiver(p[:, 0], p[:, 1], p[:, 2], k * u[:, 0], k * u[:, 1], k * u[:, 2],
+                      color="tab:cyan", linewidth=0.8, arrow_length_ratio=0.3,
+                      label=f"flow ({scene.flow.type}, max {top:.2f} mm/s)")
+    physics = scene_physics(scene)
+    steps = physics.step_limit(max(scene.size))
+    t = np.arange(steps + 1) * physics.dt
+    for i, m in enumerate(scene.movers):
+        track = mover_position(m, t, scene.size)
+        ax.plot(track[:, 0], track[:, 1], track[:, 2], color="0.45", linewidth=0.8,
+                linestyle=":", label="mover tracks" if i == 0 else None)
+        ax.plot_surface(*_sphere_mesh(track[0], m.radius),  # type: ignore[attr-defined]
+                        color="0.5", alpha=0.45, linewidth=0, shade=True)
+    if len(scene.robots) > 1:
+        s = np.array([r.start for r in scene.robots[1:]])
+        g = np.array([r.goal for r in scene.robots[1:]])
+        ax.scatter(s[:, 0], s[:, 1], s[:, 2], color="green", s=15, marker="o", alpha=0.6,
+                   label="other starts")
+        ax.scatter(g[:, 0], g[:, 1], g[:, 2], color="red", s=20, marker="*", alpha=0.6,
+                   label="other goals")
+
+
+def draw_scene(ax: Axes, scene: Scene, paths: PathsArg = None, title: str | None = None, *,
+               flow_arrows: int = 5) -> None:
+    """Draw ``scene`` (and ``paths``: name -> (n, 3) mm) on a 3D axes, with its conditions
+    (``flow_arrows``: arrows per axis, 0 for none)."""
     for s in scene.spheres:
-        c, r = s.center, s.radius
-        ax.plot_surface(  # type: ignore[attr-defined]
-            c[0] + r * np.outer(np.cos(u), np.sin(w)),
-            c[1] + r * np.outer(np.sin(u), np.sin(w)),
-            c[2] + r * np.outer(np.ones_like(u), np.cos(w)),
-            color="tab:blue", alpha=0.35, linewidth=0, shade=True,
-        )
+        ax.plot_surface(*_sphere_mesh(s.center, s.radius),  # type: ignore[attr-defined]
+                        color="tab:blue", alpha=0.35, linewidth=0, shade=True)
     faces = [f for b in scene.boxes for f in _box_faces(b.min, b.max)]
     if faces:
         ax.add_collection3d(  # type: ignore[attr-defined]
             Poly3DCollection(faces, facecolor="tab:orange", edgecolor="0.3", alpha=0.3,
                              linewidths=0.3)
         )
+    _draw_conditions(ax, scene, flow_arrows)
     for name, p in _named(paths):
         ax.plot(p[:, 0], p[:, 1], p[:, 2], linewidth=1.6, label=name)
     st, gl = scene.start, scene.goal
@@ -85,16 +122,17 @@ def draw_scene(ax: Axes, scene: Scene, paths: PathsArg = None, title: str | None
 
 def plot_scene(
     scene: Scene, paths: PathsArg = None, *, title: str | None = None, ax: Axes | None = None,
-    figsize: tuple[float, float] = (7.0, 6.0),
+    figsize: tuple[float, float] = (7.0, 6.0), flow_arrows: int = 5,
 ) -> Figure:
-    """A 3D figure of the scene with optional named paths (``{"astar": (n, 3) array}``)."""
+    """A 3D figure of the scene with optional named paths (``{"astar": (n, 3) array}``) and
+    its conditions (``flow_arrows`` per axis, 0 for none)."""
     if ax is None:
         fig = Figure(figsize=figsize)
         FigureCanvasAgg(fig)
         ax = fig.add_subplot(projection="3d")
     else:
         fig = ax.get_figure()  # type: ignore[assignment]
-    draw_scene(ax, scene, paths, title)
+    draw_scene(ax, scene, paths, title, flow_arrows=flow_arrows)
     return fig
 
 

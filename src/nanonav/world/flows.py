@@ -179,6 +179,14 @@ def flow_velocity(spec: FlowSpec | None, points: ArrayLike, size: ArrayLike) -> 
     return out
 
 
+def cell_centres(size: ArrayLike, n: int) -> NDArray[np.float64]:
+    """Centres (mm) of an ``n x n x n`` grid of cells over a workspace of ``size`` (mm),
+    ``(n**3, 3)``: where a figure samples the flow for its arrows."""
+    sides = np.broadcast_to(np.asarray(size, dtype=np.float64), (3,))
+    axes = [(np.arange(n) + 0.5) * side / n for side in sides]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
 # ------------------------------------------------------------------ compiled form
 
 #: Kind codes of a :data:`FLOW_DTYPE` record.

@@ -1,0 +1,60 @@
+"""``nanonav scene generate`` with conditions and ``nanonav scene show -o``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from nanonav.cli import main
+from nanonav.world.scenes import FORMAT_V2, Scene, to_dict
+
+CONDITIONS = ["--flow", "abc", "--flow-speed", "0.6", "--wavelength", "50", "--movers", "6",
+              "--mover-speed", "0.3", "--gates", "3", "--disturbance-pe", "20", "--robots", "8"]
+
+
+def test_generate_adds_conditions_to_the_same_obstacles(tmp_path: Path, capsys) -> None:
+    calm, rough = tmp_path / "calm.json", tmp_path / "rough.json"
+    assert main(["scene", "generate", "--seed", "7", "-o", str(calm)]) == 0
+    assert main(["scene", "generate", "--seed", "7", *CONDITIONS, "-o", str(rough)]) == 0
+    out = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "abc flow 0.6 v_max, 6 movers, 3 gates, Pe 20, 8 robots" in out
+    a, b = Scene.load(calm), Scene.load(rough)
+    assert (a.spheres, a.boxes, a.start, a.goal) == (b.spheres, b.boxes, b.start, b.goal)
+    assert to_dict(b)["format"] == FORMAT_V2
+    assert (len(b.movers), len(b.robots), b.flow.type) == (9, 8, "abc")  # type: ignore[union-attr]
+    # Same command, same file.
+    again = tmp_path / "again.json"
+    assert main(["scene", "generate", "--seed", "7", *CONDITIONS, "-o", str(again)]) == 0
+    assert again.read_text() == rough.read_text()
+
+
+def test_show_draws_the_scene(tmp_path: Path, capsys) -> None:
+    scene, png = tmp_path / "s.json", tmp_path / "s.png"
+    assert main(["scene", "generate", "--seed", "1", "--flow", "taylor_green", "--flow-speed",
+                 "0.8", "--movers", "2", "-o", str(scene)]) == 0
+    capsys.readouterr()
+    assert main(["scene", "show", str(scene), "-o", str(png)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(lines[0])
+    assert summary["conditions"] == "taylor_green flow 0.8 v_max, 2 movers"
+    assert lines[-1] == f"figure: {png}"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["scene", "show", str(scene)]) == 0
+    assert json.loads(capsys.readouterr().out)["spheres"] == summary["spheres"]
+
+
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [(["--flow", "vortex"], "--flow"), (["--flow-speed", "-1"], "--flow-speed"),
+     (["--movers", "1", "--mover-radius", "60"], "mover_radius"),
+     (["--robots", "0"], "--robots"), (["--disturbance-pe", "0"], "--disturbance-pe")],
+)
+def test_bad_conditions_exit_2_with_one_line(tmp_path: Path, capsys, args: list[str],
+                                              field: str) -> None:
+    out = tmp_path / "x.json"
+    assert main(["scene", "generate", *args, "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and field in err, err
+    assert not out.exists()
