@@ -5,9 +5,7 @@ Each rule has a case here whose message must start with the field it names.
 
 from __future__ import annotations
 
-import copy
-import json
-import re
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scene_cases import edit, rejects
 
 from nanonav.world.flows import ABC_DEFAULTS, ABCFlow, PoiseuilleFlow, TaylorGreenFlow, UniformFlow
 from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
@@ -56,32 +55,7 @@ GOOD: dict[str, Any] = {
 }
 
 
-def edited(path: str, value: Any = None, *, delete: bool = False) -> dict[str, Any]:
-    """A copy of GOOD with one field (``a.b[2].c`` style path) replaced or removed."""
-    data = copy.deepcopy(GOOD)
-    keys: list[Any] = [int(k) if k.isdigit() else k
-                       for k in path.replace("]", "").replace("[", ".").split(".")]
-    target = data
-    for k in keys[:-1]:
-        target = target[k]
-    if delete:
-        del target[keys[-1]]
-    else:
-        target[keys[-1]] = value
-    return data
-
-
-def rejects(data: Any, field: str) -> str:
-    """Assert the data is rejected with one line starting ``field:``, from a dict and from
-    JSON text alike; return the message."""
-    with pytest.raises(SceneError) as info:
-        from_dict(data)
-    msg = str(info.value)
-    assert "\n" not in msg
-    assert msg.startswith(f"{field}:"), msg
-    with pytest.raises(SceneError, match="^" + re.escape(msg) + "$"):
-        Scene.from_json(json.dumps(data))
-    return msg
+edited = partial(edit, GOOD)
 
 
 # ------------------------------------------------------------------ reading and writing
