@@ -2,7 +2,7 @@
 
 For each setting (size, kind, difficulty) it generates ``--episodes`` evaluation scenes (seeds
 from EVAL_SEED_OFFSET upward, never used in training), flies them with each agent in batches
-(``plan_many``), executes A*'s plans under the same physics, and prints success (Wilson 95%),
+(the one flight loop), flies A*'s plans under the same physics, and prints success (Wilson 95%),
 collision/timeout/energy rates, mean executed path over scenes both solved divided by A*'s,
 the median planning time per path alone (``--alone`` scenes planned one at a time) and per
 path in one batch of ``--batch`` scenes.
@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-import nanonav.agents.planner  # registers dqn/idqn (also used below)
-import nanonav.planners.astar  # noqa: F401  (registers astar)
 from nanonav.agents.acting import SHIELD_DEFAULT, TOLERANCE_DEFAULT
-from nanonav.agents.evaluate import eval_scenes, evaluate, median_time_alone
 from nanonav.agents.planner import LearnedPlanner
-from nanonav.planners.base import make_planner, solve
+from nanonav.bench.metrics import eval_summary
+from nanonav.planners import fly, make_planner, solve
+from nanonav.world.generators import ScenarioSpec, generate
+from nanonav.world.seeds import SEED_STRIDE, eval_seeds
 
 MODES = {
     "bare": {"shield": False, "tolerance": 0.0},
@@ -36,6 +36,27 @@ MODES = {
 }
 ALL = [f"100:{k}:{d}" for k in ("rect", "sphere", "mixed")
        for d in ("simple", "medium", "difficult")] + ["50:mixed:difficult", "200:mixed:difficult"]
+
+
+def evaluate(planner, scenes: list, seed: int, batch: int) -> dict:
+    """Fly ``scenes`` in batches through the one flight loop; the ``nanonav eval`` summary plus
+    the per-scene rows."""
+    rows = []
+    for lo in range(0, len(scenes), batch):
+        chunk = scenes[lo:lo + batch]
+        outs = fly(planner, chunk, [seed * SEED_STRIDE + lo + i for i in range(len(chunk))])
+        rows += [{"success": o.execution.success, "reason": o.execution.reason,
+                  "path_length_mm": o.execution.path_length_mm,
+                  "straight_distance_mm": sc.straight_distance,
+                  "timing": {"planning_time_s": o.plan.planning_time_s}}
+                 for sc, o in zip(chunk, outs, strict=True)]
+    return {**eval_summary(planner.name, rows, batch=batch, setting={}), "rows": rows}
+
+
+def median_time_alone(planner, scenes: list, seed: int) -> float:
+    """Median planning time (s) of one scene flown on its own."""
+    return float(np.median([solve(planner, s, seed=seed + i).plan.planning_time_s
+                            for i, s in enumerate(scenes)]))
 
 
 def astar_paths(scenes: list, seed: int) -> list[float | None]:
@@ -72,25 +93,27 @@ def main(argv: list[str] | None = None) -> int:
     for setting in args.settings:
         size, kind, diff = setting.split(":")
         t = time.perf_counter()
-        scenes = eval_scenes(float(size), kind, diff, args.episodes, args.seed, args.split)
+        scenes = [generate(ScenarioSpec(size=float(size), kind=kind, difficulty=diff, seed=s))
+                  for s in eval_seeds(args.episodes, args.seed, args.split)]
         gen_s = time.perf_counter() - t
         ref = [None] * len(scenes) if args.no_astar else astar_paths(scenes, args.seed)
         for name, p in zip(names, planners, strict=True):
-            p.plan(scenes[0], seed=0)  # warm-up (JIT, allocator)
-            rep = evaluate(p, scenes, seed=args.seed, batch_size=args.batch)
+            solve(p, scenes[0], seed=0)  # warm-up (JIT, allocator)
+            rep = evaluate(p, scenes, seed=args.seed, batch=args.batch)
             alone = median_time_alone(p, scenes[: args.alone], seed=args.seed)
-            ratios = [r["path_length_mm"] / a for r, a in zip(rep.rows, ref, strict=True)
+            ratios = [r["path_length_mm"] / a for r, a in zip(rep["rows"], ref, strict=True)
                       if r["success"] and a is not None]
             ratio = statistics.fmean(ratios) if ratios else float("nan")
-            lo, hi = rep.success_ci95
-            print(f"{setting:24} {name:12} {100 * rep.success:6.1f} "
-                  f"{100 * lo:5.1f}-{100 * hi:5.1f} {100 * rep.collision:5.1f} "
-                  f"{100 * rep.timeout:5.1f} {100 * rep.energy:4.1f} {ratio:8.3f} "
-                  f"{rep.mean_path_ratio:8.3f} {1e3 * alone:9.2f} "
-                  f"{1e3 * rep.planning_time_per_path_s:9.3f}", flush=True)
+            lo, hi = rep["success_ci95"]
+            print(f"{setting:24} {name:12} {100 * rep['success']:6.1f} "
+                  f"{100 * lo:5.1f}-{100 * hi:5.1f} {100 * rep['collision']:5.1f} "
+                  f"{100 * rep['timeout']:5.1f} {100 * rep['energy']:4.1f} {ratio:8.3f} "
+                  f"{rep['mean_path_ratio'] or float('nan'):8.3f} {1e3 * alone:9.2f} "
+                  f"{1e3 * rep['planning_time_per_path_s']:9.3f}", flush=True)
             if args.jsonl:
                 with open(args.jsonl, "a", encoding="utf-8") as fh:
-                    row = {**rep.to_dict(), "agent": name, "setting": setting,
+                    rep.pop("rows")
+                    row = {**rep, "agent": name, "setting": setting,
                            "path_vs_astar": ratio, "median_alone_s": alone,
                            "astar_success": float(np.mean([a is not None for a in ref])),
                            "scene_generation_s": gen_s}

@@ -28,10 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from nanonav.planners import make_planner, warm_up
-from nanonav.planners.base import ClearanceChecker, path_length, segment_clearance_kernel
+from nanonav.planners.paths import ClearanceChecker
 from nanonav.world import ScenarioSpec, Scene, generate
 from nanonav.world.generators import EVAL_SEED_OFFSET
-from nanonav.world.geometry import path_clearance
+from nanonav.world.geometry import path_clearance, path_length
+from nanonav.world.kernels import segment_clearance_kernel
 
 OMPL_PLANNERS = ("RRTstar", "RRTConnect", "BITstar")
 

@@ -38,7 +38,7 @@ from nanonav.agents.train import (
 from nanonav.bench.ablation import base_config, variant_config
 from nanonav.bench.suites import ablation_suite
 from nanonav.env.observations import SENSOR_GROUPS, ObservationConfig, observation_layout
-from nanonav.planners.base import REASONS, PlanResult, make_planner
+from nanonav.planners import REASONS, PlanResult, make_planner, solve
 from nanonav.world import ScenarioSpec, generate
 
 #: The sensor observation's real layout (26 rays): 37 columns.
@@ -270,10 +270,11 @@ def test_training_without_the_position_groups_trains_and_plans(tmp_path: Path) -
     planner = make_planner("idqn", checkpoint=str(out / "model.pt"))
     assert planner.env_settings.drop == drop
     scene = generate(ScenarioSpec(size=50.0, kind="mixed", difficulty="simple", seed=4))
-    res = planner.plan(scene, seed=0)
+    out = solve(planner, scene, seed=0)
+    res = out.plan
     assert isinstance(res, PlanResult) and res.reason in REASONS
     np.testing.assert_allclose(res.path[0], scene.start_array)
-    assert res.path.shape == (res.info["execution"].steps + 1, 3)
+    assert res.path.shape == (out.execution.steps + 1, 3)
     # The policy cannot see the goal: moving the goal columns leaves its Q-values unchanged.
     obs = torch.rand(3, int(ck.config["obs_dim"]))
     moved = obs.clone()

@@ -72,7 +72,7 @@ def test_registered_planners_use_the_tie_break_and_reject_a_negative_tolerance()
     import nanonav.agents.planner  # noqa: F401  (registers dqn/idqn)
     from nanonav.agents.acting import TOLERANCE_DEFAULT
     from nanonav.agents.planner import LearnedPlanner
-    from nanonav.planners.base import make_planner
+    from nanonav.planners import make_planner
 
     assert make_planner("idqn").tolerance == TOLERANCE_DEFAULT > 0
     assert make_planner("idqn", tolerance=0.0).tolerance == 0.0

@@ -11,12 +11,13 @@ import torch
 
 import nanonav.agents.planner  # noqa: F401  (registers the dqn and idqn planners)
 from nanonav.agents.checkpoints import load_checkpoint
-from nanonav.agents.evaluate import eval_seeds, wilson_interval
 from nanonav.agents.train import Budget, TrainConfig, config_from_preset, train
+from nanonav.bench.metrics import wilson_interval
 from nanonav.cli import main
-from nanonav.planners.base import REASONS, Execution, PlanResult, make_planner, path_length, solve
+from nanonav.planners import REASONS, Execution, PlanResult, fly, make_planner, path_length, solve
 from nanonav.world import ScenarioSpec, generate
 from nanonav.world.generators import EVAL_SEED_OFFSET
+from nanonav.world.seeds import eval_seeds
 
 TINY = """
 env: {n_envs: 8}
@@ -93,10 +94,11 @@ def test_learned_planner_returns_a_valid_plan_result(tiny_run: Path) -> None:
     scene = generate(ScenarioSpec(size=50.0, kind="mixed", difficulty="simple", seed=4))
     planner = make_planner("idqn", checkpoint=str(tiny_run / "model.pt"))
     assert planner.closed_loop and planner.name == "idqn"
-    res = planner.plan(scene, seed=0)
+    out = solve(planner, scene, seed=0)
+    res = out.plan
     assert isinstance(res, PlanResult) and res.reason in REASONS
     assert res.success == (res.reason == "goal")
-    ex = res.info["execution"]
+    ex = out.execution
     assert isinstance(ex, Execution)
     assert res.path.shape == (ex.steps + 1, 3)
     np.testing.assert_allclose(res.path[0], scene.start_array)
@@ -104,7 +106,7 @@ def test_learned_planner_returns_a_valid_plan_result(tiny_run: Path) -> None:
     assert res.nodes >= 1 and res.planning_time_s > 0
     again = solve(planner, scene, seed=0)
     np.testing.assert_array_equal(again.execution.trajectory, ex.trajectory)
-    many = planner.plan_many([scene, scene], [0, 0])
+    many = [o.plan for o in fly(planner, [scene, scene], [0, 0])]
     np.testing.assert_array_equal(many[1].path, res.path)
 
 
@@ -168,19 +170,6 @@ def test_train_config_rejects_unknown_keys() -> None:
         TrainConfig.from_dict({"bogus": 1})
 
 
-def test_count_turns_matches_the_planners_waypoint_count() -> None:
-    from nanonav.agents.planner import count_turns
-    from nanonav.planners.base import count_waypoints
-
-    rng = np.random.default_rng(0)
-    for _ in range(20):
-        steps = rng.choice([0.0, 1.0, -1.0], size=(40, 3), p=[0.6, 0.3, 0.1])
-        steps[rng.random(40) < 0.5] = steps[0]  # long straight runs, repeats and reversals
-        path = np.cumsum(np.vstack([np.zeros(3), steps]), axis=0)
-        assert count_turns(path) == count_waypoints(path)
-    assert count_turns(np.zeros((1, 3))) == 1
-
-
 @pytest.mark.parametrize("preset", ["default", "paper"])
 @pytest.mark.parametrize("algo", ["dqn", "idqn"])
 def test_shipped_presets_build_valid_configs(preset: str, algo: str) -> None:
@@ -207,9 +196,10 @@ def test_shipped_models_load_and_plan() -> None:
         if not shipped_model(name).is_file():
             pytest.skip(f"no shipped {name} model in this checkout")
         assert shipped_model(name).stat().st_size < 5_000_000
-        res = make_planner(name).plan(scene, seed=0)
+        out = solve(make_planner(name), scene, seed=0)
+        res = out.plan
         assert res.planner == name and res.reason in REASONS
-        assert res.info["execution"].steps == len(res.path) - 1
+        assert out.execution.steps == len(res.path) - 1
 
 
 def test_sigterm_checkpoints_and_resume_picks_up(tmp_path: Path, tiny_preset: Path) -> None:
@@ -270,14 +260,14 @@ def test_shield_replaces_an_action_that_cannot_stop_before_an_obstacle() -> None
 
 def test_registered_planner_flies_with_the_shield_and_can_switch_it_off(tiny_run: Path) -> None:
     scene = _wall_scene()
-    bare = make_planner("dqn", checkpoint=str(tiny_run / "model.pt"), shield=False)
-    safe = make_planner("dqn", checkpoint=str(tiny_run / "model.pt"))
+    bare = make_planner("idqn", checkpoint=str(tiny_run / "model.pt"), shield=False)
+    safe = make_planner("idqn", checkpoint=str(tiny_run / "model.pt"))
     assert safe.shield and not bare.shield
     scenes = [scene] + [generate(ScenarioSpec(size=50.0, kind="mixed", difficulty="difficult",
                                               seed=s)) for s in range(6)]
-    shielded = safe.plan_many(scenes, list(range(len(scenes))))
-    assert sum(r.info["shield_vetoes_per_path"] for r in shielded) > 0
-    unshielded = bare.plan_many(scenes, list(range(len(scenes))))
+    shielded = [o.plan for o in fly(safe, scenes, list(range(len(scenes))))]
+    assert sum(r.info["shield_vetoes"] for r in shielded) > 0
+    unshielded = [o.plan for o in fly(bare, scenes, list(range(len(scenes))))]
     # An untrained policy crashes almost always; with the shield it keeps a way to stop.
     crashes = [sum(r.reason == "collision" for r in rs) for rs in (shielded, unshielded)]
     assert crashes[0] < crashes[1]

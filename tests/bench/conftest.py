@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from nanonav.bench.suites import Cell, PlannerEntry, Suite
-from nanonav.planners import base as planners_base
-from nanonav.planners.base import PlanResult
+from nanonav.planners import api as planners_api
+from nanonav.planners.api import PlanResult
 
 
 class StraightPlanner:
@@ -17,6 +17,7 @@ class StraightPlanner:
 
     name = "straight"
     closed_loop = False
+    knowledge = ("full", "map")
 
     def plan(self, scene, *, seed=None, budget=None):
         t0 = time.perf_counter()
@@ -29,7 +30,7 @@ def straight_registered():
     """The straight planner is in the registry while a bench test module runs, and only then
     (other test files in the same worker must not see it, e.g. in ``--planner all``)."""
     with pytest.MonkeyPatch.context() as mp:
-        mp.setitem(planners_base._REGISTRY, "straight", lambda **kw: StraightPlanner())
+        mp.setitem(planners_api._REGISTRY, "straight", lambda **kw: StraightPlanner())
         yield
 
 

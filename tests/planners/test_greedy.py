@@ -53,7 +53,7 @@ def test_succeeds_on_an_empty_scene_along_the_straight_line() -> None:
     sc = empty_scene()
     out = solve(make_planner("greedy"), sc, seed=0)
     ex, plan = out.execution, out.plan
-    assert isinstance(plan.info["execution"], Execution) and plan.info["execution"] is ex
+    assert isinstance(ex, Execution) and plan.info["modes"]["approach"] > 0
     assert ex.success and ex.reason == "goal" and plan.success and plan.reason == "goal"
     assert np.array_equal(plan.path, ex.trajectory)
     assert np.allclose(ex.trajectory[0], sc.start)

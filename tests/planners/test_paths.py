@@ -15,7 +15,8 @@ from nanonav.planners import (
     path_length,
     solve,
 )
-from nanonav.planners.base import ClearanceChecker, Planner, cut_corners, shortcut, smooth_path
+from nanonav.planners.api import Planner
+from nanonav.planners.paths import ClearanceChecker, cut_corners, shortcut, smooth_path
 from nanonav.world.geometry import path_clearance, segment_distance, segment_wall_clearance
 from nanonav.world.scenes import Box, Scene, Sphere
 

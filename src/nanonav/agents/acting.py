@@ -136,6 +136,7 @@ class Shield:
         each robot's sensed clearance (mm): robots beyond the look-ahead's reach are not
         checked (None: check all)."""
         actions = prefs.argmax(axis=1)
+        self.replaced = rows[:0]  # the scenes (of ``rows``) whose choice was replaced
         near = (np.arange(len(rows)) if sensed is None
                 else np.flatnonzero(np.asarray(sensed) < self.reach))
         if len(near) == 0:
@@ -153,6 +154,7 @@ class Shield:
         pick = np.where(safe.any(axis=1), np.where(safe, prefs[b], -np.inf).argmax(axis=1),
                         slack.argmax(axis=1))
         actions[b] = pick
+        self.replaced = rows[b]
         return actions, len(b)
 
     def slack(self, idx: np.ndarray, pos: np.ndarray, vel: np.ndarray,

@@ -25,6 +25,7 @@ Definitions (every one computed from the rows alone):
 from __future__ import annotations
 
 import math
+import statistics
 from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -207,3 +208,24 @@ def mean_spread(values: Sequence[float]) -> tuple[float, float]:
     if not arr.size:
         return math.nan, math.nan
     return float(arr.mean()), float(arr.std(ddof=1)) if arr.size > 1 else 0.0
+
+
+def eval_summary(name: str, rows: list[dict[str, Any]], *, batch: int,
+                 setting: Mapping[str, Any]) -> dict[str, Any]:
+    """The evaluation summary of one navigator on one cell's rows (``nanonav eval``): success
+    with its Wilson 95% interval, failure reasons, mean flown path of the successes (mm and
+    over the straight distance), planning time per path. Strict JSON (no NaN)."""
+    n = len(rows)
+    wins = [r for r in rows if r["success"]]
+    reasons = [r["reason"] for r in rows]
+    return {
+        "planner": name, "episodes": n, "success": len(wins) / n,
+        "success_ci95": list(wilson_interval(len(wins), n)),
+        **{k: reasons.count(k) / n for k in ("collision", "timeout", "energy")},
+        "mean_path_mm": statistics.fmean(r["path_length_mm"] for r in wins) if wins else None,
+        "mean_path_ratio": (statistics.fmean(r["path_length_mm"] / r["straight_distance_mm"]
+                                             for r in wins) if wins else None),
+        "planning_time_per_path_s": statistics.fmean(r["timing"]["planning_time_s"]
+                                                     for r in rows),
+        "batch_size": batch, "setting": dict(setting),
+    }

@@ -172,6 +172,10 @@ class Suite:
         seeds: run seeds per scene (planner randomness and physics noise).
         seed_base: scene ``i`` of a cell has seed ``seed_base + i``.
         physics: the physics every planner is executed under.
+        split: ``test`` (scene seeds from ``EVAL_SEED_OFFSET`` up: report these) or
+            ``validation`` (seeds below it, for comparing settings: never report these).
+        knowledge: what the navigators may know (``full``, ``map``, ``local``;
+            docs/design.md): a navigator that cannot use it refuses (``no_path``).
         tables: table layouts the report renders (``kinds``, ``scales``, ``hard``,
             ``ablation``, ``cells``).
         figure_episodes: the first this many scenes of each cell keep their trajectories in
@@ -189,6 +193,8 @@ class Suite:
     seeds: tuple[int, ...] = (0,)
     seed_base: int = EVAL_SEED_OFFSET
     physics: PhysicsParams = field(default_factory=PhysicsParams)
+    knowledge: str = "map"
+    split: str = "test"
     tables: tuple[str, ...] = ("cells",)
     figure_episodes: int = 1
     chunk: int = 10
@@ -203,13 +209,17 @@ class Suite:
             raise ValueError(f"episodes: must be >= 1, got {self.episodes}")
         if not self.seeds:
             raise ValueError("seeds: a suite needs at least one run seed")
-        if self.seed_base < EVAL_SEED_OFFSET:
+        if self.split not in ("test", "validation"):
+            raise ValueError(f"split: must be test or validation, got {self.split!r}")
+        if self.seed_base < EVAL_SEED_OFFSET and self.split == "test":
             raise ValueError(
                 f"seed_base: evaluation scenes must use seeds >= EVAL_SEED_OFFSET "
                 f"({EVAL_SEED_OFFSET}), got {self.seed_base}"
             )
         if self.chunk < 1:
             raise ValueError(f"chunk: must be >= 1, got {self.chunk}")
+        if self.knowledge not in ("full", "map", "local"):
+            raise ValueError(f"knowledge: must be full, map or local, got {self.knowledge!r}")
 
     def scene_seeds(self, episodes: int | None = None) -> range:
         """Scene seeds of every cell (the same for every planner: paired)."""
@@ -246,6 +256,9 @@ class Suite:
         grow by a variant; its training budget and seeds stay in.
         """
         data = asdict(self)
+        for key, default in (("knowledge", "map"), ("split", "test")):
+            if data[key] == default:  # configurations from before these fields keep their id
+                data.pop(key)
         for key in ("episodes", "description", "planners", "cells", "chunk", "tables",
                     "training_logs"):
             data.pop(key)

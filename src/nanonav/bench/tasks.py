@@ -13,7 +13,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib
-import inspect
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -23,9 +22,10 @@ import numpy as np
 
 from nanonav.bench.suites import Cell, PlannerEntry
 from nanonav.world import generators
-from nanonav.world.geometry import path_clearance
+from nanonav.world.geometry import path_clearance, path_length
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene, to_dict
+from nanonav.world.seeds import run_seed
 
 #: Trajectory coordinates in the rows are rounded to this many decimals (0.1 um).
 COORD_DECIMALS = 4
@@ -46,6 +46,8 @@ class Task:
     code: Mapping[str, Any]
     #: ``(planner key, scene_seed, seed)`` still to run; None runs all of them.
     todo: frozenset[tuple[str, int, int]] | None = None
+    #: What the navigators may know (docs/design.md, *Knowledge*).
+    knowledge: str = "map"
 
     def wanted(self, planner: str, scene_seed: int, seed: int) -> bool:
         return self.todo is None or (planner, scene_seed, seed) in self.todo
@@ -61,21 +63,10 @@ class Task:
 
 
 def load_registry() -> None:
-    """Import the planner packages so every available planner is registered.
-
-    Learned planners register from :mod:`nanonav.agents.planner`; when that package (or its
-    dependencies) is absent they are simply not available, and suites report them missing.
-    """
-    for module in ("nanonav.planners", "nanonav.agents.planner"):
-        try:
-            importlib.import_module(module)
-        except ImportError:
-            continue
-
-
-def run_seed(scene_seed: int, seed: int) -> int:
-    """The seed handed to every planner for (scene, run seed): same for all planners (paired)."""
-    return int(np.random.SeedSequence([int(scene_seed), int(seed)]).generate_state(1)[0])
+    """Import the planner package so every navigator is registered (learned ones lazily:
+    their module is imported when a suite builds them; when it, or torch, is absent they
+    cannot be built, and suites report them missing)."""
+    importlib.import_module("nanonav.planners")
 
 
 @functools.lru_cache(maxsize=256)
@@ -97,24 +88,18 @@ WARM_UP = Cell("sphere", "simple", 50.0)
 
 
 def _planner(entry: PlannerEntry, physics: PhysicsParams, *, warm: bool = False) -> Any:
-    """The planner of ``entry``, built once per process.
+    """The navigator of ``entry``, built once per process. ``warm`` flies one unscored scene
+    first, so one-off costs (numba compilation, torch start-up) are not timed."""
+    from nanonav.planners import make_planner, solve
 
-    A closed-loop planner flies the robot itself, so it is built with the suite's ``physics``
-    when that is not the default (classical plans get it in :func:`solve`). ``warm`` plans one
-    unscored scene first, so one-off costs (numba compilation, torch start-up) are not timed.
-    """
-    from nanonav.planners.base import make_planner
-
-    key = (entry.name, entry.kwargs, physics)
+    key = (entry.name, entry.kwargs)
     if key not in _PLANNERS:
-        planner = make_planner(entry.name, **dict(entry.kwargs))
-        if getattr(planner, "closed_loop", False) and physics != PhysicsParams():
-            planner = make_planner(entry.name, **dict(entry.kwargs), physics=physics)
-        _PLANNERS[key] = planner
-    if warm and key not in _WARM:
-        _WARM.add(key)
+        _PLANNERS[key] = make_planner(entry.name, **dict(entry.kwargs))
+    if warm and (key, physics) not in _WARM:
+        _WARM.add((key, physics))
         try:
-            _PLANNERS[key].plan(scene_for(WARM_UP, 0), seed=0, budget=entry.budget)
+            solve(_PLANNERS[key], scene_for(WARM_UP, 0), seed=0, physics=physics,
+                  budget=entry.budget)
         except Exception:  # a planner that fails here fails on the scored scenes too: as rows
             pass
     return _PLANNERS[key]
@@ -126,10 +111,8 @@ def check_planners(
     """Planners that cannot be built here (by entry key), with the reason (unregistered,
     model file missing, ...)."""
     load_registry()
-    try:
-        from nanonav.planners.base import available_planners
-    except ImportError as exc:
-        return {e.key: f"planners package unavailable ({exc})" for e in entries}
+    from nanonav.planners import available_planners
+
     missing = {}
     names = set(available_planners())
     for e in entries:
@@ -186,38 +169,32 @@ def _scene_or_error(cell: Cell, scene_seed: int) -> Scene | Exception:
 def _solve_all(
     planner: Any, entry: PlannerEntry, pairs: list[tuple[int, Scene]], seed: int, task: Task
 ) -> list[Any]:
-    """Outcomes (or the exception raised) for each scene; batched when the planner can."""
-    from nanonav.planners.base import Outcome, solve
+    """Outcomes (or the exception raised) for each scene: the whole chunk in one flight, or,
+    when that fails, one scene at a time to pin the failure on a scene."""
+    from nanonav.planners import fly
 
     seeds = [run_seed(s, seed) for s, _ in pairs]
     scenes = [sc for _, sc in pairs]
-    if getattr(planner, "closed_loop", False) and hasattr(planner, "plan_many"):
-        kwargs = _accepted(planner.plan_many, physics=task.physics, budget=entry.budget)
-        try:
-            results = planner.plan_many(scenes, seeds, **kwargs)
-            return [Outcome(r, r.info["execution"]) for r in results]
-        except Exception:  # fall back to one scene at a time to pin the failure on a scene
-            pass
+    try:
+        return fly(planner, scenes, seeds, physics=task.physics, budget=entry.budget,
+                   knowledge=task.knowledge)
+    except Exception:
+        pass
     out: list[Any] = []
     for sc, rs in zip(scenes, seeds, strict=True):
         try:
-            out.append(solve(planner, sc, seed=rs, physics=task.physics, budget=entry.budget))
+            out.append(fly(planner, [sc], [rs], physics=task.physics, budget=entry.budget,
+                           knowledge=task.knowledge)[0])
         except Exception as exc:  # one failing scene is a row, not a lost run
             out.append(exc)
     return out
-
-
-def _accepted(fn: Any, **kwargs: Any) -> dict[str, Any]:
-    """The keyword arguments ``fn`` takes."""
-    params = inspect.signature(fn).parameters
-    return {k: v for k, v in kwargs.items() if k in params}
 
 
 def _info_fields(info: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     """Scalar planner info, split into deterministic fields and timing fields."""
     plain, timing = {}, {}
     for k, v in info.items():
-        if k == "execution" or not isinstance(v, bool | int | float | str | type(None)):
+        if not isinstance(v, bool | int | float | str | type(None)):
             continue
         (timing if "time" in k else plain)[k] = v
     return plain, timing
@@ -245,6 +222,7 @@ def _row(
         "straight_distance_mm": scene.straight_distance if scene is not None else math.nan,
         "config_id": task.config_id,
         "code": dict(task.code),
+        "knowledge": task.knowledge,
     }
     if isinstance(outcome, Exception) or scene is None:
         row.update(_failed_fields(f"{type(outcome).__name__}: {outcome}"))
@@ -256,7 +234,7 @@ def _row(
         reason=str(ex.reason),
         plan_success=bool(plan.success),
         plan_reason=str(plan.reason),
-        plan_length_mm=_path_length(plan.path),
+        plan_length_mm=path_length(plan.path),
         plan_clearance_mm=_plan_clearance(plan.path, scene),
         path_length_mm=float(ex.path_length_mm),
         steps=int(ex.steps),
@@ -295,8 +273,3 @@ def _plan_clearance(path: Any, scene: Scene) -> float:
     if len(p) < 2:
         return math.nan
     return float(path_clearance(p, scene.obstacles(), scene.size_array))
-
-
-def _path_length(path: Any) -> float:
-    p = np.asarray(path, dtype=np.float64).reshape(-1, 3)
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=-1).sum()) if len(p) > 1 else 0.0

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 from nanonav.cli import UsageError
 from nanonav.cli.options import BATCH, EPISODES, GENERATE_SIZE, SEED, TOLERANCE
@@ -36,27 +35,46 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _eval(args: argparse.Namespace) -> int:
-    from nanonav.agents.acting import TOLERANCE_DEFAULT
-    from nanonav.agents.evaluate import eval_scenes, evaluate
-    from nanonav.agents.planner import LearnedPlanner
+    import tempfile
+    from pathlib import Path
 
-    if args.episodes < 1:
-        raise UsageError(f"--episodes: must be >= 1, got {args.episodes}")
+    from nanonav.agents.acting import TOLERANCE_DEFAULT
+    from nanonav.agents.planner import LearnedPlanner, resolve_checkpoint
+    from nanonav.bench.metrics import eval_summary
+    from nanonav.bench.rows import RowLog
+    from nanonav.bench.run import ROWS_FILE, run_suite
+    from nanonav.bench.suites import Cell, PlannerEntry, Suite
+    from nanonav.world.seeds import eval_seeds
+
     tolerance = TOLERANCE_DEFAULT if args.tolerance is None else args.tolerance
     if not tolerance >= 0.0:
         raise UsageError(f"--tolerance: must be >= 0 (Q units), got {args.tolerance}")
-    planner = LearnedPlanner.from_checkpoint(args.checkpoint, shield=not args.no_shield,
-                                             tolerance=tolerance)
-    t = time.perf_counter()
-    scenes = eval_scenes(args.size, args.kind, args.difficulty, args.episodes, args.seed,
-                         args.split)
-    gen_s = time.perf_counter() - t
+    path = resolve_checkpoint(args.checkpoint)
+    name = LearnedPlanner.from_checkpoint(path).name  # checks the file; its algorithm
+    seeds = eval_seeds(args.episodes, args.seed, args.split)
+    entry = PlannerEntry(name, kwargs=(("checkpoint", str(path)), ("shield", not args.no_shield),
+                                       ("tolerance", float(tolerance))))
+    suite = Suite(name="eval", description=f"{name} on unseen {args.kind} scenes",
+                  planners=(entry,), cells=(Cell(args.kind, args.difficulty, args.size),),
+                  episodes=args.episodes, seed_base=seeds[0], split=args.split,
+                  figure_episodes=0, chunk=args.batch)
+    with tempfile.TemporaryDirectory(prefix="nanonav-eval-") as out:
+        run_suite(suite, out, executor="local", workers=1, progress=False)
+        rows = RowLog(Path(out) / ROWS_FILE).load()
     setting = {"size": args.size, "kind": args.kind, "difficulty": args.difficulty,
                "seed": args.seed, "split": args.split, "checkpoint": args.checkpoint,
                "shield": not args.no_shield, "tolerance": tolerance}
-    report = evaluate(planner, scenes, seed=args.seed, batch_size=args.batch, setting=setting)
+    report = eval_summary(name, rows, batch=min(args.batch, args.episodes), setting=setting)
     if args.json:
-        print(json.dumps({**report.to_dict(), "scene_generation_s": round(gen_s, 3)}))
+        print(json.dumps(report, allow_nan=False))
     else:
-        print(report.summary())
+        lo, hi = report["success_ci95"]
+        path_mm = report["mean_path_mm"]
+        print(f"{name}: success {100 * report['success']:.1f}% (95% CI {100 * lo:.1f}-"
+              f"{100 * hi:.1f}) over {report['episodes']} scenes | collision "
+              f"{100 * report['collision']:.1f}% timeout {100 * report['timeout']:.1f}% energy "
+              f"{100 * report['energy']:.1f}% | path "
+              f"{'n/a' if path_mm is None else f'{path_mm:.1f} mm'} | "
+              f"{1e3 * report['planning_time_per_path_s']:.2f} ms/path "
+              f"(batch {report['batch_size']})")
     return 0

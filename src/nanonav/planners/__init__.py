@@ -1,62 +1,71 @@
-"""Planners: one interface (:mod:`nanonav.planners.base`), A*, RRT*, APF, greedy, and the
-tracking controller that executes classical plans under the physics.
+"""Navigators: one interface (:mod:`nanonav.planners.api`), the one flight loop and the path
+tracker (:mod:`nanonav.planners.flight`), path helpers (:mod:`nanonav.planners.paths`), and the
+classical navigators A*, RRT*, APF and greedy.
 
-Importing this package registers every classical planner; learned planners register from
-:mod:`nanonav.agents.planner`.
+Importing this package registers every classical navigator. The learned ones (``dqn``,
+``idqn``) are registered lazily: their module (and torch) is imported on the first
+``make_planner`` of their names, never by naming a classical one.
 """
 
 from __future__ import annotations
 
 import importlib
 
-from nanonav.planners.base import (
+from nanonav.planners.api import (
+    KNOWLEDGE,
     REASONS,
+    ClosedLoopNavigator,
+    Controller,
     Execution,
     Outcome,
     Planner,
     PlanResult,
     available_planners,
-    count_waypoints,
     make_planner,
-    merge_collinear,
-    path_length,
+    register_lazy,
     register_planner,
-    solve,
 )
+from nanonav.planners.flight import fly, solve
+from nanonav.planners.paths import count_waypoints, merge_collinear
+from nanonav.world.geometry import path_length
 
-# Planner modules register themselves on import; one that is missing (a partial checkout) is
-# skipped so the others still work.
+# Classical navigator modules register themselves on import.
 for _name in ("astar", "rrt_star", "apf", "greedy"):
-    try:
-        importlib.import_module(f"nanonav.planners.{_name}")
-    except ModuleNotFoundError as _exc:
-        if _exc.name != f"nanonav.planners.{_name}":
-            raise
+    importlib.import_module(f"nanonav.planners.{_name}")
 
+#: Learned navigators: registered by their module when first asked for.
+LEARNED = {"dqn": "nanonav.agents.planner", "idqn": "nanonav.agents.planner"}
+for _name, _module in LEARNED.items():
+    register_lazy(_name, _module)
 
 
 def warm_up() -> None:
-    """Load the compiled kernels (clearance, A*, RRT*) once, outside any timing."""
+    """Load the compiled kernels (simulator, clearance, A*, RRT*) once, outside any timing."""
     from nanonav.planners.astar import warm_up as _astar_warm_up
-    from nanonav.planners.base import warm_up as _base_warm_up
+    from nanonav.planners.flight import warm_up as _flight_warm_up
     from nanonav.planners.rrt_star import warm_up as _rrt_warm_up
 
-    _base_warm_up()
+    _flight_warm_up()
     _astar_warm_up()
     _rrt_warm_up()
 
 
 __all__ = [
+    "KNOWLEDGE",
     "REASONS",
+    "ClosedLoopNavigator",
+    "Controller",
     "Execution",
     "Outcome",
     "PlanResult",
     "Planner",
     "available_planners",
     "count_waypoints",
+    "fly",
     "make_planner",
     "merge_collinear",
     "path_length",
+    "register_lazy",
     "register_planner",
     "solve",
     "warm_up",

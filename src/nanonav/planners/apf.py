@@ -34,15 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.base import (
-    ClearanceChecker,
-    PlanResult,
-    count_waypoints,
-    path_length,
-    register_planner,
-    shortcut,
-)
-from nanonav.world.geometry import clearance
+from nanonav.planners.api import PlanResult, register_planner
+from nanonav.planners.paths import ClearanceChecker, count_waypoints, shortcut
+from nanonav.world.geometry import clearance, path_length
 from nanonav.world.scenes import Scene
 
 FloatArray = NDArray[np.float64]
@@ -102,6 +96,7 @@ class APFPlanner:
 
     name = "apf"
     closed_loop = False
+    knowledge = ("full", "map")  # plans on the obstacle map
 
     def __init__(self, config: APFConfig | None = None, **kwargs: float | int | bool):
         self.config = config if config is not None else APFConfig(**kwargs)  # type: ignore[arg-type]

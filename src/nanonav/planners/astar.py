@@ -38,13 +38,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.base import (
-    ClearanceChecker,
-    PlanResult,
-    count_waypoints,
-    register_planner,
-    smooth_path,
-)
+from nanonav.planners.api import PlanResult, register_planner
+from nanonav.planners.paths import ClearanceChecker, count_waypoints, smooth_path
 from nanonav.world.geometry import OccupancyGrid, occupancy_grid
 from nanonav.world.scenes import Scene
 
@@ -482,6 +477,7 @@ class AStarPlanner:
 
     name = "astar"
     closed_loop = False
+    knowledge = ("full", "map")  # plans on the obstacle map
 
     def __init__(self, config: AStarConfig | None = None, **kwargs: float):
         self.config = config if config is not None else AStarConfig(**kwargs)

@@ -19,33 +19,30 @@ Without step 2 (``slide=False``) a head-on flat face is a local minimum of the g
 and the textbook greedy stops in front of it; with it, the robot still has no memory and no
 map, so a concave pocket (it slides round the pocket's bottom forever) or a maze defeats it.
 
-It is a closed-loop planner: it flies the robot under :func:`nanonav.world.physics.step` with
-the same physics, noise, energy budget and step limit as the tracking controller that executes
-classical plans, so its :class:`~nanonav.planners.base.Execution` (in
-``PlanResult.info["execution"]``) is measured exactly like theirs. It uses only the scene's
-geometry near the robot, no global map, so it fails where local decisions fail: it flies into
-concave pockets and stays at their bottom until the step limit (``timeout``).
+It is a closed-loop navigator: its controller decides at every physics step of the one flight
+loop (:func:`nanonav.planners.flight.fly`), under the same physics, noise, energy budget and
+step limit as every other navigator, and its flight is measured exactly like theirs. It uses
+only the scene's geometry near the robot (within its look-ahead, inside the sensing range),
+no global map, so it may fly at every knowledge level, and it fails where local decisions
+fail: it flies into concave pockets and stays at their bottom until the step limit
+(``timeout``).
 """
 
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.base import (
-    ClearanceChecker,
-    PlanResult,
-    count_waypoints,
-    flight_execution,
-    register_planner,
-)
-from nanonav.world.physics import ACTION_DIRECTIONS, Event, PhysicsParams, step
+from nanonav.planners.api import register_planner
+from nanonav.planners.paths import ClearanceChecker
+from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
+from nanonav.world.simulator import Simulator
 
 FloatArray = NDArray[np.float64]
 
@@ -109,6 +106,7 @@ class GreedyPlanner:
     physics: PhysicsParams = field(default_factory=PhysicsParams)
     name: str = "greedy"
     closed_loop: bool = True
+    knowledge: tuple[str, ...] = ("full", "map", "local")
 
     @property
     def margin(self) -> float:
@@ -124,10 +122,7 @@ class GreedyPlanner:
     ) -> _Candidates:
         """All 27 actions at once: next velocity, continuation and clearances (exact tests)."""
         cfg, params = self.config, self.physics
-        v = velocity[None, :] + ACTION_DIRECTIONS * params.dv
-        speed = np.linalg.norm(v, axis=-1)
-        feasible = speed <= params.v_max * (1.0 + 1e-9)
-        v = v * np.where(feasible, 1.0, params.v_max / np.maximum(speed, 1e-300))[:, None]
+        v, feasible = candidate_velocities(velocity, params)
         p = np.broadcast_to(position, v.shape)
         drift = v + np.asarray(params.flow)  # a uniform background flow carries the robot too
         reach = drift * (cfg.horizon * params.dt)  # each continuation's displacement
@@ -179,60 +174,37 @@ class GreedyPlanner:
             return int(np.argmax(np.where(step_ok, c.horizon_gap, -np.inf))), "fallback"
         return int(np.argmax(np.where(c.usable, c.step_gap, -np.inf))), "fallback"
 
-    def plan(
-        self, scene: Scene, *, seed: int | None = None, budget: float | None = None
-    ) -> PlanResult:
-        """Fly the greedy policy from ``scene.start`` at rest until the goal, a collision, the
-        energy budget or the step limit. ``seed`` draws the physics noise (from the same child
-        stream the executor uses for classical plans); ``budget`` is ignored (the step limit
-        bounds the run)."""
-        params = self.physics
-        rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
-        checker = ClearanceChecker(scene, self.margin)  # built per call: nothing cached
-        obstacles, size = checker.obstacles, checker.size
-        goal = scene.goal_array
-        limit = params.step_limit(float(np.max(size)))
-        pos, vel, energy = scene.start_array[None], np.zeros((1, 3)), np.ones(1)
-        traj = [pos[0].copy()]
-        feasible_count, think = 0, 0.0
-        modes = dict.fromkeys(MODES, 0)
-        reason = "timeout"
-        for _ in range(limit):
-            tic = time.perf_counter()
-            action, mode = self.choose(pos[0], vel[0], goal, checker)
-            think += time.perf_counter() - tic
-            modes[mode] += 1
-            out = step(
-                pos, vel, energy, np.array([action]), goal[None],
-                obstacles=obstacles, size=size, params=params, rng=rng,
-            )  # fmt: skip
-            feasible_count += int(out.feasible[0])
-            pos, vel, energy = out.position, out.velocity, out.energy
-            traj.append(pos[0].copy())
-            if out.event[0] != Event.NONE:
-                reason = Event(int(out.event[0])).reason
-                break
-        trajectory = np.array(traj)
-        execution = flight_execution(
-            trajectory, reason, float(energy[0]), feasible_count, scene, params
-        )
-        info: dict[str, Any] = {
-            "execution": execution,
-            "horizon": self.config.horizon,
-            "margin_mm": self.margin,
-            "slide": self.config.slide,
-            "modes": modes,
-        }
-        return PlanResult(
-            planner=self.name,
-            success=execution.success,
-            reason=reason,
-            path=trajectory,
-            planning_time_s=think,
-            nodes=execution.steps,
-            waypoints=count_waypoints(trajectory),
-            info=info,
-        )
+    def controller(self, scenes: Sequence[Scene], *, physics: PhysicsParams,
+                   knowledge: str) -> GreedyController:
+        """The policy for a batch of ``scenes`` under ``physics`` (for the flight loop)."""
+        return GreedyController(replace(self, physics=physics), scenes)
+
+
+class GreedyController:
+    """:class:`GreedyPlanner` deciding for a batch of robots, one physics step at a time. It
+    reads each robot's scene only near the robot (its look-ahead of ``horizon`` steps)."""
+
+    decision_interval = 1
+    timed = True
+    sensing_range_mm = 20.0
+
+    def __init__(self, policy: GreedyPlanner, scenes: Sequence[Scene]) -> None:
+        self.policy = policy
+        self.checkers = [ClearanceChecker(sc, policy.margin) for sc in scenes]  # per flight
+        self.modes = [dict.fromkeys(MODES, 0) for _ in scenes]
+
+    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+        actions = np.empty(len(rows), dtype=np.int64)
+        for k, i in enumerate(rows):
+            actions[k], mode = self.policy.choose(sim.pos[i], sim.vel[i], sim.goal[i],
+                                                  self.checkers[i])
+            self.modes[i][mode] += 1
+        return actions
+
+    def info(self, k: int) -> dict[str, Any]:
+        cfg = self.policy.config
+        return {"horizon": cfg.horizon, "margin_mm": self.policy.margin, "slide": cfg.slide,
+                "modes": dict(self.modes[k])}
 
 
 @register_planner("greedy")

@@ -37,14 +37,9 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.base import (
-    ClearanceChecker,
-    PlanResult,
-    count_waypoints,
-    register_planner,
-    segment_clearance_kernel,
-    smooth_path,
-)
+from nanonav.planners.api import PlanResult, register_planner
+from nanonav.planners.paths import ClearanceChecker, count_waypoints, smooth_path
+from nanonav.world.kernels import segment_clearance_kernel
 from nanonav.world.scenes import Scene
 
 FloatArray = NDArray[np.float64]
@@ -458,6 +453,7 @@ class RRTStarPlanner:
 
     name = "rrtstar"
     closed_loop = False
+    knowledge = ("full", "map")  # plans on the obstacle map
 
     def __init__(self, config: RRTStarConfig | None = None, **kwargs: float | int | None):
         self.config = config if config is not None else RRTStarConfig(**kwargs)  # type: ignore[arg-type]

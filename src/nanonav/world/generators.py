@@ -23,6 +23,7 @@ from scipy import ndimage
 
 from nanonav.world.geometry import Obstacles, obstacle_distance, occupancy_grid, wall_distance
 from nanonav.world.scenes import Box, Scene, Sphere
+from nanonav.world.seeds import EVAL_SEED_OFFSET  # noqa: F401  (re-exported)
 
 DIFFICULTIES: dict[str, tuple[int, int]] = {
     "simple": (8, 11),
@@ -283,7 +284,3 @@ def mixed_family(spec: ScenarioSpec, rng: np.random.Generator) -> Scene | None:
     """Each obstacle a box or a sphere with probability 1/2."""
     return _classic(spec, rng, p_box=0.5)
 
-
-#: Scene seeds used for training are drawn below this; evaluation uses seeds from it upward,
-#: so a policy is never scored on a scene it trained on.
-EVAL_SEED_OFFSET = 1_000_000_000

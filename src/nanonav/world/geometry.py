@@ -394,6 +394,14 @@ def segment_hits(
     return hit
 
 
+def path_length(path: ArrayLike) -> float:
+    """Length (mm) of a polyline ``(n, 3)``; 0 for a single point."""
+    p = np.asarray(path, dtype=np.float64).reshape(-1, 3)
+    if len(p) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=-1).sum())
+
+
 def path_clearance(path: ArrayLike, obstacles: Obstacles, size: ArrayLike) -> float:
     """Smallest exact distance (mm) between a polyline ``(n, 3)`` and any obstacle or wall
     (obstacle distances are unsigned, so a path through an obstacle reads 0; a path leaving the

@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
+from nanonav.world import geometry
 from nanonav.world.geometry import Obstacles
 from nanonav.world.physics import ACTION_DIRECTIONS
 
@@ -457,6 +458,134 @@ def sense_parallel(*args):
     n = args[0].shape[0]
     for c in prange((n + CHUNK - 1) // CHUNK):
         _sense_rows(c * CHUNK, min(n, (c + 1) * CHUNK), *args)
+
+
+# ------------------------------------------------------------------ exact segment clearance
+
+
+@njit(cache=True)
+def segment_clearance_kernel(a, b, centers, radii, box_min, box_max, size, stop):  # noqa: C901
+    """Exact clearance (mm) of each segment a[i] -> b[i] to spheres, boxes and walls.
+
+    The same quantity as ``min(segment_distance, segment_wall_clearance)`` of
+    :mod:`nanonav.world.geometry` (tested against it), compiled because planners ask for a
+    handful of segments at a time, where NumPy's per-call overhead dominates, and flights
+    ask for a whole trajectory. A row stops early once its clearance is known to be below
+    ``stop`` (then the value returned is some value below ``stop``); ``stop = -inf`` gives
+    exact values throughout. An obstacle whose bounding box is farther from the segment's
+    bounding box than the best distance so far is skipped (that gap is a lower bound on its
+    distance).
+    """
+    n = a.shape[0]
+    out = np.empty(n)
+    lo = np.empty(3)
+    hi = np.empty(3)
+    d = np.empty(3)
+    ts = np.empty(8)
+    for i in range(n):
+        best = np.inf
+        for k in range(3):
+            d[k] = b[i, k] - a[i, k]
+            lo[k] = min(a[i, k], b[i, k])
+            hi[k] = max(a[i, k], b[i, k])
+            best = min(best, lo[k], size[k] - hi[k])  # walls: the cube is convex
+        for s in range(radii.shape[0]):
+            if best < stop:
+                break
+            r = radii[s]
+            gap2 = 0.0
+            for k in range(3):
+                g = max(centers[s, k] - r - hi[k], lo[k] - centers[s, k] - r, 0.0)
+                gap2 += g * g
+            if gap2 >= best * best:
+                continue
+            dd = 0.0
+            dot = 0.0
+            for k in range(3):
+                dd += d[k] * d[k]
+                dot += (centers[s, k] - a[i, k]) * d[k]
+            t = min(max(dot / dd, 0.0), 1.0) if dd > 0.0 else 0.0
+            q2 = 0.0
+            for k in range(3):
+                e = a[i, k] + t * d[k] - centers[s, k]
+                q2 += e * e
+            best = min(best, max(math.sqrt(q2) - r, 0.0))
+        for m in range(box_min.shape[0]):
+            if best < stop:
+                break
+            gap2 = 0.0
+            for k in range(3):
+                g = max(box_min[m, k] - hi[k], lo[k] - box_max[m, k], 0.0)
+                gap2 += g * g
+            if gap2 >= best * best:
+                continue
+            # The squared distance along the segment is convex and piecewise quadratic, with
+            # pieces that change where the segment crosses a slab plane: split [0, 1] there and
+            # minimise each piece in closed form.
+            nt = 2
+            ts[0] = 0.0
+            ts[1] = 1.0
+            for k in range(3):
+                if d[k] != 0.0:
+                    for plane in (box_min[m, k], box_max[m, k]):
+                        t = (plane - a[i, k]) / d[k]
+                        if 0.0 < t < 1.0:
+                            ts[nt] = t
+                            nt += 1
+            for u in range(1, nt):  # insertion sort of at most 8 values
+                x = ts[u]
+                v = u - 1
+                while v >= 0 and ts[v] > x:
+                    ts[v + 1] = ts[v]
+                    v -= 1
+                ts[v + 1] = x
+            f_min = np.inf
+            for j in range(nt - 1):
+                t0 = ts[j]
+                t1 = ts[j + 1]
+                mid = 0.5 * (t0 + t1)
+                qa = 0.0
+                qb = 0.0
+                for k in range(3):
+                    x = a[i, k] + mid * d[k]
+                    if x < box_min[m, k]:
+                        qa += d[k] * d[k]
+                        qb += d[k] * (a[i, k] - box_min[m, k])
+                    elif x > box_max[m, k]:
+                        qa += d[k] * d[k]
+                        qb += d[k] * (a[i, k] - box_max[m, k])
+                t = min(max(-qb / qa, t0), t1) if qa > 0.0 else t0
+                f = 0.0
+                for k in range(3):
+                    x = a[i, k] + t * d[k]
+                    g = max(box_min[m, k] - x, x - box_max[m, k], 0.0)
+                    f += g * g
+                f_min = min(f_min, f)
+            best = min(best, math.sqrt(f_min))
+        out[i] = best
+    return out
+
+
+def segment_clearance(p0: ArrayLike, p1: ArrayLike, obstacles: Obstacles, size: ArrayLike,
+                      stop: float = -INF) -> NDArray[np.float64]:
+    """Exact clearance (mm) of each segment ``p0[i] -> p1[i]`` to obstacles and walls: the
+    compiled ``min(geometry.segment_distance, geometry.segment_wall_clearance)``. Rows whose
+    clearance falls below ``stop`` may return any value below it (early exit)."""
+    a = np.ascontiguousarray(p0, dtype=np.float64).reshape(-1, 3)
+    b = np.ascontiguousarray(p1, dtype=np.float64).reshape(-1, 3)
+    o = obstacles
+    return segment_clearance_kernel(
+        a, b, *(np.ascontiguousarray(x, dtype=np.float64)
+                for x in (o.centers, o.radii, o.box_min, o.box_max, size)), float(stop))
+
+
+def path_clearance(path: ArrayLike, obstacles: Obstacles, size: ArrayLike) -> float:
+    """Compiled :func:`nanonav.world.geometry.path_clearance`: the exact smallest clearance of
+    a polyline (a single point: its point clearance)."""
+    p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 3)
+    if len(p) < 2:
+        return geometry.path_clearance(p, obstacles, size)
+    return float(segment_clearance(p[:-1], p[1:], obstacles, size).min())
 
 
 # ------------------------------------------------------------------ generic wrappers

@@ -217,12 +217,30 @@ def apply_action(
         raise ValueError(
             f"action: must be an integer in [0, {N_ACTIONS - 1}], got {int(a[bad].flat[0])}"
         )
-    v = v0 + ACTION_DIRECTIONS[a] * params.dv
+    return clamp_velocity(v0 + ACTION_DIRECTIONS[a] * params.dv, params.v_max)
+
+
+def clamp_velocity(
+    velocity: NDArray[np.float64], v_max: float
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The drive limit: proposed velocities ``(..., 3)`` faster than ``v_max`` (beyond a 1e-9
+    relative rounding allowance) scaled back onto the sphere ``|v| = v_max``, and whether each
+    proposal was feasible. The one definition of the clamp; the compiled kernels
+    (``nanonav.world.kernels.clamp_command``) are tested equal to it."""
+    v = np.asarray(velocity, dtype=np.float64)
     speed = np.linalg.norm(v, axis=-1)
-    vmax = params.v_max
-    feasible = speed <= vmax * (1.0 + 1e-9)
-    scale = np.where(feasible, 1.0, vmax / np.maximum(speed, 1e-300))
+    feasible = speed <= v_max * (1.0 + 1e-9)
+    scale = np.where(feasible, 1.0, v_max / np.maximum(speed, 1e-300))
     return v * scale[..., None], feasible
+
+
+def candidate_velocities(
+    velocity: NDArray[np.float64], params: PhysicsParams
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Every action's next velocity from ``velocity`` (``(3,)`` or ``(M, 3)``, mm/s), clamped
+    as a physics step clamps it: ``(..., 27, 3)``, and each one's feasibility ``(..., 27)``."""
+    v = np.asarray(velocity, dtype=np.float64)[..., None, :] + ACTION_DIRECTIONS * params.dv
+    return clamp_velocity(v, params.v_max)
 
 
 def step(

@@ -1,0 +1,204 @@
+"""What every navigator is and returns, and the registry that names them.
+
+A *navigator* flies robots through scenes. There are two kinds, and both fly in the one
+simulator (:mod:`nanonav.planners.flight`):
+
+* a **geometric planner** (``astar``, ``rrtstar``, ``apf``) implements :class:`Planner`:
+  ``plan(scene)`` returns a polyline, which the path tracker then flies (plan, then track);
+* a **closed-loop navigator** (``greedy``, ``dqn``, ``idqn``) implements
+  :class:`ClosedLoopNavigator`: it hands the flight loop a :class:`Controller` that picks the
+  next action of a batch of robots at each decision from what it may know (its
+  ``knowledge`` levels, ``docs/design.md``).
+
+:func:`nanonav.planners.flight.fly` and :func:`~nanonav.planners.flight.solve` fly either kind
+and return one :class:`Outcome` (the plan and its :class:`Execution`) per scene, so the CLI and
+the benchmark never special-case a navigator. Navigators are built by name
+(:func:`make_planner`); learned ones register lazily, by module path, so naming ``astar``
+never imports torch.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from nanonav.world.geometry import path_length
+from nanonav.world.physics import PhysicsParams
+from nanonav.world.scenes import Scene
+
+if TYPE_CHECKING:
+    from nanonav.world.simulator import Simulator
+
+#: The reasons a plan or an execution ends with (docs/design.md).
+REASONS = ("goal", "collision", "timeout", "energy", "no_path")
+#: What a navigator may be told (docs/design.md, *Knowledge*).
+KNOWLEDGE = ("full", "map", "local")
+DEFAULT_KNOWLEDGE = "map"
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """What a planner returns (a fresh, immutable value per call).
+
+    Attributes:
+        planner: registry name of the planner.
+        success: classical: a plan reaching the goal region was found; learned: the rollout
+            reached the goal.
+        reason: one of :data:`REASONS`.
+        path: ``(n, 3)`` mm, from the start to the goal: the geometric polyline (learned
+            planners: their rollout). On failure, whatever partial path the planner has (at
+            least the start).
+        planning_time_s: wall-clock time spent planning, s.
+        nodes: A*: expanded nodes; RRT*: tree vertices; learned: decision steps.
+        waypoints: vertices of ``path`` after merging collinear segments.
+        info: planner specifics (resolution, iterations, first_solution_time_s, ...).
+    """
+
+    planner: str
+    success: bool
+    reason: str
+    path: NDArray[np.float64]
+    planning_time_s: float
+    nodes: int
+    waypoints: int
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def length_mm(self) -> float:
+        """Length of the geometric path, mm."""
+        return path_length(self.path)
+
+
+@dataclass(frozen=True)
+class Execution:
+    """A path as actually flown under the physics.
+
+    Attributes:
+        success: the robot reached the goal region.
+        reason: one of :data:`REASONS` (``no_path`` when there was no plan to fly).
+        trajectory: ``(m, 3)`` mm, one point per physics step, starting at the start.
+        path_length_mm: length of ``trajectory``.
+        steps: physics steps taken.
+        energy_left: remaining energy, fraction of the budget.
+        feasible_fraction: share of proposed actions that met the drive limit (PFR).
+        near_fraction: share of steps ending closer than ``d_safe`` to an obstacle (CR; walls
+            are not counted, as in the env's episode info).
+        min_clearance_mm: smallest exact clearance of the flown trajectory.
+    """
+
+    success: bool
+    reason: str
+    trajectory: NDArray[np.float64]
+    path_length_mm: float
+    steps: int
+    energy_left: float
+    feasible_fraction: float
+    near_fraction: float
+    min_clearance_mm: float
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A plan and its execution."""
+
+    plan: PlanResult
+    execution: Execution
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """A geometric planner: ``plan(scene)`` returns a polyline that the tracker flies.
+
+    ``budget`` is a planner time budget in seconds (anytime planners use it; others may
+    ignore it); ``seed`` makes every random choice reproducible. ``knowledge`` lists the
+    levels it can plan at (it needs the obstacle map: ``full`` and ``map``).
+    """
+
+    name: str
+    closed_loop: bool  # False
+    knowledge: tuple[str, ...]
+
+    def plan(
+        self, scene: Scene, *, seed: int | None = None, budget: float | None = None
+    ) -> PlanResult: ...
+
+
+class Controller(Protocol):
+    """Picks the next action for a batch of robots at each decision.
+
+    ``act`` gets the simulator (read-only for the controller: it reads the robots' own
+    position, velocity, energy and goal, and senses what its knowledge level allows) and the
+    robots that need a decision, and returns one action in ``[0, 26]`` per robot. Each action
+    is applied for ``decision_interval`` physics steps. ``timed``: its decision time counts
+    as planning time (a learned policy's does; the path tracker's is execution, not
+    planning). ``sensing_range_mm``: the reach its sensors need from the simulator.
+    """
+
+    decision_interval: int
+    timed: bool
+    sensing_range_mm: float
+
+    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]: ...
+
+    def info(self, k: int) -> dict[str, Any]:
+        """Extras for flight ``k``'s :class:`PlanResult` (e.g. counts of decision modes)."""
+        ...
+
+
+@runtime_checkable
+class ClosedLoopNavigator(Protocol):
+    """A navigator that decides as it flies (greedy, the learned policies)."""
+
+    name: str
+    closed_loop: bool  # True
+    knowledge: tuple[str, ...]
+
+    def controller(self, scenes: Sequence[Scene], *, physics: PhysicsParams,
+                   knowledge: str) -> Controller: ...
+
+
+
+# ------------------------------------------------------------------------- registry
+
+PlannerFactory = Callable[..., Any]
+_REGISTRY: dict[str, PlannerFactory] = {}
+_LAZY: dict[str, str] = {}
+
+
+def register_planner(name: str) -> Callable[[PlannerFactory], PlannerFactory]:
+    """Decorator: make ``factory(**kwargs)`` available as ``make_planner(name)``."""
+
+    def deco(factory: PlannerFactory) -> PlannerFactory:
+        _REGISTRY[name] = factory
+        _LAZY.pop(name, None)
+        return factory
+
+    return deco
+
+
+def register_lazy(name: str, module: str) -> None:
+    """Name a navigator that ``module`` registers when imported; it is imported on the first
+    :func:`make_planner` of that name (so heavy dependencies load only when used)."""
+    if name not in _REGISTRY:
+        _LAZY[name] = module
+
+
+def available_planners() -> list[str]:
+    """Names of all registered navigators (lazy ones included), sorted."""
+    return sorted({*_REGISTRY, *_LAZY})
+
+
+def make_planner(name: str, **kwargs: Any) -> Any:
+    """Build the navigator registered as ``name``; ``ValueError`` naming the choices otherwise."""
+    if name not in _REGISTRY and name in _LAZY:
+        importlib.import_module(_LAZY[name])
+    if name not in _REGISTRY:
+        raise ValueError(
+            f"planner: unknown planner {name!r} (choose from {', '.join(available_planners())})"
+        )
+    return _REGISTRY[name](**kwargs)
