@@ -199,12 +199,15 @@ MOVER_OSCILLATE = 2
 #: One mover for the kernels: ``kind``; ``c0, c1, c2`` its centre (t = 0 / the oscillation's
 #: centre, mm); ``radius`` (mm); ``v0, v1, v2`` the velocity (mm/s, linear) or the amplitude
 #: (mm, oscillate); ``omega`` 2 pi / period (1/s) and ``phase`` (rad) for oscillate;
-#: ``span0, span1, span2`` the centre's travel W_k = L_k - 2 r (mm, linear).
+#: ``span0, span1, span2`` the centre's travel W_k = L_k - 2 r (mm, linear); ``speed`` the
+#: centre's top speed (mm/s) and ``swing`` the farthest it can get from where it was (mm: 2
+#: |amplitude| for oscillate, inf for linear), which bound its travel in a step for the cull.
 MOVER_DTYPE = np.dtype(
     [("kind", np.int64), ("c0", np.float64), ("c1", np.float64), ("c2", np.float64),
      ("radius", np.float64), ("v0", np.float64), ("v1", np.float64), ("v2", np.float64),
      ("omega", np.float64), ("phase", np.float64),
-     ("span0", np.float64), ("span1", np.float64), ("span2", np.float64)],
+     ("span0", np.float64), ("span1", np.float64), ("span2", np.float64),
+     ("speed", np.float64), ("swing", np.float64)],
     align=True,
 )
 
@@ -221,11 +224,15 @@ def mover_record(mover: Mover, size: ArrayLike) -> np.void:
         rec["v0"], rec["v1"], rec["v2"] = m.velocity
         spans = np.maximum(size_a - 2.0 * mover.radius, 0.0)
         rec["span0"], rec["span1"], rec["span2"] = spans
+        rec["speed"] = float(np.linalg.norm(m.velocity))
+        rec["swing"] = math.inf
     else:
         rec["kind"] = MOVER_OSCILLATE
         rec["v0"], rec["v1"], rec["v2"] = m.amplitude
         rec["omega"] = 2.0 * math.pi / m.period
         rec["phase"] = m.phase
+        rec["speed"] = float(np.linalg.norm(m.amplitude)) * rec["omega"]
+        rec["swing"] = 2.0 * float(np.linalg.norm(m.amplitude))
     return rec[()]
 
 
@@ -249,7 +256,9 @@ def _fold(c, r, v, span, t):
     """One axis of a linear mover at time t (the triangle wave of the module docstring)."""
     if span <= 0.0:
         return r
-    m = ((c - r) + v * t) % (2.0 * span)  # Python semantics: in [0, 2 span) for span > 0
+    x = (c - r) + v * t
+    period = 2.0 * span
+    m = x - period * math.floor(x / period)  # x mod 2 span, in [0, 2 span] up to rounding
     return r + span - abs(m - span)
 
 
@@ -296,12 +305,22 @@ def _first_j(x0, v, span, t0):
 @njit(cache=True)
 def mover_step_hit(m, a0, a1, a2, b0, b1, b2, t0, dt, robot_radius):
     """Whether a robot flying (a0, a1, a2) -> (b0, b1, b2) (mm) during [t0, t0 + dt] touches
-    the mover record ``m`` (centres within radius + robot_radius), exactly."""
+    the mover record ``m`` (centres within radius + robot_radius), exactly.
+
+    A cull comes first: neither centre can get farther from where it started than its travel
+    in the step (the mover's ``min(speed dt, swing)``, the robot's |b - a|), so a pair
+    farther apart than reach plus both travels cannot touch (one distance, no reflections).
+    """
     reach = m.radius + robot_radius
     reach2 = reach * reach
     t1 = t0 + dt
     s0 = t0
     c0, c1, c2 = mover_at(m, t0)
+    e0, e1, e2 = a0 - c0, a1 - c1, a2 - c2
+    f0, f1, f2 = b0 - a0, b1 - a1, b2 - a2
+    bound = reach + min(m.speed * dt, m.swing) + math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    if e0 * e0 + e1 * e1 + e2 * e2 > bound * bound:
+        return False
     if m.kind != MOVER_LINEAR:  # oscillate (or empty): the chord of the step
         n0, n1, n2 = mover_at(m, t1)
         return _closest_sq(a0 - c0, a1 - c1, a2 - c2, (b0 - a0) - (n0 - c0),
