@@ -14,7 +14,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nanonav.world.scenes import (
+    D_SAFE,
     FORMAT,
+    MAX_DEPTH,
+    MAX_SIZE_MM,
     Box,
     Scene,
     SceneError,
@@ -86,8 +89,8 @@ finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_va
 @st.composite
 def scenes(draw) -> Scene:
     size = draw(st.one_of(
-        st.floats(1.0, 1e4).map(lambda s: (s, s, s)),
-        st.tuples(st.floats(1.0, 1e4), st.floats(1.0, 1e4), st.floats(1.0, 1e4)),
+        st.floats(5.0, MAX_SIZE_MM).map(lambda s: (s, s, s)),
+        st.tuples(*[st.floats(5.0, MAX_SIZE_MM)] * 3),
     ))
     spheres = draw(st.lists(
         st.builds(Sphere, st.tuples(finite, finite, finite), st.floats(1e-9, 1e3)), max_size=4
@@ -106,8 +109,9 @@ def scenes(draw) -> Scene:
         size,
         tuple(spheres),
         tuple(boxes),
-        tuple(s * x for s, x in zip(size, start, strict=True)),
-        tuple(s * x for s, x in zip(size, goal, strict=True)),
+        # start and goal keep d_safe from the walls (the clearance rule)
+        tuple(D_SAFE + (s - 2 * D_SAFE) * x for s, x in zip(size, start, strict=True)),
+        tuple(D_SAFE + (s - 2 * D_SAFE) * x for s, x in zip(size, goal, strict=True)),
         draw(st.dictionaries(st.text(max_size=5), st.one_of(finite, st.text(max_size=5)),
                              max_size=3)),
     )
@@ -151,11 +155,11 @@ def test_size_list_and_scalar() -> None:
 
 
 def test_numpy_values_in_meta_are_written_as_json(tmp_path: Path) -> None:
-    scene = Scene((10.0,) * 3, (), (), (1.0,) * 3, (9.0,) * 3, {"seed": np.int64(3),
+    scene = Scene((10.0,) * 3, (), (), (2.0,) * 3, (8.0,) * 3, {"seed": np.int64(3),
                   "w": np.array([1.5, 2.0])})
     assert json.loads(scene.to_json())["meta"] == {"seed": 3, "w": [1.5, 2.0]}
     with pytest.raises(SceneError, match=r"^meta:"):
-        Scene((10.0,) * 3, (), (), (1.0,) * 3, (9.0,) * 3, {"x": object()}).to_json()
+        Scene((10.0,) * 3, (), (), (2.0,) * 3, (8.0,) * 3, {"x": object()}).to_json()
 
 
 def test_an_invalid_scene_is_never_written(tmp_path: Path) -> None:
@@ -270,11 +274,15 @@ def test_start_and_goal_inside_the_workspace(end: str, where: list) -> None:
     assert "outside the workspace" in rejects(edited(end, where), end)
 
 
-def test_start_and_goal_on_the_walls_are_allowed() -> None:
-    from_dict(edited("start", [0.0, 0.0, 0.0]))
-    from_dict(edited("goal", [100.0, 100.0, 100.0]))
-    scene = from_dict({**edited("size", [100.0, 50.0, 20.0]), "goal": [100.0, 50.0, 20.0]})
-    assert scene.goal == (100.0, 50.0, 20.0)
+def test_start_and_goal_need_d_safe_from_the_walls_and_obstacles() -> None:
+    # On a wall every planner could only answer no_path: refused by the clearance rule.
+    assert "0 mm from a wall" in rejects(edited("start", [0.0, 0.0, 0.0]), "start")
+    assert "d_safe = 2 mm" in rejects(edited("goal", [100.0, 100.0, 100.0]), "goal")
+    assert "1.5 mm from" in rejects(edited("goal", [50.0, 98.5, 50.0]), "goal")
+    assert "1 mm from" in rejects(edited("start", [40.0, 52.0, 41.5]), "start")  # sphere
+    assert from_dict(edited("goal", [98.0, 98.0, 98.0])).goal == (98.0, 98.0, 98.0)
+    scene = from_dict({**edited("size", [100.0, 50.0, 20.0]), "goal": [98.0, 48.0, 18.0]})
+    assert scene.goal == (98.0, 48.0, 18.0)
     rejects({**edited("size", [100.0, 50.0, 20.0]), "goal": [100.0, 50.0, 20.5]}, "goal")
 
 
@@ -371,3 +379,48 @@ def test_atomic_write_replaces_and_creates(tmp_path: Path) -> None:
     atomic_write_text(str(target), "two ü\n")
     assert target.read_text(encoding="utf-8") == "two ü\n"
     assert os.listdir(target.parent) == ["b.txt"]
+
+
+# ------------------------------------------------------------------ hostile files
+
+
+def _from_text(text: str) -> str:
+    with pytest.raises(SceneError) as info:
+        Scene.from_json(text)
+    msg = str(info.value)
+    assert "\n" not in msg
+    return msg
+
+
+def test_a_duplicate_key_is_refused_naming_it() -> None:
+    text = json.dumps(GOOD)[:-1] + ', "size": -5, "size": 100}'
+    assert _from_text(text) == "size: duplicate key (give each field once)"
+    nested = json.dumps(GOOD).replace('"radius": 5.0', '"radius": 5.0, "radius": 6.0')
+    assert _from_text(nested).startswith("obstacles[0].radius: duplicate key")
+
+
+def test_deep_nesting_is_refused_in_one_line() -> None:
+    for depth in (MAX_DEPTH + 1, 1000, 100_000):
+        meta = "[" * depth + "]" * depth
+        text = json.dumps(GOOD)[:-1] + f', "extra": {meta}}}'
+        assert "nested" in _from_text(text)
+
+
+@pytest.mark.parametrize("digits", [400, 5000, 100_000])
+def test_a_number_with_thousands_of_digits_names_its_field(digits: int) -> None:
+    text = json.dumps(GOOD).replace('"radius": 5.0', f'"radius": {"9" * digits}')
+    msg = _from_text(text)
+    assert msg == f"obstacles[0].radius: must be finite, got a {digits}-digit number"
+
+
+@pytest.mark.parametrize(("literal", "shown"), [("1e999", "1e999"), ("NaN", "nan"),
+                                                ("-Infinity", "-inf")])
+def test_non_finite_numbers_in_meta_are_refused(literal: str, shown: str) -> None:
+    text = json.dumps(GOOD).replace('"seed": 7', f'"seed": {literal}')
+    assert _from_text(text) == f"meta.seed: must be finite, got {shown}"
+
+
+@pytest.mark.parametrize("size", [MAX_SIZE_MM * 1.001, 1e9, [100.0, 100.0, 1e9]])
+def test_a_workspace_larger_than_the_limit_is_refused(size: Any) -> None:
+    field = "size[2]" if isinstance(size, list) else "size"
+    assert f"must be <= {MAX_SIZE_MM:g} mm" in rejects(edited("size", size), field)

@@ -38,7 +38,7 @@ from nanonav.world.flows import (
     UniformFlow,
     flow_to_dict,
 )
-from nanonav.world.geometry import Obstacles, obstacle_distance
+from nanonav.world.geometry import Obstacles, obstacle_distance, wall_distance
 from nanonav.world.movers import LinearMotion, Motion, Mover, OscillateMotion, mover_to_dict
 from nanonav.world.physics import PhysicsParams
 
@@ -49,6 +49,11 @@ CONDITION_KEYS = ("flow", "noise", "movers", "robots", "robot_radius", "limits")
 #: Clearance (mm) that movers keep from starts and goals at t = 0 and that separates the
 #: swarm's starts (and goals) beyond contact: the physics' default d_safe.
 D_SAFE = PhysicsParams().d_safe
+#: Largest workspace side a scene file may have, mm. Step limits and grids grow with the size
+#: (a 1e9 mm scene flew toward a step limit of 4e9); the paper's scenes are 50-200 mm.
+MAX_SIZE_MM = 1000.0
+#: Deepest nesting of objects and lists in a scene file (the format needs 5).
+MAX_DEPTH = 32
 
 
 class SceneError(ValueError):
@@ -184,10 +189,14 @@ class Scene:
     def from_json(text: str) -> Scene:
         """Parse and validate scene JSON text. Raises :class:`SceneError`."""
         try:
-            data = json.loads(text)
+            raw = json.loads(text, parse_int=_Raw, parse_float=_Raw, parse_constant=_Raw,
+                             object_pairs_hook=_Pairs)
         except json.JSONDecodeError as exc:
             raise SceneError(f"scene: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-        return from_dict(data)
+        except RecursionError:
+            raise SceneError(f"scene: nested too deeply (a scene file needs at most "
+                             f"{MAX_DEPTH} levels)") from None
+        return from_dict(_resolve(raw, "", 0))
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the scene atomically (temp file + rename)."""
@@ -237,6 +246,51 @@ def to_dict(scene: Scene) -> dict[str, Any]:
     return out
 
 
+class _Raw(str):
+    """A JSON number (or NaN/Infinity) as written, converted by :func:`_resolve`, which
+    knows the field's name for the error."""
+
+
+class _Pairs(list):
+    """A JSON object's (key, value) pairs in file order, duplicates kept for :func:`_resolve`."""
+
+
+def _resolve(value: Any, name: str, depth: int) -> Any:
+    """Plain Python values from :meth:`Scene.from_json`'s raw parse, refusing (one line naming
+    the field) a duplicate key, nesting deeper than :data:`MAX_DEPTH`, a non-finite or huge
+    number."""
+    where = name or "scene"
+    if isinstance(value, _Pairs | list) and depth >= MAX_DEPTH:
+        raise SceneError(f"{where}: nested deeper than {MAX_DEPTH} levels")
+    if isinstance(value, _Pairs):
+        out: dict[str, Any] = {}
+        for key, v in value:
+            field_name = f"{name}.{key}" if name else key
+            if key in out:
+                raise SceneError(f"{field_name}: duplicate key (give each field once)")
+            out[key] = _resolve(v, field_name, depth + 1)
+        return out
+    if isinstance(value, list):
+        return [_resolve(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
+    if isinstance(value, _Raw):
+        text = str(value)
+        constants = {"NaN": "nan", "Infinity": "inf", "-Infinity": "-inf"}
+        if text in constants:
+            raise SceneError(f"{where}: must be finite, got {constants[text]}")
+        is_int = not any(c in text for c in ".eE")
+        if is_int and len(text.lstrip("-")) <= 30:
+            return int(text)
+        try:
+            number = float(text)  # a float, or an integer too long to be a seed or a count
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):
+            shown = f"a {len(text.lstrip('-'))}-digit number" if is_int else text[:30]
+            raise SceneError(f"{where}: must be finite, got {shown}")
+        return number
+    return value
+
+
 def _number(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise SceneError(f"{name}: must be a number, got {type(value).__name__}")
@@ -245,8 +299,17 @@ def _number(value: Any, name: str) -> float:
     except OverflowError:  # an integer literal too large for a float
         number = math.inf
     if not math.isfinite(number):
-        raise SceneError(f"{name}: must be finite, got {value}")
+        shown = f"a {_digits(value)}-digit number" if isinstance(value, int) else value
+        raise SceneError(f"{name}: must be finite, got {shown}")
     return number
+
+
+def _digits(n: int) -> int:
+    """Decimal digits of ``n`` (also past Python's 4300-digit ``str`` limit)."""
+    try:
+        return len(str(abs(n)))
+    except ValueError:
+        return int(abs(n).bit_length() * math.log10(2)) + 1
 
 
 def _vec3(value: Any, name: str) -> tuple[float, float, float]:
@@ -279,9 +342,11 @@ def _size(raw: Any) -> tuple[float, float, float]:
         s = _number(raw, "size")
         size = (s, s, s)
     for i, s in enumerate(size):
+        where = f"size[{i}]" if isinstance(raw, list) else "size"
         if s <= 0:
-            where = f"size[{i}]" if isinstance(raw, list) else "size"
             raise SceneError(f"{where}: must be > 0 mm, got {s}")
+        if s > MAX_SIZE_MM:
+            raise SceneError(f"{where}: must be <= {MAX_SIZE_MM:g} mm, got {s:g}")
     return size
 
 
@@ -353,6 +418,12 @@ def from_dict(data: Any) -> Scene:
             raise SceneError(f"{name}: {list(point)} lies outside the workspace {extent}")
         if obstacle_distance(p[None], obs)[0] <= 0.0:
             raise SceneError(f"{name}: {list(point)} lies inside (or on) an obstacle")
+        clearance = min(float(obstacle_distance(p[None], obs)[0]),
+                        float(wall_distance(p[None], size)[0]))
+        if clearance < D_SAFE:
+            raise SceneError(f"{name}: {list(point)} is {clearance:.3g} mm from a wall or an "
+                             f"obstacle, must be at least d_safe = {D_SAFE:g} mm (no planner "
+                             "keeps its clearance there)")
     _check_placement(scene)
     return scene
 
