@@ -11,7 +11,7 @@ from nanonav.cli import main
 from nanonav.world.geometry import path_clearance
 
 KEYS = ["planner", "success", "reason", "path_length_mm", "plan_length_mm", "planning_time_s",
-        "nodes", "waypoints", "steps", "energy_left", "plan", "path"]
+        "nodes", "waypoints", "steps", "energy_left", "startup_s", "knowledge", "plan", "path"]
 
 
 def _length(p: np.ndarray) -> float:
@@ -94,3 +94,22 @@ def test_missing_or_bad_scene_exits_2(tmp_path, capsys):
                                "start": [1, 1, 1], "goal": [20, 1, 1]}))
     assert main(["plan", str(bad)]) == 2
     assert "goal" in capsys.readouterr().err
+
+
+def test_plan_with_astar_never_imports_torch(tmp_path):
+    """Learned navigators register lazily: a classical plan does not pay for torch."""
+    import subprocess
+    import sys
+
+    scene = tmp_path / "s.json"
+    main(["scene", "generate", "--size", "50", "--seed", "3", "-o", str(scene)])
+    code = ("import sys, json, io, contextlib\n"
+            "from nanonav.cli import main\n"
+            "buf = io.StringIO()\n"
+            "with contextlib.redirect_stdout(buf):\n"
+            f"    rc = main(['plan', {str(scene)!r}, '--planner', 'astar', '--json'])\n"
+            "o = json.loads(buf.getvalue())\n"
+            "print(rc, 'torch' in sys.modules, o['startup_s'] > 0, o['knowledge'])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=300).stdout.split()
+    assert out == ["0", "False", "True", "map"]

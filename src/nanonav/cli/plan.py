@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import time
 from typing import Any
 
 import numpy as np
 
 from nanonav.cli.options import BUDGET_S, SEED, TOLERANCE
 from nanonav.planners import (
+    KNOWLEDGE,
     Outcome,
     available_planners,
     make_planner,
@@ -24,18 +27,33 @@ from nanonav.planners import (
     solve,
     warm_up,
 )
+from nanonav.planners.api import DEFAULT_KNOWLEDGE
 from nanonav.world import PhysicsParams, Scene
 
 #: Planners listed first by ``--planner all`` (the rest follow in name order).
 _ORDER = ("astar", "rrtstar", "apf", "greedy", "dqn", "idqn")
 
 
-def _load_learned() -> None:
-    """Register the learned planners when the agents layer is importable (torch present)."""
+def _process_age_s() -> float:
+    """Seconds since this process started (Linux /proc; elsewhere since nanonav.cli loaded)."""
     try:
-        import nanonav.agents.planner  # noqa: F401  (registers dqn and idqn)
-    except ImportError:
-        pass
+        ticks = int(open("/proc/self/stat").read().rsplit(")", 1)[1].split()[19])
+        uptime = float(open("/proc/uptime").read().split()[0])
+        age = uptime - ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        age = time.perf_counter() - _LOADED
+    return max(age - _LOADED_SHIFT[0], 0.0)
+
+
+def _warm_scene() -> Scene:
+    """A small training-seed scene (never an evaluation scene) for the unscored first flight."""
+    from nanonav.world.generators import ScenarioSpec, generate
+
+    return generate(ScenarioSpec(size=50.0, kind="sphere", difficulty="simple", seed=0))
+
+
+_LOADED = time.perf_counter()
+_LOADED_SHIFT = [0.0]  # time spent in scored flights, not start-up
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,14 +71,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planner and the noise")
     p.add_argument("--budget", type=BUDGET_S, default=None,
                    help="planning time budget in seconds (anytime planners such as rrtstar)")
+    p.add_argument("--knowledge", choices=KNOWLEDGE, default=DEFAULT_KNOWLEDGE,
+                   help="what the navigator may know: full (map, flow, movers' motion), map "
+                   "(the static obstacles; the default) or local (only what its sensors see); "
+                   "a navigator that cannot use it refuses with no_path")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",
                    help="draw the scene with the plan and the executed path")
     p.set_defaults(func=run)
 
 
-def result_object(outcome: Outcome) -> dict[str, Any]:
-    """The DESIGN.md ``nanonav plan --json`` object of one outcome."""
+def result_object(outcome: Outcome, *, startup_s: float = 0.0,
+                  knowledge: str = DEFAULT_KNOWLEDGE) -> dict[str, Any]:
+    """The ``nanonav plan --json`` object of one outcome (docs/design.md): ``planning_time_s``
+    is the planning itself, ``startup_s`` the process's one-time costs before it (imports,
+    kernel loading, the navigator's unscored first flight)."""
     plan, ex = outcome.plan, outcome.execution
     return {
         "planner": plan.planner,
@@ -73,6 +98,8 @@ def result_object(outcome: Outcome) -> dict[str, Any]:
         "waypoints": int(plan.waypoints),
         "steps": int(ex.steps),
         "energy_left": float(ex.energy_left),
+        "startup_s": float(startup_s),
+        "knowledge": knowledge,
         "plan": np.asarray(plan.path, dtype=float).tolist(),
         "path": np.asarray(ex.trajectory, dtype=float).tolist(),
     }
@@ -145,19 +172,25 @@ def run(args: argparse.Namespace) -> int:
     if args.budget is not None and not args.budget > 0:
         raise ValueError(f"--budget: must be > 0 seconds, got {args.budget}")
     scene = Scene.load(args.scene)
-    _load_learned()
     learned = _learned_options(args)
     names = _names(args.planner)
     many = len(names) > 1 or args.planner == "all"
     warm_up()  # numba's one-off start-up is not planning time
+    rows: list[dict[str, Any]] = []
     outcomes: list[Outcome] = []
     for name in names:
         planner = _build(name, learned, many)
         if planner is None:
             continue
-        outcomes.append(solve(planner, scene, seed=args.seed, physics=PhysicsParams(),
-                              budget=args.budget))
-    rows = [result_object(o) for o in outcomes]
+        # One unscored flight first: a network's first call and lazy loads are start-up.
+        solve(planner, _warm_scene(), seed=0, budget=args.budget, knowledge=args.knowledge)
+        startup = _process_age_s()
+        tic = time.perf_counter()
+        outcome = solve(planner, scene, seed=args.seed, physics=PhysicsParams(),
+                        budget=args.budget, knowledge=args.knowledge)
+        outcomes.append(outcome)
+        rows.append(result_object(outcome, startup_s=startup, knowledge=args.knowledge))
+        _LOADED_SHIFT[0] += time.perf_counter() - tic  # later planners' start-up excludes it
     if args.json:
         for r in rows:
             print(json.dumps(r))
