@@ -24,12 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nanonav.planners import available_planners, make_planner, solve, warm_up
-
-    try:  # learned planners register themselves when their package is present
-        import nanonav.agents.planner  # noqa: F401
-    except ImportError:
-        pass
+    from nanonav.planners import available_planners, make_planner, path_length, solve, warm_up
     from nanonav.viz.plots import plot_scene, save_figure
 
     out = Path(args.out)
@@ -54,10 +49,15 @@ def run(args: argparse.Namespace) -> int:
     names = [n for n in DEMO_PLANNERS if n in available_planners()]
     warm_up()  # load compiled kernels first so the table times planning, not start-up
     for name in names:
-        outcome = solve(make_planner(name), scene, seed=args.seed, physics=physics)
+        planner = make_planner(name)
+        # One unscored flight first (a training-seed scene): numba's kernels and a network's
+        # first call are start-up, not planning time.
+        solve(planner, generate(ScenarioSpec(size=50.0, kind="sphere", difficulty="simple",
+                                             seed=0)), seed=0, physics=physics)
+        outcome = solve(planner, scene, seed=args.seed, physics=physics)
         plan, ex = outcome.plan, outcome.execution
         paths[name] = ex.trajectory
-        plan_len = _length(plan.path)
+        plan_len = path_length(plan.path)
         print(
             f"{name:<9} {('yes' if ex.success else 'no'):<8} {ex.reason:<10} {plan_len:>8.1f} "
             f"{ex.path_length_mm:>9.1f} {plan.planning_time_s * 1e3:>9.1f} {plan.nodes:>7d} "
@@ -70,10 +70,3 @@ def run(args: argparse.Namespace) -> int:
     save_figure(fig, out / "paths.png")
     print(f"figure: {out / 'paths.png'}")
     return 0
-
-
-def _length(path) -> float:
-    import numpy as np
-
-    p = np.asarray(path, dtype=float).reshape(-1, 3)
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
