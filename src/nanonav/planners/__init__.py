@@ -34,7 +34,7 @@ for _name in ("astar", "rrt_star", "apf", "greedy"):
     importlib.import_module(f"nanonav.planners.{_name}")
 
 #: Learned navigators: registered by their module when first asked for.
-LEARNED = {"dqn": "nanonav.agents.planner", "idqn": "nanonav.agents.planner"}
+LEARNED = {name: "nanonav.agents.planner" for name in ("dqn", "idqn", "dqn-paper", "idqn-paper")}
 for _name, _module in LEARNED.items():
     register_lazy(_name, _module)
 
