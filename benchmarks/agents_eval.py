@@ -28,6 +28,7 @@ from nanonav.bench.metrics import eval_summary
 from nanonav.planners import fly, make_planner, solve
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.seeds import SEED_STRIDE, eval_seeds
+from reference import reference_line
 
 MODES = {
     "bare": {"shield": False, "tolerance": 0.0},
@@ -85,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
                     "+ shield + goal tie-break (what the registered planners do)")
     ap.add_argument("--jsonl", default=None, help="also append one JSON row per result here")
     args = ap.parse_args(argv)
+    print(reference_line())
     planners = [LearnedPlanner.from_checkpoint(a, **MODES[m]) for a in args.agents
                 for m in args.modes]
     names = [f"{Path(a).stem}:{m}" for a in args.agents for m in args.modes]

@@ -22,6 +22,7 @@ import numpy as np
 
 from nanonav.env import NanoNavEnv, NanoNavVectorEnv
 from nanonav.world import ScenarioSpec, generate
+from reference import reference_line
 
 
 def vector_rate(
@@ -88,6 +89,7 @@ def main() -> None:
     print(f"scene: mixed difficult 100 mm, {scene.n_obstacles} obstacles; sensor observation "
           f"(26 rays); backend {args.backend}; load average {os.getloadavg()[0]:.1f} "
           f"on {os.cpu_count()} cores")
+    print(reference_line())
     print("robot-steps/s: best 8-step window / median window / per CPU-second")
     modes = [False, True] if args.parallel else [False]
     for parallel in modes:

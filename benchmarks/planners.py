@@ -35,6 +35,7 @@ from nanonav.planners import make_planner, solve, warm_up
 from nanonav.world import PhysicsParams, ScenarioSpec, generate
 from nanonav.world.generators import EVAL_SEED_OFFSET
 from nanonav.world.geometry import path_clearance
+from reference import reference_line
 
 PLANNERS = ("astar", "rrtstar", "apf")
 KINDS = ("rect", "sphere", "mixed")
@@ -156,6 +157,7 @@ def main() -> int:
                    help="where the raw rows go (JSONL)")
     args = p.parse_args()
     warm_up()  # numba's one-off start-up is not planning time
+    print(reference_line())
     t0 = time.perf_counter()
     rows = run_rows(args)
     out = Path(args.rows)

@@ -176,7 +176,7 @@ def _run_facts(res: Results) -> list[str]:
         facts.append(
             "- Learned planners fly several scenes at once (batch sizes "
             f"{', '.join(map(str, batches))}); their planning time is the network's inference "
-            "time per scene, the batch's total divided by its size (DESIGN.md: the time spent "
+            "time per scene, the batch's total divided by its size (docs/design.md: the time spent "
             "choosing actions). Classical planners plan one scene at a time."
         )
     errors = [r for r in res.rows if r.get("reason") == "error"]

@@ -1,7 +1,7 @@
 """``nanonav plan SCENE --planner NAME``: plan a scene, fly the plan under the physics, report.
 
 Every planner goes through :func:`nanonav.planners.solve`: classical plans are executed by the
-tracking controller, learned planners fly closed-loop. ``--json`` prints the DESIGN.md object
+tracking controller, learned planners fly closed-loop. ``--json`` prints the docs/design.md object
 (one line per planner with ``--planner all``); otherwise a table. ``--plot`` draws the scene
 with each plan and its executed trajectory.
 """

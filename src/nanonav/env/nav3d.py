@@ -5,7 +5,7 @@ A point-mass nanorobot flies through a cubic workspace of side L (mm) full of sp
 axis-aligned box obstacles, from a start to a goal. At low Reynolds number the drive force
 balances Stokes drag, so the robot's velocity follows its command without inertia; Brownian
 noise jitters its position and every step spends energy (see ``nanonav.world.physics`` and
-DESIGN.md). Scenes come from the seeded scenario generator (``ScenarioSpec``), a curriculum
+docs/design.md). Scenes come from the seeded scenario generator (``ScenarioSpec``), a curriculum
 (``scenario_sampler``) or fixed scene files. ``NanoNavEnv`` is one robot; ``NanoNavVectorEnv``
 steps N robots (each in its own scene) in one batched call, and both run the same kernels.
 

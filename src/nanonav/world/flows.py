@@ -2,7 +2,7 @@
 
 Every field is steady (no time dependence) and divergence-free, so it carries a robot the way an
 incompressible fluid would. Coordinates are workspace coordinates: the origin is the corner of
-the cube [0, Lx] x [0, Ly] x [0, Lz] (DESIGN.md *Units*), and k = 2 pi / wavelength (1/mm).
+the cube [0, Lx] x [0, Ly] x [0, Lz] (docs/design.md, *Units*), and k = 2 pi / wavelength (1/mm).
 
 - ``uniform``: u = (ux, uy, uz) everywhere.
 - ``poiseuille`` (pressure-driven laminar flow along ``axis``, centre-line speed ``max_speed``;

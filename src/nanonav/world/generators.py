@@ -5,7 +5,7 @@ scene from a NumPy generator and :func:`generate` keeps the first candidate that
 feasibility check (a path with clearance ``d_safe`` exists). The same spec and seed give the
 same scene on every machine (NumPy's PCG64 stream is platform independent).
 
-Built-in families (DESIGN.md): ``rect`` (boxes, edges 8-15 mm), ``sphere`` (diameter 8-12 mm)
+Built-in families (docs/design.md): ``rect`` (boxes, edges 8-15 mm), ``sphere`` (diameter 8-12 mm)
 and ``mixed`` (each obstacle a box or a sphere with probability 1/2). Difficulty sets the
 obstacle count: simple 8-11, medium 12-17, difficult 18-24. A share ``corridor_fraction`` of
 the obstacles is centred near the straight start-goal segment so that the straight line is

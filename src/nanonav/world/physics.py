@@ -54,7 +54,7 @@ class Event(IntEnum):
 
     @property
     def reason(self) -> str:
-        """The DESIGN.md reason string (leaving the workspace counts as a collision)."""
+        """The docs/design.md reason string (leaving the workspace counts as a collision)."""
         return _REASONS[self]
 
 

@@ -5,7 +5,7 @@ obstacles, a start and a goal. Files are validated on read; every rejection is a
 :class:`SceneError` whose one-line message names the offending field, e.g.
 ``obstacles[3].radius: must be > 0``.
 
-Format ``/2`` adds the *conditions* of DESIGN.md: ``flow`` (:mod:`nanonav.world.flows`),
+Format ``/2`` adds the *conditions* of docs/design.md: ``flow`` (:mod:`nanonav.world.flows`),
 ``noise``, ``movers`` (:mod:`nanonav.world.movers`), ``robots``, ``robot_radius`` and
 ``limits``. Their defaults are the calm world of ``/1`` (no flow, no extra noise, nothing
 moving, one point robot, the default budgets), a ``/1`` file means what it always meant, and
@@ -77,7 +77,7 @@ class Noise:
     """Extra disturbance: ``disturbance_D`` (mm^2/s) is added to the thermal diffusion
     (quoted as the Peclet number v_max * 1 mm / D)."""
 
-    disturbance_D: float = 0.0  # the file's key, as DESIGN.md spells it
+    disturbance_D: float = 0.0  # the file's key, as docs/design.md spells it
 
 
 @dataclass(frozen=True)
