@@ -40,6 +40,7 @@ from typing import Any
 
 from nanonav.bench.run import RunSummary, executor_for, run_suite
 from nanonav.bench.suites import AblationVariant, PlannerEntry, Suite
+from nanonav.world.files import FolderLock
 
 #: The paper's observation groups -> the env's group names, per observation kind. Our agents
 #: see the goal-relative position (the ``sensor`` observation), the paper's the absolute one.
@@ -134,6 +135,14 @@ def run_ablation(
         raise ValueError(f"--train-steps: must be >= 1, got {steps}")
     out = Path(out)
     workers = workers if workers is not None else (os.cpu_count() or 1)
+    with FolderLock(out, "out"):  # the whole study: training and evaluation
+        return _run_ablation(suite, out, steps, executor, workers, address, progress)
+
+
+def _run_ablation(suite: Suite, out: Path, steps: int, executor: str, workers: int,
+                  address: str | None, progress: bool) -> RunSummary:
+    abl = suite.ablation
+    assert abl is not None
     t0 = time.perf_counter()
     base = base_config(abl.algo, abl.preset)
     jobs, entries, notes = _plan(suite, base, steps, out)
@@ -148,7 +157,7 @@ def run_ablation(
              "variant_labels": {v.key: v.label for v in abl.variants}, "train_steps": steps,
              "training_logs": logs}
     summary = run_suite(evaluated, out, executor=executor, workers=workers, address=address,
-                        progress=progress, extra=extra)
+                        progress=progress, extra=extra, lock=False)
     return replace(summary, elapsed_s=time.perf_counter() - t0)
 
 

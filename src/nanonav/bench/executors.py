@@ -6,7 +6,13 @@ torch thread each: the pool is the parallelism, and results must not depend on t
 
 from __future__ import annotations
 
+import ctypes
+import logging
 import os
+import signal
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
@@ -15,8 +21,14 @@ from typing import Any
 from nanonav.bench.tasks import run_task
 
 
-def _worker_init() -> None:
-    """One thread per worker: the pool is the parallelism, and results do not depend on it."""
+def _worker_init(parent: int | None = None) -> None:
+    """One thread per worker: the pool is the parallelism, and results do not depend on it.
+
+    With ``parent`` (the pool owner's PID) the worker also dies with its parent, so a
+    ``kill -9`` of ``nanonav bench`` leaves no worker behind (see :func:`die_with_parent`).
+    """
+    if parent is not None:
+        die_with_parent(parent)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import torch
@@ -24,6 +36,34 @@ def _worker_init() -> None:
         torch.set_num_threads(1)
     except ImportError:
         pass
+
+
+def die_with_parent(parent: int) -> None:
+    """End this process when process ``parent`` ends, however it ends.
+
+    On Linux the kernel does it: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``; a parent that died
+    before the call is caught by comparing ``getppid``. Elsewhere a daemon thread polls
+    ``getppid`` every half second.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0:
+                if os.getppid() != parent:
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):
+            pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
+
+
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
 def local_executor(
@@ -37,7 +77,8 @@ def local_executor(
             yield _inline(fn, t)
         return
     ctx = get_context("spawn")  # no fork of a process that may hold torch threads
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as ex:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                             initargs=(os.getpid(),)) as ex:
         pending = {ex.submit(fn, t) for t in tasks}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -76,10 +117,17 @@ def ray_executor(
         ) from None
     started = not ray.is_initialized()
     if started:
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=max(1, workers), log_to_driver=False)
+        quiet = {"log_to_driver": False, "logging_level": logging.ERROR}
+        try:
+            if address:
+                ray.init(address=address, **quiet)
+            else:
+                ray.init(num_cpus=max(1, workers), **quiet)
+        except Exception as exc:  # ConnectionError, AuthenticationError, a timeout, ...
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:160]
+            where = f"at {address!r}" if address else "locally"
+            raise ValueError(f"--address: cannot start or reach Ray {where} "
+                             f"({type(exc).__name__}: {first})") from None
     try:
         remote = ray.remote(num_cpus=1)(_ray_call)
         pending = [remote.remote(fn or run_task, t) for t in tasks]

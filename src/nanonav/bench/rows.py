@@ -21,6 +21,10 @@ TIMING_FIELDS = ("timing", "code")
 RowKey = tuple[str, str, int, int]
 
 
+class RowsError(ValueError):
+    """A line of a rows file is not a row; the message names ``file:line``."""
+
+
 def row_key(row: Mapping[str, Any]) -> RowKey:
     """What identifies a row: cell, planner, scene seed, run seed."""
     return str(row["cell"]), str(row["planner"]), int(row["scene_seed"]), int(row["seed"])
@@ -51,7 +55,12 @@ class RowLog:
         self.path = Path(path)
 
     def load(self) -> list[dict[str, Any]]:
-        """All complete rows, first occurrence of each key; a torn last line is ignored."""
+        """All complete rows, first occurrence of each key; a torn last line is ignored.
+
+        Any other line that is not a row (bad JSON, or JSON without a row's keys) raises
+        :class:`RowsError` naming ``file:line``: nanonav never writes one, so it was edited
+        or written by something else, and guessing what it meant would falsify the results.
+        """
         if not self.path.exists():
             return []
         data = self.path.read_bytes()
@@ -59,14 +68,19 @@ class RowLog:
         lines.pop()  # after the last newline: empty, or a torn line
         rows: list[dict[str, Any]] = []
         seen: set[RowKey] = set()
-        for line in lines:
+        for n, line in enumerate(lines, 1):
             if not line.strip():
                 continue
             try:
                 row = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a line torn by a crash that a later append closed
-            key = row_key(row)
+                key = row_key(row)
+            except (json.JSONDecodeError, UnicodeDecodeError):
+                raise RowsError(f"{self.path}:{n}: not valid JSON; delete that line (its row "
+                                "is rerun) or choose a new --out") from None
+            except (KeyError, TypeError, ValueError, OverflowError):
+                raise RowsError(f"{self.path}:{n}: not a benchmark row (a row is an object "
+                                "with cell, planner, scene_seed and seed); delete that line "
+                                "or choose a new --out") from None
             if key not in seen:
                 seen.add(key)
                 rows.append(row)

@@ -17,6 +17,7 @@ the run seed, and RRT* is bounded by iterations, not by wall-clock time.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -31,7 +32,7 @@ from nanonav.bench.executors import executor_for, local_executor, ray_executor
 from nanonav.bench.rows import RowLog, json_safe, row_key
 from nanonav.bench.suites import Cell, PlannerEntry, Suite
 from nanonav.bench.tasks import Task, check_cells, check_planners, run_seed, run_task
-from nanonav.world.files import atomic_write_text
+from nanonav.world.files import FolderLock, atomic_write_text
 
 __all__ = [
     "RunSummary", "Task", "build_tasks", "executor_for", "local_executor", "ray_executor",
@@ -112,19 +113,28 @@ def run_suite(
     address: str | None = None,
     progress: bool = True,
     extra: Mapping[str, Any] | None = None,
+    lock: bool = True,
 ) -> RunSummary:
     """Run ``suite`` into ``out`` (rows and manifest), resuming a previous run there.
 
-    ``extra`` adds keys to the manifest (the ablation study's variants and notes).
+    ``extra`` adds keys to the manifest (the ablation study's variants and notes). ``out``
+    is locked for the run (:class:`~nanonav.world.files.FolderLock`): a second run into the
+    same folder is refused with the holder's PID. ``lock=False`` is for a caller that holds
+    the lock already (the ablation study).
     """
     if executor not in ("local", "ray"):
         raise ValueError(f"executor: must be 'local' or 'ray', got {executor!r}")
     workers = workers if workers is not None else (os.cpu_count() or 1)
     if workers < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
-    t0 = time.perf_counter()
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    with FolderLock(out, "out") if lock else contextlib.nullcontext():
+        return _run_suite(suite, out, executor, workers, address, progress, extra)
+
+
+def _run_suite(suite: Suite, out: Path, executor: str, workers: int, address: str | None,
+               progress: bool, extra: Mapping[str, Any] | None) -> RunSummary:
+    t0 = time.perf_counter()
     log = RowLog(out / ROWS_FILE)
     previous = _check_manifest(out, suite)
     log.repair()

@@ -23,6 +23,11 @@ class UsageError(ValueError):
     """Bad input from the user; the message names the argument and the fix."""
 
 
+#: OS errors that come from the paths a user gave (a read-only --out, -o naming a folder):
+#: bad input, exit 2, not an internal error.
+_USER_OS_ERRORS = (PermissionError, IsADirectoryError, NotADirectoryError, FileExistsError)
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -54,10 +59,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(args.func(args) or 0)
-    except (UsageError, ValueError, FileNotFoundError) as exc:
+    except (UsageError, ValueError, FileNotFoundError, *_USER_OS_ERRORS) as exc:
         if os.environ.get("NANONAV_DEBUG"):
             raise
-        print(f"nanonav {args.command}: error: {exc}", file=sys.stderr)
+        text = " ".join(str(exc).split())  # one line, whatever the message held
+        print(f"nanonav {args.command}: error: {text}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"nanonav {args.command}: interrupted", file=sys.stderr)

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
+from nanonav.cli import UsageError
 from nanonav.cli.options import GENERATE_SIZE, SEED, finite_number, integer
 from nanonav.world import ScenarioSpec, Scene, families, generate
 from nanonav.world.conditions import FLOWS, ConditionsSpec, apply_conditions
@@ -104,6 +106,9 @@ def _summary(scene: Scene) -> str:
 
 
 def _generate(args: argparse.Namespace) -> int:
+    if Path(args.out).is_dir():
+        raise UsageError(f"-o/--out: {args.out!r} is a folder; give a file name, e.g. "
+                         f"{str(Path(args.out) / 'scene.json')!r}")
     spec = ScenarioSpec(size=args.size, kind=args.kind, difficulty=args.difficulty, seed=args.seed)
     scene = apply_conditions(generate(spec), _conditions(args), spec)
     scene.save(args.out)
