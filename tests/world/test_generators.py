@@ -314,3 +314,11 @@ def test_a_family_that_never_succeeds_raises(monkeypatch: pytest.MonkeyPatch) ->
         generate(ScenarioSpec(size=40.0, kind="walled", max_attempts=6))
     assert len(calls) == 6
     assert issubclass(GenerationError, ValueError)  # the CLI reports it as bad input
+
+
+def test_the_generator_refuses_sizes_its_grid_cannot_hold() -> None:
+    from nanonav.world.generators import MAX_GENERATE_SIZE_MM
+
+    with pytest.raises(ValueError, match=r"size: must be <= 500 mm"):
+        ScenarioSpec(size=MAX_GENERATE_SIZE_MM * 2)
+    assert ScenarioSpec(size=MAX_GENERATE_SIZE_MM).size == 500.0

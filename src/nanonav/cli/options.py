@@ -16,12 +16,10 @@ import argparse
 import math
 from dataclasses import dataclass
 
+from nanonav.world.generators import MAX_GENERATE_SIZE_MM
+
 #: Largest seed a command accepts (seeds also name scenes; 2^32 - 1 fits every RNG here).
 MAX_SEED = 2**32 - 1
-#: Largest workspace side the scene generator accepts, mm. Its feasibility check is a voxel
-#: grid of about (100 L / L)^3 cells at <= 1 mm: 500 mm is 1.25e8 cells (about 1 GB); 1000 mm
-#: took 6 GB and 26 s.
-MAX_GENERATE_SIZE_MM = 500.0
 
 
 def _fmt(x: float) -> str:

@@ -33,6 +33,11 @@ DIFFICULTIES: dict[str, tuple[int, int]] = {
 GENERATOR_VERSION = 1
 
 
+#: Largest side the generator accepts, mm. Its feasibility check is a voxel grid of about
+#: (L / min(1, L / 100))^3 cells: 500 mm peaked at 0.92 GB and took 14 s here (2 loaded
+#: cores); 1000 mm took 6 GB and 26 s, and about 2000 mm exhausted a 24 GB machine.
+MAX_GENERATE_SIZE_MM = 500.0
+
 @dataclass(frozen=True)
 class ScenarioSpec:
     """What scene to make.
@@ -58,6 +63,9 @@ class ScenarioSpec:
     def __post_init__(self) -> None:
         if not (_is_real(self.size) and math.isfinite(self.size) and self.size > 0):
             raise ValueError(f"size: must be a positive number of mm, got {self.size!r}")
+        if self.size > MAX_GENERATE_SIZE_MM:
+            raise ValueError(f"size: must be <= {MAX_GENERATE_SIZE_MM:g} mm (the feasibility "
+                             f"grid grows with the cube of the size), got {self.size:g}")
         if not isinstance(self.kind, str) or self.kind not in _FAMILIES:
             raise ValueError(
                 f"kind: unknown scene kind {self.kind!r} (choose from {', '.join(families())})"
