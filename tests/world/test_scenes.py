@@ -424,3 +424,12 @@ def test_non_finite_numbers_in_meta_are_refused(literal: str, shown: str) -> Non
 def test_a_workspace_larger_than_the_limit_is_refused(size: Any) -> None:
     field = "size[2]" if isinstance(size, list) else "size"
     assert f"must be <= {MAX_SIZE_MM:g} mm" in rejects(edited("size", size), field)
+
+
+def test_an_episode_budget_that_would_never_end_is_refused() -> None:
+    from nanonav.world.scenes import MAX_LIMIT_LENGTHS
+
+    data = {**GOOD, "format": "nanonav.scene/2", "limits": {"step_lengths": 1e300}}
+    assert "must be <= 100" in rejects(data, "limits.step_lengths")
+    data["limits"] = {"step_lengths": MAX_LIMIT_LENGTHS, "energy_lengths": 10}
+    assert from_dict(data).limits.step_lengths == MAX_LIMIT_LENGTHS

@@ -52,6 +52,9 @@ D_SAFE = PhysicsParams().d_safe
 #: Largest workspace side a scene file may have, mm. Step limits and grids grow with the size
 #: (a 1e9 mm scene flew toward a step limit of 4e9); the paper's scenes are 50-200 mm.
 MAX_SIZE_MM = 1000.0
+#: Largest episode budget a scene may ask for, in workspace lengths (``limits``): with
+#: MAX_SIZE_MM it bounds every flight to 1e5 steps.
+MAX_LIMIT_LENGTHS = 100.0
 #: Deepest nesting of objects and lists in a scene file (the format needs 5).
 MAX_DEPTH = 32
 
@@ -452,11 +455,14 @@ def _conditions_to_dict(scene: Scene) -> dict[str, Any]:
     return out
 
 
-def _bounded(value: Any, name: str, *, low: float = 0.0, strict: bool = True) -> float:
-    """A finite number > low (``strict``) or >= low."""
+def _bounded(value: Any, name: str, *, low: float = 0.0, strict: bool = True,
+             high: float = math.inf) -> float:
+    """A finite number > low (``strict``) or >= low, and <= high."""
     x = _number(value, name)
     if x < low or (strict and x == low):
         raise SceneError(f"{name}: must be {'>' if strict else '>='} {low:g}, got {x}")
+    if x > high:
+        raise SceneError(f"{name}: must be <= {high:g}, got {x:g}")
     return x
 
 
@@ -570,7 +576,8 @@ def _conditions(data: dict[str, Any], size: tuple[float, float, float]) -> dict[
     if "limits" in data:
         raw = data["limits"]
         _keys(raw, "limits", set(), frozenset({"step_lengths", "energy_lengths"}))
-        out["limits"] = Limits(*(_bounded(raw[k], f"limits.{k}") if k in raw else None
+        out["limits"] = Limits(*(_bounded(raw[k], f"limits.{k}", high=MAX_LIMIT_LENGTHS)
+                                 if k in raw else None
                                  for k in ("step_lengths", "energy_lengths")))
     return out
 
