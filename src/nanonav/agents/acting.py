@@ -28,7 +28,8 @@ from numba import njit
 from numpy.typing import NDArray
 
 from nanonav.world.geometry import pack_obstacles
-from nanonav.world.physics import N_ACTIONS, PhysicsParams
+from nanonav.world.kernels import clamp_command
+from nanonav.world.physics import N_ACTIONS, PhysicsParams, clamp_velocity
 from nanonav.world.scenes import Scene
 
 #: Q tolerance of the registered planners (reward units). On 100 validation scenes per setting
@@ -52,9 +53,7 @@ def goal_distance_after(rel: FloatArray, vel: FloatArray, params: PhysicsParams,
     d = np.repeat(np.asarray(rel, np.float64)[:, None, :], N_ACTIONS, axis=1)
     deltas = params.action_deltas()[None]
     for _ in range(interval):
-        v = v + deltas
-        speed = np.linalg.norm(v, axis=-1, keepdims=True)
-        v = v * np.minimum(1.0, params.v_max / np.maximum(speed, 1e-12))
+        v, _ = clamp_velocity(v + deltas, params.v_max)
         d = d - v * params.dt
     return np.linalg.norm(d, axis=-1)
 
@@ -74,12 +73,8 @@ def _prefer_goal(q, rel, vel, deltas, interval, v_max, dt, tolerance):  # pragma
             v0, v1, v2 = vel[i, 0], vel[i, 1], vel[i, 2]
             d0, d1, d2 = rel[i, 0], rel[i, 1], rel[i, 2]
             for _ in range(interval):
-                v0 += deltas[k, 0]
-                v1 += deltas[k, 1]
-                v2 += deltas[k, 2]
-                s = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-                scale = min(1.0, v_max / max(s, 1e-12))
-                v0, v1, v2 = v0 * scale, v1 * scale, v2 * scale
+                v0, v1, v2, _ = clamp_command(v0 + deltas[k, 0], v1 + deltas[k, 1],
+                                              v2 + deltas[k, 2], v_max)
                 d0 -= v0 * dt
                 d1 -= v1 * dt
                 d2 -= v2 * dt
@@ -181,11 +176,9 @@ class Shield:
         size = self.size[idx][:, None]
         for k in range(self.interval + self.brake):
             dv = delta if k < self.interval else -np.sign(v) * np.minimum(np.abs(v), ph.dv)
-            v = v + dv
-            speed = np.linalg.norm(v, axis=-1, keepdims=True)
-            v = v * np.minimum(1.0, ph.v_max / np.maximum(speed, 1e-12))
+            v, _ = clamp_velocity(v + dv, ph.v_max)
             p = p + v * ph.dt
-            need = 0.5 * np.minimum(speed[..., 0], ph.v_max) * ph.dt + self.margin
+            need = 0.5 * np.linalg.norm(v, axis=-1) * ph.dt + self.margin
             pp = p[:, :, None, :]  # (M, A, 1, 3) against (M, 1, S, 3)
             d = np.linalg.norm(pp - c, axis=-1) - r
             gap = np.maximum(np.maximum(lo - pp, pp - hi), 0.0)
@@ -218,12 +211,10 @@ def _slack(idx, pos, vel, acts, centers, radii, bmin, bmax, size, deltas, interv
                         v[ax] += deltas[act, ax]
                     else:  # brake: each axis towards zero by at most dv
                         v[ax] -= math.copysign(min(abs(v[ax]), dv), v[ax]) if v[ax] != 0.0 else 0.0
-                speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-                scale = min(1.0, v_max / max(speed, 1e-12))
+                v[0], v[1], v[2], _ = clamp_command(v[0], v[1], v[2], v_max)
                 for ax in range(3):
-                    v[ax] *= scale
                     p[ax] += v[ax] * dt
-                need = 0.5 * min(speed, v_max) * dt + margin
+                need = 0.5 * math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * dt + margin
                 d = np.inf
                 for j in range(n_s):
                     e0 = p[0] - centers[si, j, 0]

@@ -136,17 +136,25 @@ def _listed_dist(i, si, p, centers, radii, bmin, bmax, radius, list_idx, list_n,
 # ------------------------------------------------------------------ env kernels
 
 
+@njit(cache=True, inline="always")
+def clamp_command(v0, v1, v2, v_max):
+    """:func:`nanonav.world.physics.clamp_velocity` for one velocity: the clamped components
+    and whether the proposal met the drive limit (compiled callers: the simulator, the learned
+    policies' tie-break and shield)."""
+    speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    feasible = speed <= v_max * (1.0 + 1e-9)
+    if not feasible:
+        sc = v_max / max(speed, 1e-300)
+        v0, v1, v2 = v0 * sc, v1 * sc, v2 * sc
+    return v0, v1, v2, feasible
+
+
 @njit(cache=True)
 def _command(vel, i, act, dv, vmax):
     """Apply action ``act`` to robot i's velocity, clipped to v_max; returns (speed, feasible)."""
-    v0 = vel[i, 0] + _DIRS[act, 0] * dv
-    v1 = vel[i, 1] + _DIRS[act, 1] * dv
-    v2 = vel[i, 2] + _DIRS[act, 2] * dv
-    speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-    feasible = speed <= vmax * (1.0 + 1e-9)
-    if not feasible:
-        sc = vmax / max(speed, 1e-300)
-        v0, v1, v2 = v0 * sc, v1 * sc, v2 * sc
+    v0, v1, v2, feasible = clamp_command(vel[i, 0] + _DIRS[act, 0] * dv,
+                                         vel[i, 1] + _DIRS[act, 1] * dv,
+                                         vel[i, 2] + _DIRS[act, 2] * dv, vmax)
     vel[i, 0], vel[i, 1], vel[i, 2] = v0, v1, v2
     return math.sqrt(v0 * v0 + v1 * v1 + v2 * v2), feasible
 
