@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 from nanonav.planners.api import PlanResult, register_planner
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, shortcut
 from nanonav.world.geometry import clearance, path_length
+from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
 
 FloatArray = NDArray[np.float64]
@@ -63,7 +64,7 @@ class APFConfig:
         shortcut: shortcut the trail with exact line-of-sight checks.
     """
 
-    d_safe: float = 2.0
+    d_safe: float = D_SAFE
     step_mm: float = 0.5
     k_att: float = 1.0
     k_rep: float = 4.0

@@ -40,7 +40,8 @@ from numpy.typing import NDArray
 
 from nanonav.planners.api import PlanResult, register_planner
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, smooth_path
-from nanonav.world.geometry import OccupancyGrid, occupancy_grid
+from nanonav.world.geometry import OccupancyGrid, occupancy_grid, path_length
+from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
 
 SQRT2 = math.sqrt(2.0)
@@ -69,7 +70,7 @@ class AStarConfig:
     """
 
     resolution: float = 1.0
-    d_safe: float = 2.0
+    d_safe: float = D_SAFE
     max_nodes: int = 1 << 24
     smooth: bool = True
     smooth_rounds: int = 8
@@ -532,7 +533,7 @@ class AStarPlanner:
             return fail("goal not connected to start on the grid", int(expanded))
         nodes = np.stack(np.unravel_index(flat, shape), axis=-1)
         raw = np.vstack([start, grid.position(nodes), goal])
-        info["raw_length_mm"] = float(np.linalg.norm(np.diff(raw, axis=0), axis=-1).sum())
+        info["raw_length_mm"] = path_length(raw)
         path = raw
         if cfg.smooth:
             path = smooth_path(raw, checker, rounds=cfg.smooth_rounds)

@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from nanonav.planners.api import PlanResult, register_planner
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, smooth_path
 from nanonav.world.kernels import segment_clearance_kernel
+from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
 
 FloatArray = NDArray[np.float64]
@@ -73,7 +74,7 @@ class RRTStarConfig:
             and plots; off by default to keep results small).
     """
 
-    d_safe: float = 2.0
+    d_safe: float = D_SAFE
     step_fraction: float = 0.05
     goal_bias: float = 0.05
     gamma_factor: float = 1.5

@@ -30,7 +30,7 @@ from dataclasses import replace
 import numpy as np
 
 from nanonav.world.generators import ScenarioSpec, clear_of, make_scene, register_family
-from nanonav.world.geometry import Obstacles, segment_hits
+from nanonav.world.geometry import Obstacles, path_length, segment_hits
 from nanonav.world.scenes import Limits, Scene
 
 Vec = np.ndarray
@@ -323,7 +323,7 @@ def _polygon_radius(
 
     def ratio(r: float) -> float:
         pts = np.column_stack([x, r * unit])
-        return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) / straight
+        return path_length(pts) / straight
 
     if ratio(r_max) <= target:
         return r_max

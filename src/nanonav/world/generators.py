@@ -22,6 +22,7 @@ import numpy as np
 from scipy import ndimage
 
 from nanonav.world.geometry import Obstacles, obstacle_distance, occupancy_grid, wall_distance
+from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Box, Scene, Sphere
 from nanonav.world.seeds import EVAL_SEED_OFFSET  # noqa: F401  (re-exported)
 
@@ -57,7 +58,7 @@ class ScenarioSpec:
     difficulty: str = "difficult"
     seed: int = 0
     corridor_fraction: float = 0.5
-    d_safe: float = 2.0
+    d_safe: float = D_SAFE
     max_attempts: int = 200
 
     def __post_init__(self) -> None:

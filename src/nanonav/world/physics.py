@@ -32,6 +32,10 @@ ACTION_DIRECTIONS = np.array(list(itertools.product((-1, 0, 1), repeat=3)), dtyp
 N_ACTIONS = len(ACTION_DIRECTIONS)
 NOOP_ACTION = 13
 
+#: The clearance (mm) rewards, generators and classical planners keep from obstacles and walls:
+#: the one default every ``d_safe`` field starts from.
+D_SAFE = 2.0
+
 FlowField = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 
@@ -96,7 +100,7 @@ class PhysicsParams:
     dv: float = 0.2
     dt: float = 1.0
     goal_radius: float = 1.0
-    d_safe: float = 2.0
+    d_safe: float = D_SAFE
     disturbance_d: float = 0.0
     brownian: bool = True
     flow: tuple[float, float, float] = (0.0, 0.0, 0.0)
