@@ -13,10 +13,10 @@ from nanonav.viz.html import (
     ViewConfig,
     build_view,
     decimate,
-    flow_grid,
     frame_times,
     write_view,
 )
+from nanonav.world.flows import cell_centres
 from nanonav.world.geometry import clearance
 from nanonav.world.scenes import Box, Scene, Sphere
 
@@ -162,7 +162,7 @@ def test_flow_arrows_from_a_flow_callable():
 
     fig = build_view(SCENE, flow=shear, config=ViewConfig(flow_grid=4))
     (cone,) = _by_role(fig, "flow")
-    grid = flow_grid(SCENE, 4)
+    grid = cell_centres(SCENE.size, 4)
     free = grid[clearance(grid, SCENE.obstacles(), SCENE.size_array) > 0]
     assert len(cone.x) == len(free) < 64  # arrows inside the sphere are dropped
     assert np.allclose(np.asarray(cone.u, dtype=float), 0.01 * np.asarray(cone.z, dtype=float),

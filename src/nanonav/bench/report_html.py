@@ -28,7 +28,7 @@ from typing import Any
 
 from nanonav.bench.results import Results, load_results
 from nanonav.bench.tables import label
-from nanonav.viz.html import Flight, ViewConfig, build_view, figure_json
+from nanonav.viz.html import INTERRUPTED_ANIMATION_JS, Flight, ViewConfig, build_view, figure_json
 from nanonav.world.files import atomic_write_text
 from nanonav.world.scenes import from_dict
 
@@ -256,7 +256,7 @@ def page(title: str, body: str, *, plotly: bool) -> str:
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
             f'<meta name="viewport" content="width=device-width, initial-scale=1">'
             f"<title>{html.escape(title)}</title><style>{_CSS}</style>{lib}</head>"
-            f"<body>\n{body}\n<script>{_JS}</script></body></html>\n")
+            f"<body>\n{body}\n<script>{INTERRUPTED_ANIMATION_JS}\n{_JS}</script></body></html>\n")
 
 
 def render_html(out: str | os.PathLike[str], *, figures: bool = True) -> Path:

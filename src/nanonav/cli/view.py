@@ -5,6 +5,8 @@ Each named navigator plans the scene and flies it under the physics
 :mod:`nanonav.viz.html` into one HTML file that opens offline: the obstacles, one trace per
 navigator (click the legend to hide it), its planned polyline on demand, a time slider and
 play button that move the robots, and a hover readout of position, time, speed and clearance.
+A ``/2`` scene's flow is drawn as arrows on a coarse grid and its movers move with the slider.
+Swarm scenes (``robots``) are drawn with the first robot only until swarm flights land.
 """
 
 from __future__ import annotations
@@ -13,8 +15,11 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from nanonav.cli import UsageError
 from nanonav.cli.options import BUDGET_S, SEED, integer
+from nanonav.planners.api import DEFAULT_KNOWLEDGE, KNOWLEDGE
 
 MAX_FRAMES = integer(2, 2000, unit="frames")
 MAX_POINTS = integer(2, 100_000, unit="points")
@@ -27,6 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planner", default="all",
                    help="comma-separated navigators (astar,idqn) or 'all' (default)")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planners and the noise")
+    p.add_argument("--knowledge", choices=KNOWLEDGE, default=DEFAULT_KNOWLEDGE,
+                   help="what the navigators may know (full, map or local; as nanonav plan)")
     p.add_argument("--budget", type=BUDGET_S, default=None,
                    help=f"planning time budget for anytime planners, {BUDGET_S.describe()}")
     p.add_argument("-o", "--out", default="view.html", help="HTML file to write")
@@ -51,8 +58,23 @@ def _selected(choice: str) -> list[str]:
     return names
 
 
+def _conditions(scene, end_s: float, dt: float):
+    """The scene's flow as a callable and its movers' tracks over ``[0, end_s]``."""
+    from nanonav.viz.html import MoverTrack
+    from nanonav.world.flows import flow_velocity
+    from nanonav.world.movers import mover_position
+
+    flow = None
+    if scene.flow is not None:
+        def flow(p):
+            return flow_velocity(scene.flow, p, scene.size)
+    t = np.arange(0.0, end_s + dt / 2, dt)
+    movers = [MoverTrack(mover_position(m, t, scene.size), m.radius, dt=dt, name=f"mover {i}")
+              for i, m in enumerate(scene.movers)]
+    return flow, movers
+
+
 def run(args: argparse.Namespace) -> int:
-    from nanonav.cli.plan import _load_learned
     from nanonav.planners import make_planner, solve, warm_up
     from nanonav.viz.html import Flight, ViewConfig, build_view, write_view
     from nanonav.world import PhysicsParams, Scene
@@ -62,7 +84,6 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"-o/--out: {str(out)!r} is a folder; give a file name such as "
                          f"{str(out / 'view.html')!r}")
     scene = Scene.load(args.scene)
-    _load_learned()
     names = _selected(args.planner)
     physics = PhysicsParams()
     warm_up()
@@ -75,15 +96,19 @@ def run(args: argparse.Namespace) -> int:
                 raise
             print(f"nanonav view: skipping {name}: {exc}", file=sys.stderr)
             continue
-        o = solve(planner, scene, seed=args.seed, physics=physics, budget=args.budget)
+        o = solve(planner, scene, seed=args.seed, physics=physics, budget=args.budget,
+                  knowledge=args.knowledge)
         ex = o.execution
         flights.append(Flight(name, ex.trajectory, plan=o.plan.path, dt=physics.dt,
                               outcome=ex.reason))
         print(f"{name:<9} {ex.reason:<9} {ex.steps:>5d} steps {ex.path_length_mm:>8.2f} mm flown")
+    end = max((f.duration_s for f in flights), default=0.0)
+    flow, movers = _conditions(scene, end, physics.dt)
     cfg = ViewConfig(max_frames=args.max_frames, max_points_per_robot=args.max_points,
                      title=f"nanonav view: {Path(args.scene).name}, {scene.n_obstacles} "
-                     f"obstacles, seed {args.seed}")
-    path = write_view(build_view(scene, flights, config=cfg), out)
+                     f"obstacles, seed {args.seed}, knowledge {args.knowledge}")
+    view = build_view(scene, flights, movers=movers, flow=flow, config=cfg)
+    path = write_view(view, out)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, {len(flights)} navigators; "
           "open it in a browser, nothing is fetched)")
     return 0

@@ -36,6 +36,7 @@ import plotly.io as pio
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.world.files import atomic_write_text
+from nanonav.world.flows import cell_centres
 from nanonav.world.geometry import clearance
 from nanonav.world.scenes import Scene
 
@@ -43,6 +44,11 @@ from nanonav.world.scenes import Scene
 FlowField = Callable[[NDArray[np.float64]], ArrayLike]
 #: plotly.js options of every view: no logo link, fits its box, the wheel zooms.
 PLOTLY_CONFIG = {"displaylogo": False, "responsive": True, "scrollZoom": True}
+#: plotly.js rejects the promise of an animation that a newer one interrupts (pause, or the
+#: slider while playing) with no reason, and its buttons leave that uncaught; without this
+#: every pause would log "Uncaught (in promise) undefined" although nothing went wrong.
+INTERRUPTED_ANIMATION_JS = ("window.addEventListener('unhandledrejection', function (e) "
+                            "{ if (e.reason === undefined) e.preventDefault(); });")
 #: The id of the plot's ``<div>`` in a written view (the browser tests look it up).
 DIV_ID = "nanonav-view"
 _COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#e377c2",
@@ -353,14 +359,8 @@ def _mover_paths(movers: Sequence[MoverTrack]) -> go.Scatter3d:
                         meta={"role": "mover_path"})
 
 
-def flow_grid(scene: Scene, n: int) -> NDArray[np.float64]:
-    """Centres (mm) of an ``n x n x n`` grid of cells over the workspace, ``(n**3, 3)``."""
-    axes = [(np.arange(n) + 0.5) * side / n for side in scene.size]
-    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-
-
 def _flow_trace(scene: Scene, flow: FlowField, n: int) -> go.Cone | None:
-    grid = flow_grid(scene, n)
+    grid = cell_centres(scene.size, n)
     u = np.asarray(flow(grid), dtype=np.float64)
     if u.shape != grid.shape or not np.isfinite(u).all():
         raise ValueError(f"flow: must map (n, 3) positions to (n, 3) finite velocities in mm/s, "
@@ -552,7 +552,7 @@ def view_html(view: View, *, include_plotlyjs: bool = True, full_html: bool = Tr
     return pio.to_html(
         view.to_dict(), validate=False, include_plotlyjs=include_plotlyjs, full_html=full_html,
         div_id=div_id, auto_play=False, default_width="100%", default_height="92vh",
-        config=PLOTLY_CONFIG,
+        config=PLOTLY_CONFIG, post_script=INTERRUPTED_ANIMATION_JS,
     )
 
 
