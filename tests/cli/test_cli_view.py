@@ -1,0 +1,94 @@
+"""``nanonav view``: the flights it draws are the ones ``solve`` flies; bad input exits 2."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nanonav.cli import main
+from nanonav.planners import make_planner, solve
+from nanonav.world import PhysicsParams, Scene
+
+SCENE = {"format": "nanonav.scene/1", "size": 40.0, "start": [4.0, 4.0, 4.0],
+         "goal": [36.0, 36.0, 30.0],
+         "obstacles": [{"type": "sphere", "center": [20.0, 20.0, 17.0], "radius": 5.0}]}
+
+
+@pytest.fixture
+def scene_file(tmp_path: Path) -> Path:
+    p = tmp_path / "scene.json"
+    p.write_text(json.dumps(SCENE))
+    return p
+
+
+def _spec(html_path: Path) -> dict:
+    """The figure plotly.js draws, read back from the written page."""
+    text = html_path.read_text()
+    m = re.search(r'Plotly\.newPlot\(\s*"nanonav-view",\s*(\[.*?\]),\s*(\{.*?\}),\s*\{"display',
+                  text, re.S)
+    assert m, "no Plotly.newPlot call in the page"
+    return {"data": json.loads(m[1])}
+
+
+def _decode(v) -> np.ndarray:
+    if isinstance(v, dict):
+        return np.frombuffer(base64.b64decode(v["bdata"]), dtype="<f4").astype(float)
+    return np.asarray(v, dtype=float)
+
+
+def test_view_draws_what_solve_flies(scene_file: Path, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "v" / "view.html"
+    assert main(["view", str(scene_file), "--planner", "astar,greedy", "--seed", "3",
+                 "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "astar" in printed and "greedy" in printed and f"wrote {out}" in printed
+    data = _spec(out)["data"]
+    flown = [t for t in data if t.get("meta", {}).get("role") == "flown"]
+    assert [t["meta"]["navigator"] for t in flown] == ["astar", "greedy"]
+    scene = Scene.load(scene_file)
+    for t in flown:
+        o = solve(make_planner(t["meta"]["navigator"]), scene, seed=3, physics=PhysicsParams())
+        x = _decode(t["x"])
+        traj = o.execution.trajectory
+        assert len(x) <= len(traj)  # decimated, never invented
+        assert x[0] == pytest.approx(traj[0, 0], abs=1e-4)
+        assert x[-1] == pytest.approx(traj[-1, 0], abs=1e-4)
+        assert t["name"] == f"{t['meta']['navigator']} ({o.execution.reason})"
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--planner", "nope"], "--planner: unknown planner 'nope'"),
+    (["--planner", ","], "--planner: give at least one navigator"),
+    (["--max-frames", "1"], "--max-frames"),
+    (["--knowledge", "psychic"], "--knowledge"),
+])
+def test_bad_options_exit_2_with_one_line(scene_file: Path, tmp_path: Path, capsys, args,
+                                          needle) -> None:
+    assert main(["view", str(scene_file), *args, "-o", str(tmp_path / "v.html")]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1
+    assert not (tmp_path / "v.html").exists()
+
+
+def test_output_folder_and_missing_scene_exit_2(scene_file: Path, tmp_path: Path,
+                                                capsys) -> None:
+    assert main(["view", str(scene_file), "--planner", "astar", "-o", str(tmp_path)]) == 2
+    assert "-o/--out" in capsys.readouterr().err
+    assert main(["view", str(tmp_path / "missing.json"), "-o", str(tmp_path / "v.html")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_a_scene_with_flow_and_movers_gets_arrows_and_moving_spheres(tmp_path: Path) -> None:
+    scene_path, out = tmp_path / "s2.json", tmp_path / "v.html"
+    assert main(["scene", "generate", "--size", "50", "--kind", "sphere", "--difficulty",
+                 "simple", "--seed", "2", "--flow", "abc", "--flow-speed", "0.3", "--movers",
+                 "2", "-o", str(scene_path)]) == 0
+    assert main(["view", str(scene_path), "--planner", "astar", "-o", str(out)]) == 0
+    roles = [t.get("meta", {}).get("role") for t in _spec(out)["data"]]
+    assert roles.count("flow") == 1 and roles.count("mover") == 1
+    assert roles.count("flown") == 1
