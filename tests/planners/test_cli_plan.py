@@ -91,7 +91,7 @@ def test_missing_or_bad_scene_exits_2(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"format": "nanonav.scene/1", "size": 10, "obstacles": [],
-                               "start": [1, 1, 1], "goal": [20, 1, 1]}))
+                               "start": [5, 5, 5], "goal": [20, 5, 5]}))
     assert main(["plan", str(bad)]) == 2
     assert "goal" in capsys.readouterr().err
 
