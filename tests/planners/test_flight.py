@@ -33,8 +33,8 @@ class Recording:
     def plan(self, scene, *, seed=None, budget=None):
         return self.inner.plan(scene, seed=seed, budget=budget)
 
-    def controller(self, scenes, *, physics, knowledge):
-        inner = self.inner.controller(scenes, physics=physics, knowledge=knowledge)
+    def controller(self, views, *, physics):
+        inner = self.inner.controller(views, physics=physics)
         outer = self
 
         class Rec:
@@ -107,7 +107,7 @@ class _FixedPlans:
     def __init__(self, name, plans, tracker):
         self.name, self.plans, self.tracker = name, plans, tracker
 
-    def controller(self, scenes, *, physics, knowledge):
+    def controller(self, views, *, physics):
         return self.tracker
 
 

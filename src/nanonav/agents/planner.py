@@ -32,6 +32,7 @@ from nanonav.agents.networks import NetworkConfig, build_network
 from nanonav.agents.settings import EnvSettings, layout_from_json
 from nanonav.env.core import Observer
 from nanonav.planners.api import register_planner
+from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.simulator import Simulator
@@ -125,11 +126,12 @@ class LearnedPlanner:
                               physics=physics, gamma=float(cfg.get("gamma", 0.99)),
                               shield=shield, tolerance=tolerance)
 
-    def controller(self, scenes: Sequence[Scene], *, physics: PhysicsParams,
-                   knowledge: str) -> LearnedController:
-        """The policy deciding for a batch of ``scenes`` under ``physics`` (the flight loop's
-        simulator is built with this model's sensing range and decision interval)."""
-        return LearnedController(self, scenes, physics)
+    def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> LearnedController:
+        """The policy deciding for a batch of flights under ``physics`` (the flight loop's
+        simulator is built with this model's sensing range and decision interval). The
+        policy reads its range sensors; the shield reads the view's map within its look-ahead
+        (about 9 mm, inside the sensing range)."""
+        return LearnedController(self, [v.scene for v in views], physics)
 
 
 class LearnedController:

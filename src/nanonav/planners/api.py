@@ -28,17 +28,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.world.geometry import path_length
+from nanonav.world.knowledge import DEFAULT_LEVEL, LEVELS
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 
 if TYPE_CHECKING:
+    from nanonav.world.knowledge import View
     from nanonav.world.simulator import Simulator
 
 #: The reasons a plan or an execution ends with (docs/design.md).
 REASONS = ("goal", "collision", "timeout", "energy", "no_path")
 #: What a navigator may be told (docs/design.md, *Knowledge*).
-KNOWLEDGE = ("full", "map", "local")
-DEFAULT_KNOWLEDGE = "map"
+KNOWLEDGE = LEVELS
+DEFAULT_KNOWLEDGE = DEFAULT_LEVEL
 
 
 @dataclass(frozen=True)
@@ -158,8 +160,10 @@ class ClosedLoopNavigator(Protocol):
     closed_loop: bool  # True
     knowledge: tuple[str, ...]
 
-    def controller(self, scenes: Sequence[Scene], *, physics: PhysicsParams,
-                   knowledge: str) -> Controller: ...
+    def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> Controller:
+        """A controller for one flight per view (``views[k]`` is robot ``k``'s scene as the
+        navigator may know it)."""
+        ...
 
 
 

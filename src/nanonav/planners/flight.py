@@ -49,6 +49,8 @@ from nanonav.planners.api import (
 from nanonav.planners.paths import count_waypoints
 from nanonav.world import kernels
 from nanonav.world.geometry import path_length
+from nanonav.world.knowledge import DEFAULT_SENSE_RANGE
+from nanonav.world.knowledge import view as make_view
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.seeds import noise_rng
@@ -280,15 +282,17 @@ def fly(
     *,
     physics: PhysicsParams | None = None,
     knowledge: str = DEFAULT_KNOWLEDGE,
+    sense_range_mm: float = DEFAULT_SENSE_RANGE,
     budget: float | None = None,
 ) -> list[Outcome]:
     """Fly ``navigator`` once on each scene (all at once, in one simulator) and return one
     :class:`Outcome` per scene.
 
     ``seeds[k]`` seeds scene ``k``'s planning (a geometric planner's random choices) and,
-    through :func:`~nanonav.world.seeds.noise_rng`, its physics noise. A navigator that cannot
-    use ``knowledge`` refuses: every outcome is ``no_path`` with the reason in
-    ``plan.info["refused"]``.
+    through :func:`~nanonav.world.seeds.noise_rng`, its physics noise. Each navigator reads
+    its scene only through a :class:`~nanonav.world.knowledge.View` at ``knowledge`` (sensing
+    within ``sense_range_mm`` at ``local``). A navigator that cannot use ``knowledge`` refuses:
+    every outcome is ``no_path`` with the reason in ``plan.info["refused"]``.
     """
     params = physics if physics is not None else PhysicsParams()
     scenes, seeds = list(scenes), list(seeds)
@@ -296,14 +300,14 @@ def fly(
         raise ValueError(f"seeds: expected {len(scenes)} seeds, got {len(seeds)}")
     why = refuses(navigator, knowledge)
     if why is not None:
-        return [_refused(navigator.name, sc, why, params) for sc in scenes]
+        return [_refused(navigator.name, sc, why) for sc in scenes]
+    views = [make_view(sc, knowledge, sense_range_mm) for sc in scenes]
     plans: list[PlanResult | None] = [None] * len(scenes)
     if getattr(navigator, "closed_loop", False):
-        controller: Controller = navigator.controller(scenes, physics=params,
-                                                      knowledge=knowledge)
-    else:
-        plans = [navigator.plan(sc, seed=s, budget=budget) for sc, s in zip(scenes, seeds,
-                                                                           strict=True)]
+        controller: Controller = navigator.controller(views, physics=params)
+    else:  # a geometric planner plans on what its view holds
+        plans = [navigator.plan(v.scene, seed=s, budget=budget)
+                 for v, s in zip(views, seeds, strict=True)]
         starts = np.stack([sc.start_array for sc in scenes]) if scenes else np.zeros((0, 3))
         controller = Tracker([p.path if p.success else None for p in plans], starts, params)
     flying = np.array([p is None or p.success for p in plans], dtype=bool)
@@ -341,10 +345,12 @@ def solve(
     physics: PhysicsParams | None = None,
     budget: float | None = None,
     knowledge: str = DEFAULT_KNOWLEDGE,
+    sense_range_mm: float = DEFAULT_SENSE_RANGE,
 ) -> Outcome:
     """Fly ``planner`` on one scene (:func:`fly` with a batch of one). The same seed gives the
     same plan and the same flown trajectory."""
-    return fly(planner, [scene], [seed], physics=physics, knowledge=knowledge, budget=budget)[0]
+    return fly(planner, [scene], [seed], physics=physics, knowledge=knowledge,
+               sense_range_mm=sense_range_mm, budget=budget)[0]
 
 
 def _max_counts(entries: Sequence[SceneEntry]) -> tuple[int, int]:
@@ -415,7 +421,7 @@ def failed_execution(scene: Scene, reason: str) -> Execution:
     )
 
 
-def _refused(name: str, scene: Scene, why: str, params: PhysicsParams) -> Outcome:
+def _refused(name: str, scene: Scene, why: str) -> Outcome:
     plan = PlanResult(planner=name, success=False, reason="no_path",
                       path=scene.start_array[None].copy(), planning_time_s=0.0, nodes=0,
                       waypoints=1, info={"refused": why})

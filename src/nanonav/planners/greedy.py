@@ -40,8 +40,8 @@ from numpy.typing import NDArray
 
 from nanonav.planners.api import register_planner
 from nanonav.planners.paths import ClearanceChecker
+from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams, candidate_velocities
-from nanonav.world.scenes import Scene
 from nanonav.world.simulator import Simulator
 
 FloatArray = NDArray[np.float64]
@@ -174,28 +174,34 @@ class GreedyPlanner:
             return int(np.argmax(np.where(step_ok, c.horizon_gap, -np.inf))), "fallback"
         return int(np.argmax(np.where(c.usable, c.step_gap, -np.inf))), "fallback"
 
-    def controller(self, scenes: Sequence[Scene], *, physics: PhysicsParams,
-                   knowledge: str) -> GreedyController:
-        """The policy for a batch of ``scenes`` under ``physics`` (for the flight loop)."""
-        return GreedyController(replace(self, physics=physics), scenes)
+    def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> GreedyController:
+        """The policy for a batch of flights under ``physics`` (for the flight loop)."""
+        return GreedyController(replace(self, physics=physics), views)
 
 
 class GreedyController:
-    """:class:`GreedyPlanner` deciding for a batch of robots, one physics step at a time. It
-    reads each robot's scene only near the robot (its look-ahead of ``horizon`` steps)."""
+    """:class:`GreedyPlanner` deciding for a batch of robots, one physics step at a time. Its
+    look-ahead (``horizon`` steps, 10 mm at v_max) tests what the sensors see: at ``local`` the
+    obstacles sensed so far, else the view's map (within the look-ahead only)."""
 
     decision_interval = 1
     timed = True
     sensing_range_mm = 20.0
 
-    def __init__(self, policy: GreedyPlanner, scenes: Sequence[Scene]) -> None:
+    def __init__(self, policy: GreedyPlanner, views: Sequence[View]) -> None:
         self.policy = policy
-        self.checkers = [ClearanceChecker(sc, policy.margin) for sc in scenes]  # per flight
-        self.modes = [dict.fromkeys(MODES, 0) for _ in scenes]
+        self.views = list(views)
+        self.checkers = [ClearanceChecker(v.scene, policy.margin) for v in views]  # per flight
+        self.modes = [dict.fromkeys(MODES, 0) for _ in views]
 
     def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
         actions = np.empty(len(rows), dtype=np.int64)
         for k, i in enumerate(rows):
+            v = self.views[i]
+            if v.level == "local":  # what the sensors have seen so far
+                known = v.scene
+                if v.sense(sim.pos[i]) is not known:  # something new came into range
+                    self.checkers[i] = ClearanceChecker(v.scene, self.policy.margin)
             actions[k], mode = self.policy.choose(sim.pos[i], sim.vel[i], sim.goal[i],
                                                   self.checkers[i])
             self.modes[i][mode] += 1
