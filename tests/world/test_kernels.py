@@ -7,7 +7,9 @@ import pytest
 
 from nanonav.env.observations import grid_directions
 from nanonav.world import geometry, kernels
+from nanonav.world.flows import FLOW_DTYPE
 from nanonav.world.geometry import Obstacles, fibonacci_directions, pack_obstacles
+from nanonav.world.movers import MOVER_DTYPE
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.physics import step as physics_step
 from nanonav.world.simulator import StepConstants
@@ -96,13 +98,15 @@ def _fly_numba(pos, vel, energy, actions, goal, size, obs: Obstacles, params: Ph
            (("event", np.int8), ("infeasible", np.int64), ("taken", np.int64))}
     phys = StepConstants.of(params).record()
     arrays = (obs.centers[None], obs.radii[None], obs.box_min[None], obs.box_max[None])
+    none = (np.zeros(1, dtype=FLOW_DTYPE), np.zeros((1, 1), dtype=MOVER_DTYPE),
+            np.zeros(1, np.int64), np.zeros(1))  # calm: no flow field, no movers
     kernels.fly(
         np.arange(n), actions, 1, phys, pos, vel, energy, e0, np.zeros(n, np.int64),
         np.full(n, 10**6, np.int64), goal, np.tile(size, (n, 1)), np.zeros(n, np.int64),
-        *arrays, np.zeros((n, width), np.int32), np.zeros(n, np.int32), np.full((n, 3), np.inf),
-        20.0, 5.0, noise[None], np.zeros(n, np.int64), np.zeros(n), np.zeros(n),
-        np.zeros(n, np.int64), np.full(n, np.inf), out["event"], out["infeasible"], out["taken"],
-        np.zeros((0, 1, 3)),
+        *arrays, *none, np.zeros((n, width), np.int32), np.zeros(n, np.int32),
+        np.full((n, 3), np.inf), 20.0, 5.0, np.full(n, params.noise_std), noise[None],
+        np.zeros(n, np.int64), np.zeros(n), np.zeros(n), np.zeros(n, np.int64),
+        np.full(n, np.inf), out["event"], out["infeasible"], out["taken"], np.zeros((0, 1, 3)),
     )
     return pos, vel, energy, out
 

@@ -129,3 +129,92 @@ def test_candidate_velocities_are_the_physics_clamp_of_every_action(seed):
     v, feasible = clamp_velocity(np.array([[2.0, 0.0, 0.0], [0.1, 0.0, 0.0]]), 1.0)
     np.testing.assert_allclose(v, [[1.0, 0.0, 0.0], [0.1, 0.0, 0.0]])
     assert feasible.tolist() == [False, True]
+
+
+# ------------------------------------------------------------------ conditions in the simulator
+
+
+def _conditioned(rng: np.random.Generator, flow_type: str) -> Scene:
+    from dataclasses import replace
+
+    from nanonav.world.flows import ABCFlow, PoiseuilleFlow, TaylorGreenFlow, UniformFlow
+    from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
+
+    base = _random_scene(rng)
+    flow = {"uniform": UniformFlow(tuple(rng.uniform(-0.5, 0.5, 3))),
+            "pipe": PoiseuilleFlow("x", "pipe", float(rng.uniform(0.2, 0.9))),
+            "taylor_green": TaylorGreenFlow(float(rng.uniform(0.2, 0.9)), 15.0),
+            "abc": ABCFlow(float(rng.uniform(0.2, 0.9)), 12.0)}[flow_type]
+    movers = (Mover((10.0, 10.0, 10.0), 2.0, LinearMotion(tuple(rng.uniform(-3, 3, 3)))),
+              Mover((6.0, 12.0, 8.0), 1.5, OscillateMotion((0.0, 4.0, 0.0), 9.0, 0.3)))
+    return replace(base, flow=flow, movers=movers)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=SEEDS, flow_type=st.sampled_from(["uniform", "pipe", "taylor_green", "abc"]),
+       interval=st.integers(1, 4))
+def test_compiled_simulator_equals_the_reference_with_flow_and_movers(seed, flow_type,
+                                                                      interval):
+    """Flow fields and movers live in the one simulator: the kernels and the NumPy reference
+    (physics.step with the flow field and the exact mover contact test) agree."""
+    rng = np.random.default_rng(seed)
+    scenes = [_conditioned(rng, flow_type) for _ in range(6)]
+    fast, ref = _pair(scenes, PhysicsParams(disturbance_d=0.01, dv=0.6), interval, seed)
+    running = np.ones(len(scenes), dtype=bool)
+    for _ in range(15):
+        rows = np.flatnonzero(running)
+        if rows.size == 0:
+            break
+        actions = rng.integers(0, N_ACTIONS, rows.size)
+        a = fast.advance(actions, rows)
+        b = ref.advance(actions, rows)
+        np.testing.assert_array_equal(a.event, b.event)
+        np.testing.assert_allclose(fast.pos, ref.pos, rtol=0, atol=1e-9)
+        running[rows[a.event != 0]] = False
+
+
+def test_a_robot_without_command_drifts_exactly_u_dt_per_step_in_uniform_flow():
+    from dataclasses import replace
+
+    from nanonav.world.flows import UniformFlow
+
+    u = (0.3, -0.2, 0.1)
+    scene = replace(Scene((100.0,) * 3, (), (), (50.0,) * 3, (90.0,) * 3), flow=UniformFlow(u))
+    sim = Simulator(1, PhysicsParams(brownian=False), interval=5)
+    sim.seed([np.random.default_rng(0)])
+    sim.start(np.arange(1), [SceneEntry.of(scene)])
+    trace = sim.advance(np.array([13]), record=True).trace[0]  # action 13 keeps v = 0
+    np.testing.assert_allclose(np.diff(np.vstack([[50.0] * 3, trace]), axis=0),
+                               np.tile(u, (5, 1)), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.flow_at(np.arange(1)), [u])
+
+
+def test_a_mover_that_sweeps_through_a_resting_robot_ends_its_episode_in_collision():
+    from dataclasses import replace
+
+    from nanonav.world.movers import LinearMotion, Mover
+    from nanonav.world.physics import Event
+
+    # A 1 mm sphere at 40 mm/s crosses the robot's position within one step (no tunnelling).
+    mover = Mover((5.0, 50.0, 50.0), 1.0, LinearMotion((40.0, 0.0, 0.0)))
+    scene = replace(Scene((100.0,) * 3, (), (), (50.0,) * 3, (90.0,) * 3), movers=(mover,))
+    sim = Simulator(1, PhysicsParams(brownian=False))
+    sim.seed([np.random.default_rng(0)])
+    sim.start(np.arange(1), [SceneEntry.of(scene)])
+    assert sim.advance(np.array([13])).event[0] == Event.NONE  # 5 -> 45 mm: it has not come
+    assert sim.advance(np.array([13])).event[0] == Event.COLLISION  # 45 -> 85: it swept by
+
+
+def test_scene_limits_set_the_step_and_energy_budget_of_its_robots():
+    from dataclasses import replace
+
+    from nanonav.world.scenes import Limits
+
+    scene = Scene((100.0,) * 3, (), (), (50.0,) * 3, (90.0,) * 3)
+    long = replace(scene, limits=Limits(10, 10))
+    sim = Simulator(2, PhysicsParams())
+    sim.start(np.arange(2), [SceneEntry.of(scene), SceneEntry.of(long)])
+    p = PhysicsParams()
+    assert sim.limit.tolist() == [p.step_limit(100.0),
+                                  PhysicsParams(step_limit_lengths=10).step_limit(100.0)]
+    assert sim.e0[1] == pytest.approx(10 / 3 * sim.e0[0])

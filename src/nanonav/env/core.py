@@ -65,7 +65,7 @@ class Observer:
             sense = kernels.sense_parallel if len(idx) >= sim.parallel_from else kernels.sense
             sense(
                 idx, sim.pos, sim.vel, sim.goal, sim.size, sim.energy, sim.steps, sim.limit,
-                sim.slot, *sim.slots.arrays,
+                sim.slot, *sim.slots.arrays, sim.slots.movers, sim.slots.n_movers,
                 sim.list_idx, sim.list_n, sim.list_origin, sim.range, sim.skin,
                 self._dirs, self._inv_dirs, self._columns, sim.consts,
                 self.low, self.high, sim.obs_dist, sim.d_obs, sim.min_clear, out,
@@ -75,12 +75,15 @@ class Observer:
         p = sim.pos[idx]
         od = np.minimum(obstacle_distance(p, o), sim.range)
         sim.obs_dist[idx] = od
-        sim.d_obs[idx] = np.minimum(od, wall_distance(p, sim.size[idx]))
-        sim.min_clear[idx] = np.minimum(sim.min_clear[idx], sim.d_obs[idx])
+        static = np.minimum(od, wall_distance(p, sim.size[idx]))
+        sim.min_clear[idx] = np.minimum(sim.min_clear[idx], static)
+        sensed = sim.sensed_obstacles(idx)  # the movers too, where they are now
+        sim.d_obs[idx] = np.minimum(static, obstacle_distance(p, sensed))
         return obs_mod.observe(
             self.kind, self.config, position=p, velocity=sim.vel[idx],
             goal=sim.goal[idx], size=sim.size[idx], energy=sim.energy[idx],
-            steps=sim.steps[idx], step_limit=sim.limit[idx], obstacles=o, physics=sim.physics,
+            steps=sim.steps[idx], step_limit=sim.limit[idx], obstacles=sensed,
+            physics=sim.physics,
         )
 
 

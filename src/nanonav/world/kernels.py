@@ -27,7 +27,9 @@ from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.world import geometry
+from nanonav.world.flows import flow_at
 from nanonav.world.geometry import Obstacles
+from nanonav.world.movers import mover_at, mover_step_hit
 from nanonav.world.physics import ACTION_DIRECTIONS
 
 INF = np.inf
@@ -190,9 +192,9 @@ def _collides(i, si, a, d, seg, centers, radii, bmin, bmax, radius, skin, list_i
 
 @njit(cache=True)
 def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, steps, limit, goal,
-              size, slot, centers, radii, bmin, bmax, list_idx, list_n, list_origin, radius, skin,
-              noise, noise_ptr, obs_dist, path_len, near, min_clear, event, infeasible, taken,
-              trace):
+              size, slot, centers, radii, bmin, bmax, flows, movers, n_movers, robot_radius,
+              list_idx, list_n, list_origin, radius, skin, noise_std, noise, noise_ptr, obs_dist,
+              path_len, near, min_clear, event, infeasible, taken, trace):
     """Fly robots ``rows[lo:hi]`` through one decision: ``interval`` physics steps of the
     action ``actions[n]`` for robot ``rows[n]``.
 
@@ -201,6 +203,10 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, ste
     earlier ones in that order), plus the bookkeeping (steps, path length, near-obstacle
     count, minimum clearance) and the step limit (event 5, a truncation). ``consts[0]`` holds
     the physics constants by name (a :class:`nanonav.world.simulator.StepConstants` record).
+    Each slot's flow field (``flows[si]``, :data:`nanonav.world.flows.FLOW_DTYPE`) adds its
+    velocity at the step's start point to the drift; its movers (``movers[si, :n_movers[si]]``,
+    :data:`nanonav.world.movers.MOVER_DTYPE`) are tested exactly against the step's segment
+    (a contact is a collision); ``noise_std[i]`` is robot i's per-axis noise (mm per step).
     Per-row outputs (``event``, ``infeasible``, ``taken``, ``trace``) are indexed like
     ``rows``; ``trace`` ``(len(rows), interval, 3)`` receives the position after each step (an
     empty array: not recorded).
@@ -221,12 +227,14 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, ste
                 infeasible[n] += 1
             # Same operation order as physics.step, so both agree to the last bit.
             a[0], a[1], a[2] = pos[i, 0], pos[i, 1], pos[i, 2]
-            q[0] = a[0] + (vel[i, 0] + c.flow_x) * c.dt
-            q[1] = a[1] + (vel[i, 1] + c.flow_y) * c.dt
-            q[2] = a[2] + (vel[i, 2] + c.flow_z) * c.dt
-            if c.noise_std > 0.0:
+            u0, u1, u2 = flow_at(flows[si], a[0], a[1], a[2])
+            q[0] = a[0] + (vel[i, 0] + (c.flow_x + u0)) * c.dt
+            q[1] = a[1] + (vel[i, 1] + (c.flow_y + u1)) * c.dt
+            q[2] = a[2] + (vel[i, 2] + (c.flow_z + u2)) * c.dt
+            std = noise_std[i]
+            if std > 0.0:
                 for k in range(3):
-                    q[k] += c.noise_std * noise[noise_ptr[i], i, k]
+                    q[k] += std * noise[noise_ptr[i], i, k]
                 noise_ptr[i] += 1
             for k in range(3):
                 d[k] = q[k] - a[k]
@@ -241,6 +249,12 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, ste
             if seg >= obs_dist[i] and _collides(i, si, a, d, seg, centers, radii, bmin, bmax,
                                                 radius, skin, list_idx, list_n, list_origin):
                 ev = 2
+            t0 = steps[i] * c.dt
+            for j in range(n_movers[si]):
+                if mover_step_hit(movers[si, j], a[0], a[1], a[2], q[0], q[1], q[2], t0, c.dt,
+                                  robot_radius[si]):
+                    ev = 2
+                    break
             for k in range(3):
                 pos[i, k] = q[k]
                 if record:
@@ -395,16 +409,18 @@ def _write_state(i, p, vel, goal, size, energy, steps, limit, clear, radius, col
 
 @njit(cache=True)
 def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, centers, radii,
-                bmin, bmax, list_idx, list_n, list_origin, radius, skin, dirs, inv, columns,
-                consts, low, high, obs_dist, d_obs, min_clear, out):
+                bmin, bmax, movers, n_movers, list_idx, list_n, list_origin, radius, skin, dirs,
+                inv, columns, consts, low, high, obs_dist, d_obs, min_clear, out):
     """Observations of ``rows[lo:hi]`` into ``out[lo:hi]`` (float32), as
     :func:`nanonav.env.observations.observe`.
 
     ``columns[0]``: the start column of each observation group by name (a
     :class:`nanonav.world.simulator.SenseColumns` record: -1 when absent); ``consts[0]``: the
     physics constants by name (a :class:`nanonav.world.simulator.StepConstants` record).
-    Also stores each robot's clipped obstacle distance, clearance and running minimum
-    clearance.
+    Movers are sensed as they are at the robot's time (``steps * dt``): they shorten the rays
+    and the sensed clearance ``d_obs``. Also stores each robot's clipped static obstacle
+    distance ``obs_dist`` and running minimum static clearance ``min_clear`` (movers are not
+    part of those: the flight kernel tests them exactly instead).
     """
     col = columns[0]
     c = consts[0]
@@ -423,12 +439,27 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
         od = _listed_dist(i, si, p, centers, radii, bmin, bmax, radius, list_idx, list_n, dj)
         clear = min(od, _wall_dist(p, size, i))
         obs_dist[i] = od
-        d_obs[i] = clear
         min_clear[i] = min(min_clear[i], clear)
-        _write_state(i, p, vel, goal, size, energy, steps, limit, clear, radius, col, c, row)
+        now = steps[i] * c.dt
+        sensed = clear
+        for j in range(n_movers[si]):
+            m0, m1, m2 = mover_at(movers[si, j], now)
+            w0, w1, w2 = m0 - p[0], m1 - p[1], m2 - p[2]
+            sensed = min(sensed, math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) - movers[si, j].radius)
+        d_obs[i] = sensed
+        _write_state(i, p, vel, goal, size, energy, steps, limit, sensed, radius, col, c, row)
         if col.rays >= 0:
             _rays(i, si, p, dirs, inv, radius, centers, radii, bmin, bmax, list_idx, list_n, dj,
                   size, t)
+            for j in range(n_movers[si]):
+                m0, m1, m2 = mover_at(movers[si, j], now)
+                w0, w1, w2 = m0 - p[0], m1 - p[1], m2 - p[2]
+                rj = movers[si, j].radius
+                cc = w0 * w0 + w1 * w1 + w2 * w2 - rj * rj
+                if cc <= 0.0:  # inside the mover
+                    t[:] = 0.0
+                elif math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) - rj <= radius:
+                    _sphere_rays(w0, w1, w2, cc, dirs, t)
             for r in range(t.shape[0]):
                 row[col.rays + r] = t[r] / radius
         for k in range(dim):

@@ -259,6 +259,10 @@ def step(
     params: PhysicsParams,
     rng: np.random.Generator,
     flow: FlowField | None = None,
+    noise_std: NDArray[np.float64] | None = None,
+    energy_budget: NDArray[np.float64] | None = None,
+    contacts: Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.bool_]]
+    | None = None,
 ) -> StepOutcome:
     """Advance N robots by one physics step and report what ended (see :class:`Event`).
 
@@ -269,22 +273,29 @@ def step(
     The step limit is the caller's (it is a truncation, not an event of the physics).
 
     ``size`` is ``(3,)`` or per robot ``(N, 3)``; each robot's energy budget is that of its own
-    workspace (side = its largest extent).
+    workspace (side = its largest extent) unless ``energy_budget`` (E_0 per robot, pN mm) says
+    otherwise. ``flow(p)`` is a background flow field (mm/s) added to the uniform
+    ``params.flow``; ``noise_std`` a per-robot noise (mm per axis and step) instead of
+    ``params.noise_std``; ``contacts(p, p')`` flags robots whose step touches a moving obstacle
+    (a collision).
     """
     n = len(position)
     v, feasible = apply_action(velocity, actions, params)
-    drift = v
-    if any(params.flow):
-        drift = drift + np.asarray(params.flow)
+    u = np.asarray(params.flow)
     if flow is not None:
-        drift = drift + flow(position)
+        u = u + flow(position)
+    drift = v + u  # one addition, in the compiled kernel's order
     new_pos = position + drift * params.dt
-    if params.noise_std > 0:
-        new_pos = new_pos + params.noise_std * rng.standard_normal((n, 3))
+    std = params.noise_std if noise_std is None else np.asarray(noise_std)[:, None]
+    if np.any(std > 0):
+        new_pos = new_pos + std * rng.standard_normal((n, 3))
     speed = np.linalg.norm(v, axis=-1)
     # Per-robot budget: robots of one batch may fly workspaces of different sizes.
-    length = np.max(np.atleast_2d(np.asarray(size, dtype=np.float64)), axis=-1)
-    e0 = params.energy_budget(length)
+    if energy_budget is None:
+        length = np.max(np.atleast_2d(np.asarray(size, dtype=np.float64)), axis=-1)
+        e0 = params.energy_budget(length)
+    else:
+        e0 = np.asarray(energy_budget, dtype=np.float64)
     spent = (params.k_d * speed**2 + params.idle_power) * params.dt / e0
     new_energy = np.maximum(energy - spent, 0.0)
 
@@ -299,5 +310,7 @@ def step(
     out = wall_distance(new_pos, size) < 0.0
     event[out] = Event.OUT_OF_BOUNDS
     hit = segment_intersects(position, new_pos, obstacles)
+    if contacts is not None:
+        hit = hit | contacts(position, new_pos)
     event[hit] = Event.COLLISION
     return StepOutcome(new_pos, v, new_energy, feasible, params.k_d * speed, event)

@@ -34,10 +34,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.world import kernels
+from nanonav.world.flows import FLOW_DTYPE, flow_record, flow_velocities, flow_velocity
 from nanonav.world.geometry import FAR, Obstacles, obstacle_distance, wall_distance
+from nanonav.world.movers import MOVER_DTYPE, mover_hits, mover_positions, pack_movers
 from nanonav.world.physics import N_ACTIONS, Event, PhysicsParams
 from nanonav.world.physics import step as physics_step
-from nanonav.world.scenes import Scene
+from nanonav.world.scenes import Scene, scene_physics
 
 #: Physics steps of noise drawn at a time per robot.
 NOISE_BLOCK = 256
@@ -142,11 +144,15 @@ class SlotTable:
         self._refs = [0] * len(self.radii)
         self._free = list(range(len(self.radii)))[::-1]
 
-    def _alloc(self, s: int, b: int, m: int) -> None:
+    def _alloc(self, s: int, b: int, m: int, k: int = 1) -> None:
         self.centers = np.full((m, s, 3), FAR)
         self.radii = np.zeros((m, s))
         self.box_min = np.full((m, b, 3), FAR)
         self.box_max = np.full((m, b, 3), FAR)
+        self.flows = np.zeros(m, dtype=FLOW_DTYPE)  # kind 0: still fluid
+        self.movers = np.zeros((m, max(k, 1)), dtype=MOVER_DTYPE)
+        self.n_movers = np.zeros(m, dtype=np.int64)
+        self.robot_radius = np.zeros(m)
 
     @property
     def width(self) -> int:
@@ -157,12 +163,21 @@ class SlotTable:
         """(centres, radii, box_min, box_max): the slot arrays the kernels take."""
         return self.centers, self.radii, self.box_min, self.box_max
 
-    def _resize(self, s: int, b: int, m: int) -> None:
-        old = (self.centers, self.radii, self.box_min, self.box_max)
-        m0, s0, b0 = old[1].shape[0], old[1].shape[1], old[2].shape[1]
-        self._alloc(s, b, m)
+    @property
+    def conditions(self) -> tuple[NDArray, ...]:
+        """(flows, movers, n_movers, robot_radius): each slot's flow field record, mover
+        records with their count, and robot radius, as the flight kernel takes them."""
+        return self.flows, self.movers, self.n_movers, self.robot_radius
+
+    def _resize(self, s: int, b: int, m: int, k: int) -> None:
+        old = (self.centers, self.radii, self.box_min, self.box_max, self.flows, self.movers,
+               self.n_movers, self.robot_radius)
+        m0, s0, b0, k0 = old[1].shape[0], old[1].shape[1], old[2].shape[1], old[5].shape[1]
+        self._alloc(s, b, m, k)
         self.centers[:m0, :s0], self.radii[:m0, :s0] = old[0], old[1]
         self.box_min[:m0, :b0], self.box_max[:m0, :b0] = old[2], old[3]
+        self.flows[:m0], self.movers[:m0, :k0] = old[4], old[5]
+        self.n_movers[:m0], self.robot_radius[:m0] = old[6], old[7]
         self._entry += [None] * (m - m0)
         self._refs += [0] * (m - m0)
         self._free = list(range(m0, m))[::-1] + self._free
@@ -172,15 +187,22 @@ class SlotTable:
         k = self._slot_of.get(id(entry))
         grew = False
         if k is None:
-            o = entry.obstacles
+            o, scene = entry.obstacles, entry.scene
             s, b = max(o.n_spheres, self.radii.shape[1]), max(o.n_boxes, self.box_min.shape[1])
             grew = (s, b) != (self.radii.shape[1], self.box_min.shape[1])
-            if grew or not self._free:
-                self._resize(s, b, len(self.radii) * (1 if self._free else 2))
+            n_mov = max(len(scene.movers), self.movers.shape[1])
+            if grew or not self._free or n_mov > self.movers.shape[1]:
+                self._resize(s, b, len(self.radii) * (1 if self._free else 2), n_mov)
             k = self._free.pop()
             self.centers[k], self.radii[k], self.box_min[k], self.box_max[k] = FAR, 0.0, FAR, FAR
             self.centers[k, : o.n_spheres], self.radii[k, : o.n_spheres] = o.centers, o.radii
             self.box_min[k, : o.n_boxes], self.box_max[k, : o.n_boxes] = o.box_min, o.box_max
+            self.flows[k] = flow_record(scene.flow, entry.size)
+            recs, counts = pack_movers([scene.movers], [entry.size])
+            self.movers[k] = np.zeros((), dtype=MOVER_DTYPE)
+            self.movers[k, : recs.shape[1]] = recs[0]
+            self.n_movers[k] = counts[0]
+            self.robot_radius[k] = scene.robot_radius
             self._slot_of[id(entry)] = k
             self._entry[k] = entry  # holds the entry, so its id stays unique while in use
         self._refs[k] += 1
@@ -236,7 +258,7 @@ class Simulator:
             raise SimulatorError("sensing_range_mm: must be >= physics.d_safe")
         self.skin = 0.25 * self.range
         self.consts = StepConstants.of(physics).record()
-        self._limits: dict[float, int] = {}
+        self._limits: dict[tuple, tuple[int, float, float]] = {}
         #: Off by default: on a machine whose cores are busy, a parallel region waits for its
         #: slowest thread and throughput falls below the serial kernels'.
         self.parallel_from = PARALLEL_FROM if parallel else np.iinfo(np.int64).max
@@ -266,6 +288,7 @@ class Simulator:
         self.infeasible = np.zeros(n, dtype=np.int64)
         self.near = np.zeros(n, dtype=np.int64)
         self.min_clear = np.full(n, np.inf)
+        self.noise_std = np.zeros(n)  # per axis and step, mm (the scene's disturbance added)
         self.d_obs = np.zeros(n)  # clearance (obstacles and walls), clipped at the range
         self.obs_dist = np.zeros(n)  # obstacle-only distance, clipped at the range
         # Step-major noise (robots read one row together); a row holds noise_fill[i] samples.
@@ -278,6 +301,26 @@ class Simulator:
         k = self.slot[rows]
         t = self.slots
         return Obstacles(t.centers[k], t.radii[k], t.box_min[k], t.box_max[k])
+
+    def sensed_obstacles(self, rows: NDArray[np.integer]) -> Obstacles:
+        """What the range sensors of robots ``rows`` see (NumPy reference of the sensing
+        kernel): each one's static obstacles plus its scene's movers, as spheres where they
+        are at that robot's time (``steps * dt``)."""
+        idx = np.asarray(rows, dtype=np.int64)
+        o = self.obstacles(idx)
+        extra = int(self.slots.n_movers[self.slot[idx]].max()) if len(idx) else 0
+        if extra == 0:
+            return o
+        centers = np.concatenate([o.centers, np.full((len(idx), extra, 3), FAR)], axis=1)
+        radii = np.concatenate([o.radii, np.zeros((len(idx), extra))], axis=1)
+        s0 = o.radii.shape[1]
+        for k, r in enumerate(idx):
+            movers = self.entries[r].scene.movers  # type: ignore[union-attr]
+            if movers:
+                t = float(self.steps[r] * self.physics.dt)
+                centers[k, s0:s0 + len(movers)] = mover_positions(movers, t, self.size[r])
+                radii[k, s0:s0 + len(movers)] = [m.radius for m in movers]
+        return Obstacles(centers, radii, o.box_min, o.box_max)
 
     def seed(self, rngs: list[np.random.Generator], rows: list[int] | None = None) -> None:
         """Give robots new generators (all, or ``rows``); drops their unused noise."""
@@ -312,8 +355,8 @@ class Simulator:
             self.goal[rows] = np.stack([e.goal for e in entries])
             self.size[rows] = np.stack([e.size for e in entries])
         lengths = self.size[rows].max(axis=1)
-        self.e0[rows] = self.physics.energy_budget(lengths)  # type: ignore[arg-type]
-        self.limit[rows] = [self._step_limit(float(length)) for length in lengths]
+        for r, entry, length in zip(rows, entries, lengths, strict=True):
+            self.limit[r], self.e0[r], self.noise_std[r] = self._budget(entry, float(length))
         self.vel[rows] = 0.0
         self.energy[rows] = 1.0
         for a in (self.steps, self.decisions, self.infeasible, self.near):
@@ -323,11 +366,24 @@ class Simulator:
         self.obs_dist[rows] = 0.0  # unknown until sensed: the first step tests exactly
         self.list_origin[rows] = np.inf
 
-    def _step_limit(self, length: float) -> int:
-        limit = self._limits.get(length)
-        if limit is None:
-            limit = self._limits[length] = self.physics.step_limit(length)
-        return limit
+    def _budget(self, entry: SceneEntry, length: float) -> tuple[int, float, float]:
+        """(step limit, E_0, noise std) of a scene: the physics with the scene's ``limits``
+        and ``noise`` (:func:`~nanonav.world.scenes.scene_physics`), cached by their values."""
+        sc = entry.scene
+        key = (length, sc.limits.step_lengths, sc.limits.energy_lengths, sc.noise.disturbance_D)
+        got = self._limits.get(key)
+        if got is None:
+            p = scene_physics(sc, self.physics) if not sc.is_calm else self.physics
+            got = self._limits[key] = (p.step_limit(length), float(p.energy_budget(length)),
+                                       p.noise_std)
+        return got
+
+    def flow_at(self, rows: NDArray[np.integer]) -> NDArray[np.float64]:
+        """The flow velocity (mm/s) at the positions of robots ``rows``, ``(len(rows), 3)``:
+        the drift every navigator may measure at its own position."""
+        idx = np.asarray(rows, dtype=np.int64)
+        u = flow_velocities(self.slots.flows, self.slot[idx], self.pos[idx])
+        return u + np.asarray(self.physics.flow)
 
     # --------------------------------------------------------------- stepping
 
@@ -352,9 +408,9 @@ class Simulator:
         return a.astype(np.int64)
 
     def _ensure_noise(self, rows: NDArray[np.int64], interval: int) -> None:
-        """Rows with fewer than ``interval`` samples left append a new block after them."""
-        if self.physics.noise_std <= 0:
-            return
+        """Rows with fewer than ``interval`` samples left append a new block after them (rows
+        without noise draw nothing)."""
+        rows = rows[self.noise_std[rows] > 0]
         left = self.noise_fill[rows] - self.noise_ptr[rows]
         for r, k in zip(rows[left < interval], left[left < interval], strict=True):
             p = self.noise_ptr[r]
@@ -384,9 +440,10 @@ class Simulator:
             fly(
                 idx, a, k, self.consts, self.pos, self.vel, self.energy, self.e0, self.steps,
                 self.limit, self.goal, self.size, self.slot, *self.slots.arrays,
-                self.list_idx, self.list_n, self.list_origin, self.range, self.skin,
-                self.noise, self.noise_ptr, self.obs_dist, self.path_len, self.near,
-                self.min_clear, event, infeasible, taken, trace,
+                *self.slots.conditions, self.list_idx, self.list_n, self.list_origin,
+                self.range, self.skin, self.noise_std, self.noise, self.noise_ptr,
+                self.obs_dist, self.path_len, self.near, self.min_clear, event, infeasible,
+                taken, trace,
             )
         else:
             self._advance_numpy(idx, a, k, event, infeasible, taken, trace)
@@ -396,20 +453,36 @@ class Simulator:
 
     def _advance_numpy(self, idx, actions, interval, event, infeasible, taken, trace) -> None:
         active = np.ones(len(idx), dtype=bool)
-        std = self.physics.noise_std
         for j in range(interval):
             sub = np.flatnonzero(active)
             if sub.size == 0:
                 break
             rows = idx[sub]
             noise = np.zeros((rows.size, 3))
-            if std > 0:
-                noise = self.noise[self.noise_ptr[rows], rows]
-                self.noise_ptr[rows] += 1
+            noisy = self.noise_std[rows] > 0
+            noise[noisy] = self.noise[self.noise_ptr[rows[noisy]], rows[noisy]]
+            self.noise_ptr[rows[noisy]] += 1
             o = self.obstacles(rows)
+            scenes = [self.entries[r].scene for r in rows]  # type: ignore[union-attr]
+            t0 = self.steps[rows] * self.physics.dt
+
+            def flow(p, scenes=scenes, rows=rows):
+                return np.concatenate([flow_velocity(sc.flow, p[k:k + 1], self.size[r])
+                                       for k, (sc, r) in enumerate(zip(scenes, rows, strict=True))])
+
+            def contacts(a, b, scenes=scenes, rows=rows, t0=t0):
+                return np.array([mover_hits(a[k:k + 1], b[k:k + 1], t0[k], self.physics.dt,
+                                            sc.movers, self.size[r], sc.robot_radius)[0] >= 0
+                                 if sc.movers else False
+                                 for k, (sc, r) in enumerate(zip(scenes, rows, strict=True))],
+                                dtype=bool)
+
             out = physics_step(
                 self.pos[rows], self.vel[rows], self.energy[rows], actions[sub], self.goal[rows],
-                obstacles=o, size=self.size[rows], params=self.physics, rng=_Noise(noise),  # type: ignore[arg-type]
+                obstacles=o, size=self.size[rows], params=self.physics,
+                rng=_Noise(noise),  # type: ignore[arg-type]
+                flow=flow, noise_std=self.noise_std[rows], energy_budget=self.e0[rows],
+                contacts=contacts,
             )
             self.path_len[rows] += np.linalg.norm(out.position - self.pos[rows], axis=1)
             self.pos[rows], self.vel[rows] = out.position, out.velocity
