@@ -347,14 +347,15 @@ def quick_suite() -> Suite:
     )
 
 
-#: The hard families' detours (a maze's shortest path is several times the straight line) do
-#: not fit the paper's step limit (4 L at v_max) and energy budget (3 L at v_max), so every
-#: planner gets 10 L of both there: a failure is then the planner's, not the budget's.
-HARD_PHYSICS = PhysicsParams(step_limit_lengths=10.0, budget_lengths=10.0)
 
 
 def hard_suite() -> Suite:
-    """Issue 6: scenes where local decisions fail, every planner, length over the best path."""
+    """Issue 6: scenes where local decisions fail, every planner, length over the best path.
+
+    The default physics: a maze's detour (several times the straight line) does not fit the
+    paper's budget (4 L of steps, 3 L of energy), so maze scenes carry their own ``limits``
+    (10 L of both) in the scene file, and any navigator flying one gets that budget.
+    """
     astar, rrt, apf = _classical()
     dqn, idqn = _learned()
     return Suite(
@@ -365,7 +366,6 @@ def hard_suite() -> Suite:
         episodes=50,
         tables=("hard",),
         chunk=5,
-        physics=HARD_PHYSICS,
     )
 
 

@@ -16,6 +16,7 @@ from nanonav.env.observations import check_kind as check_observation
 from nanonav.env.rewards import PaperRewardConfig, ShapedRewardConfig
 from nanonav.env.rewards import check_kind as check_reward
 from nanonav.env.scenes import EnvConfigError
+from nanonav.world.conditions import ConditionsSpec
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.simulator import BACKENDS
 
@@ -36,6 +37,9 @@ class EnvConfig:
         bank_size: generated scenes kept per scenario template (``nanonav.env.scenes``).
         fresh_scene_prob: chance that a reset generates a fresh scene instead of reusing one.
         seed_offset: first scene seed of the generated scenes' range.
+        conditions: flow, disturbance and movers added to every generated scene
+            (:class:`~nanonav.world.conditions.ConditionsSpec`; None: calm). Fixed scene files
+            carry their own.
         backend: ``"numba"`` (the compiled simulator) or ``"numpy"`` (its reference).
         parallel: run batches of at least 512 robots on all cores (faster on an idle machine,
             slower when other processes share the cores, hence off).
@@ -50,6 +54,7 @@ class EnvConfig:
     bank_size: int = 32
     fresh_scene_prob: float = 0.05
     seed_offset: int = 0
+    conditions: ConditionsSpec | None = None
     backend: str = "numba"
     parallel: bool = False
 

@@ -65,7 +65,8 @@ class Observer:
             sense = kernels.sense_parallel if len(idx) >= sim.parallel_from else kernels.sense
             sense(
                 idx, sim.pos, sim.vel, sim.goal, sim.size, sim.energy, sim.steps, sim.limit,
-                sim.slot, *sim.slots.arrays, sim.slots.movers, sim.slots.n_movers,
+                sim.slot, *sim.slots.arrays, sim.slots.flows, sim.slots.movers,
+                sim.slots.n_movers,
                 sim.list_idx, sim.list_n, sim.list_origin, sim.range, sim.skin,
                 self._dirs, self._inv_dirs, self._columns, sim.consts,
                 self.low, self.high, sim.obs_dist, sim.d_obs, sim.min_clear, out,
@@ -83,7 +84,7 @@ class Observer:
             self.kind, self.config, position=p, velocity=sim.vel[idx],
             goal=sim.goal[idx], size=sim.size[idx], energy=sim.energy[idx],
             steps=sim.steps[idx], step_limit=sim.limit[idx], obstacles=sensed,
-            physics=sim.physics,
+            physics=sim.physics, flow=sim.flow_at(idx) if "flow" in self.layout else None,
         )
 
 

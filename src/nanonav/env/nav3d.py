@@ -31,6 +31,10 @@ A flat float32 ``Box``; ``env.observation_layout`` maps group names to slices. D
 | step            | 1      | physics steps / step limit                  | [0, 1]   |
 | energy          | 1      | energy left b                               | [0, 1]   |
 | rays            | 26     | first hit along each ray / range            | [0, 1]   |
+| flow (optional) | 3      | flow velocity at the robot / v_max          | [-2, 2]  |
+
+``flow`` is added with ``ObservationConfig(flow=True)``: the drift a robot can measure. Movers
+are seen by ``d_obs`` and the rays where they are at that step.
 
 ``"paper"``: the NP-IDQN state ``[x, y, z, vx, vy, vz, rho, d_obs, step, b]`` normalised the
 same way (position by L); it carries no goal. ``ObservationConfig.drop`` removes groups.
@@ -83,7 +87,8 @@ that information in ``infos["final_info"]`` and the last observation in ``infos[
 The ``EnvConfig`` fields: ``observation`` (``"sensor"`` or ``"paper"``) with ``obs_config``;
 ``reward`` (``"shaped"`` or ``"paper"``) with ``reward_config``; ``physics``
 (``PhysicsParams``); ``decision_interval`` (physics steps per env step, 4); ``bank_size``,
-``fresh_scene_prob``, ``seed_offset`` (the scene bank, ``nanonav.env.scenes``); ``backend``
+``fresh_scene_prob``, ``seed_offset`` (the scene bank, ``nanonav.env.scenes``); ``conditions``
+(flow, disturbance and movers for generated scenes: a ``ConditionsSpec``); ``backend``
 (``"numba"``, the compiled simulator, or ``"numpy"``, its reference); ``parallel`` (batches of
 at least 512 robots on all cores: faster on an idle machine, slower when other processes share
 the cores, hence off by default).
@@ -149,7 +154,7 @@ def _build(
     source = SceneSource(
         n, scenario=scenario, scenes=scenes, scenario_sampler=scenario_sampler,
         bank_size=cfg.bank_size, fresh_scene_prob=cfg.fresh_scene_prob,
-        seed_offset=cfg.seed_offset,
+        seed_offset=cfg.seed_offset, conditions=cfg.conditions,
     )
     return RobotBatch(n, source, cfg)
 

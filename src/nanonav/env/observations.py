@@ -54,9 +54,10 @@ OBSERVATIONS: tuple[str, ...] = ("sensor", "paper")
 ALL_GROUPS: tuple[str, ...] = SenseColumns._fields
 _FIXED_SIZES = {
     "position": 3, "goal": 3, "goal_distance": 1, "velocity": 3, "resistance": 1, "d_obs": 1,
-    "step": 1, "energy": 1,
+    "step": 1, "energy": 1, "flow": 3,
 }
-_LOWER = {"goal": -1.0, "velocity": -1.0}  # every other group is bounded below by 0
+_LOWER = {"goal": -1.0, "velocity": -1.0, "flow": -2.0}  # the others: bounded below by 0
+_UPPER = {"flow": 2.0}  # the others: bounded above by 1
 
 
 class ObservationError(ValueError):
@@ -76,12 +77,15 @@ class ObservationConfig:
         sensing_range_mm: ray length and the clip of ``d_obs``, mm. 20 mm sees about two
             obstacle diameters ahead, about 20 decisions at v_max.
         drop: group names removed from the observation (ablations), e.g. ``("rays",)``.
+        flow: add the ``flow`` group to the ``sensor`` observation: the flow velocity at the
+            robot (the drift it can measure), over v_max, clipped to [-2, 2].
     """
 
     n_rays: int = 26
     ray_set: str = "auto"
     sensing_range_mm: float = 20.0
     drop: tuple[str, ...] = ()
+    flow: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_rays, int) or isinstance(self.n_rays, bool) or self.n_rays < 1:
@@ -97,6 +101,8 @@ class ObservationConfig:
             raise ObservationError(f"sensing_range_mm: must be a finite number > 0, got {r!r}")
         if isinstance(self.drop, str):
             raise ObservationError(f"drop: must be a tuple of group names, got {self.drop!r}")
+        if not isinstance(self.flow, bool):
+            raise ObservationError(f"flow: must be True or False, got {self.flow!r}")
         unknown = [g for g in self.drop if g not in ALL_GROUPS]
         if unknown:
             raise ObservationError(
@@ -127,6 +133,8 @@ def check_kind(kind: str) -> str:
 def groups(kind: str, config: ObservationConfig) -> tuple[str, ...]:
     """The groups present in an observation, in order, after ``config.drop``."""
     base = PAPER_GROUPS if check_kind(kind) == "paper" else SENSOR_GROUPS
+    if config.flow and kind == "sensor":
+        base = (*base, "flow")
     kept = tuple(g for g in base if g not in config.drop)
     if not kept:
         raise ObservationError(f"drop: removes every group of the {kind!r} observation")
@@ -158,6 +166,7 @@ def observation_bounds(
     high = np.ones(size, dtype=np.float32)
     for g, sl in layout.items():
         low[sl] = _LOWER.get(g, 0.0)
+        high[sl] = _UPPER.get(g, 1.0)
     return low, high
 
 
@@ -180,6 +189,7 @@ def observe(
     step_limit: NDArray[np.integer],
     obstacles: Obstacles,
     physics: PhysicsParams,
+    flow: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float32]:
     """Observations of N robots, ``(N, D)`` float32 (NumPy reference implementation).
 
@@ -191,6 +201,7 @@ def observe(
         steps, step_limit: ``(N,)`` physics steps taken and the episode's step limit.
         obstacles: batched per robot (``(N, S, 3)``) or one set shared by all.
         physics: for v_max, k_d and F_max.
+        flow: ``(N, 3)`` flow velocity at each robot, mm/s (the ``flow`` group; None: still).
     """
     p = np.asarray(position, dtype=np.float64)
     n = len(p)
@@ -212,6 +223,7 @@ def observe(
         "step": lambda: (np.asarray(steps) / np.asarray(step_limit))[:, None],
         "energy": lambda: np.asarray(energy, dtype=np.float64)[:, None],
         "rays": lambda: ray_cast(p, config.directions(), obstacles, s, r) / r,
+        "flow": lambda: (np.zeros((n, 3)) if flow is None else np.asarray(flow)) / physics.v_max,
     }
     for g, sl in layout.items():
         out[:, sl] = values[g]()

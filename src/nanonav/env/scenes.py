@@ -10,6 +10,9 @@ entry chosen uniformly. Every draw comes from the sub-environment's generator, s
 env's sub-environment ``i`` and a scalar env seeded alike see the same scenes. A small cache
 shared by the sub-environments avoids regenerating a seed seen before (e.g. after re-seeding).
 
+With ``conditions`` (a :class:`~nanonav.world.conditions.ConditionsSpec`), every generated
+scene gets that flow, disturbance and movers, drawn from the scene seed's own child stream.
+
 With fixed ``scenes``, episode ``k`` of sub-environment ``i`` (of ``n``) uses
 ``scenes[(i + k n) % len(scenes)]``: ``n`` sub-environments over ``n`` scenes each keep one,
 and a scalar env cycles through them. No generation happens.
@@ -25,6 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from nanonav.world.conditions import ConditionsSpec, generate_with
 from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpec, generate
 from nanonav.world.scenes import Scene
 from nanonav.world.simulator import SceneEntry
@@ -71,9 +75,13 @@ class SceneSource:
         bank_size: int,
         fresh_scene_prob: float,
         seed_offset: int,
+        conditions: ConditionsSpec | None = None,
         cache_size: int = 256,
     ) -> None:
         spec = as_spec(scenario)
+        if conditions is not None and not isinstance(conditions, ConditionsSpec):
+            raise EnvConfigError("conditions: must be a ConditionsSpec")
+        self.conditions = conditions
         if scenes is not None and (spec is not None or scenario_sampler is not None):
             raise EnvConfigError(
                 "scenes: give either scenes or scenario/scenario_sampler, not both"
@@ -162,7 +170,8 @@ class SceneSource:
         if entry is not None:
             self._cache.move_to_end(spec)
             return entry
-        entry = SceneEntry.of(generate(spec))
+        cond = self.conditions
+        entry = SceneEntry.of(generate(spec) if cond is None else generate_with(spec, cond))
         self._cache[spec] = entry
         if len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)

@@ -190,6 +190,16 @@ def _collides(i, si, a, d, seg, centers, radii, bmin, bmax, radius, skin, list_i
     return False
 
 
+@njit(cache=True, inline="always")
+def _touches_mover(movers, count, si, a, q, t0, dt, robot_radius):
+    """Whether the step a -> q during [t0, t0 + dt] touches one of slot si's movers."""
+    for j in range(count):
+        if mover_step_hit(movers[si, j], a[0], a[1], a[2], q[0], q[1], q[2], t0, dt,
+                          robot_radius):
+            return True
+    return False
+
+
 @njit(cache=True)
 def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, steps, limit, goal,
               size, slot, centers, radii, bmin, bmax, flows, movers, n_movers, robot_radius,
@@ -249,12 +259,9 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, ste
             if seg >= obs_dist[i] and _collides(i, si, a, d, seg, centers, radii, bmin, bmax,
                                                 radius, skin, list_idx, list_n, list_origin):
                 ev = 2
-            t0 = steps[i] * c.dt
-            for j in range(n_movers[si]):
-                if mover_step_hit(movers[si, j], a[0], a[1], a[2], q[0], q[1], q[2], t0, c.dt,
-                                  robot_radius[si]):
-                    ev = 2
-                    break
+            if n_movers[si] and _touches_mover(movers, n_movers[si], si, a, q, steps[i] * c.dt,
+                                               c.dt, robot_radius[si]):
+                ev = 2
             for k in range(3):
                 pos[i, k] = q[k]
                 if record:
@@ -409,8 +416,8 @@ def _write_state(i, p, vel, goal, size, energy, steps, limit, clear, radius, col
 
 @njit(cache=True)
 def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, centers, radii,
-                bmin, bmax, movers, n_movers, list_idx, list_n, list_origin, radius, skin, dirs,
-                inv, columns, consts, low, high, obs_dist, d_obs, min_clear, out):
+                bmin, bmax, flows, movers, n_movers, list_idx, list_n, list_origin, radius, skin,
+                dirs, inv, columns, consts, low, high, obs_dist, d_obs, min_clear, out):
     """Observations of ``rows[lo:hi]`` into ``out[lo:hi]`` (float32), as
     :func:`nanonav.env.observations.observe`.
 
@@ -448,6 +455,11 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
             sensed = min(sensed, math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) - movers[si, j].radius)
         d_obs[i] = sensed
         _write_state(i, p, vel, goal, size, energy, steps, limit, sensed, radius, col, c, row)
+        if col.flow >= 0:  # the drift the robot measures at its position
+            u0, u1, u2 = flow_at(flows[si], p[0], p[1], p[2])
+            row[col.flow] = (c.flow_x + u0) / c.v_max
+            row[col.flow + 1] = (c.flow_y + u1) / c.v_max
+            row[col.flow + 2] = (c.flow_z + u2) / c.v_max
         if col.rays >= 0:
             _rays(i, si, p, dirs, inv, radius, centers, radii, bmin, bmax, list_idx, list_n, dj,
                   size, t)

@@ -123,6 +123,7 @@ class SenseColumns(NamedTuple):
     step: int = -1
     energy: int = -1
     rays: int = -1
+    flow: int = -1
 
     def record(self) -> NDArray[np.void]:
         """A one-element structured array with these fields (see ``StepConstants.record``)."""
