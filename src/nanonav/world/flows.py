@@ -301,6 +301,18 @@ def _flow_rows(flows, slot, points, out):
         out[i, 0], out[i, 1], out[i, 2] = u0, u1, u2
 
 
+@njit(cache=True)
+def _flow_rows_serial(flows, slot, points, out):
+    for i in range(points.shape[0]):
+        u0, u1, u2 = flow_at(flows[slot[i]], points[i, 0], points[i, 1], points[i, 2])
+        out[i, 0], out[i, 1], out[i, 2] = u0, u1, u2
+
+
+#: Batches smaller than this run serially: waking the thread pool for one robot cost about
+#: 9.5 ms per call on a busy 2-core machine (a navigator measuring its drift every step).
+PARALLEL_FLOW_FROM = 4096
+
+
 def flow_velocities(
     flows: NDArray[np.void], slot: ArrayLike, points: ArrayLike
 ) -> NDArray[np.float64]:
@@ -309,5 +321,5 @@ def flow_velocities(
     p = np.ascontiguousarray(np.atleast_2d(points), dtype=np.float64)
     s = np.ascontiguousarray(np.broadcast_to(np.asarray(slot, dtype=np.int64), (len(p),)))
     out = np.empty_like(p)
-    _flow_rows(flows, s, p, out)
+    (_flow_rows if len(p) >= PARALLEL_FLOW_FROM else _flow_rows_serial)(flows, s, p, out)
     return out
