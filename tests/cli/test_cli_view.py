@@ -37,7 +37,8 @@ def _spec(html_path: Path) -> dict:
 
 def _decode(v) -> np.ndarray:
     if isinstance(v, dict):
-        return np.frombuffer(base64.b64decode(v["bdata"]), dtype="<f4").astype(float)
+        dtype = {"f4": "<f4", "f8": "<f8"}[v["dtype"]]
+        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=dtype).astype(float)
     return np.asarray(v, dtype=float)
 
 
@@ -92,3 +93,17 @@ def test_a_scene_with_flow_and_movers_gets_arrows_and_moving_spheres(tmp_path: P
     roles = [t.get("meta", {}).get("role") for t in _spec(out)["data"]]
     assert roles.count("flow") == 1 and roles.count("mover") == 1
     assert roles.count("flown") == 1
+
+
+def test_a_swarm_scene_shows_every_robots_start_and_goal(tmp_path: Path) -> None:
+    scene_path, out = tmp_path / "swarm.json", tmp_path / "v.html"
+    assert main(["scene", "generate", "--size", "50", "--kind", "sphere", "--difficulty",
+                 "simple", "--seed", "2", "--robots", "4", "-o", str(scene_path)]) == 0
+    assert main(["view", str(scene_path), "--planner", "astar", "-o", str(out)]) == 0
+    data = _spec(out)["data"]
+    others = {t["meta"]["role"]: t for t in data
+              if t.get("meta", {}).get("role", "").startswith("other")}
+    assert set(others) == {"other starts", "other goals"}
+    robots = Scene.load(scene_path).robots
+    assert np.allclose(_decode(others["other starts"]["x"]), [r.start[0] for r in robots[1:]],
+                       atol=1e-4)

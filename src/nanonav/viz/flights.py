@@ -1,0 +1,164 @@
+"""What an interactive view draws, as data: flights, mover tracks and the view's settings, and
+how a long flight is thinned for display (:func:`decimate`) and animated (:func:`frame_times`).
+
+Imports only NumPy: flights come in as arrays, so any floor above :mod:`nanonav.world` can
+describe what it flew (see :mod:`nanonav.viz.html`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+#: A background flow: ``(n, 3)`` positions (mm) -> ``(n, 3)`` velocities (mm/s).
+FlowField = Callable[[NDArray[np.float64]], ArrayLike]
+
+
+def _points(value: ArrayLike, name: str, *, allow_empty: bool = False) -> NDArray[np.float64]:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3 or (len(arr) == 0 and not allow_empty):
+        raise ValueError(f"{name}: must be an (n, 3) array of positions in mm, got shape "
+                         f"{arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name}: must hold finite numbers (mm)")
+    return arr
+
+
+def _positive(value: float, name: str) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One robot's flight, as the view draws it.
+
+    Attributes:
+        navigator: who flew it; flights of one navigator share a trace, a colour and a legend
+            entry (a swarm is many flights of one navigator).
+        trajectory: ``(n, 3)`` mm, the flown positions, sample i at time ``i * dt`` s.
+        plan: ``(m, 3)`` mm, the planned polyline (drawn on demand), or None.
+        dt: seconds between trajectory samples (``PhysicsParams().dt`` for nanonav flights).
+        robot: the robot's index within its navigator (swarms), shown in the hover.
+        outcome: how the flight ended (``goal``, ``collision``, ...), shown in the legend.
+    """
+
+    navigator: str
+    trajectory: NDArray[np.float64]
+    plan: NDArray[np.float64] | None = None
+    dt: float = 1.0
+    robot: int = 0
+    outcome: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "trajectory",
+                           _points(self.trajectory, f"flight {self.navigator!r}: trajectory"))
+        if self.plan is not None:
+            object.__setattr__(self, "plan", _points(self.plan, f"flight {self.navigator!r}: "
+                                                     "plan", allow_empty=True))
+        _positive(self.dt, f"flight {self.navigator!r}: dt")
+
+    @property
+    def duration_s(self) -> float:
+        return (len(self.trajectory) - 1) * self.dt
+
+
+@dataclass(frozen=True)
+class MoverTrack:
+    """A moving sphere: its centre ``(n, 3)`` mm at times ``i * dt`` s, and its radius (mm)."""
+
+    centers: NDArray[np.float64]
+    radius: float
+    dt: float = 1.0
+    name: str = "mover"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centers", _points(self.centers, f"mover {self.name!r}: centers"))
+        _positive(self.radius, f"mover {self.name!r}: radius")
+        _positive(self.dt, f"mover {self.name!r}: dt")
+
+
+@dataclass(frozen=True)
+class ViewConfig:
+    """How a view is drawn.
+
+    Attributes:
+        max_points_per_robot: most drawn points of one robot's flown path.
+        max_points_per_trace: most drawn points of one navigator's trace (all its robots).
+        turn_deg: a path point where the direction turns by more than this (degrees) is kept.
+        max_frames: most animation frames (time-slider positions).
+        frame_ms: milliseconds per frame when playing.
+        flow_grid: flow arrows per axis (a ``flow_grid ** 3`` grid of cell centres).
+        sphere_res: mesh segments round each sphere (more is rounder and larger).
+        title: the figure title (default: the scene's kind, size and obstacle count).
+    """
+
+    max_points_per_robot: int = 800
+    max_points_per_trace: int = 20000
+    turn_deg: float = 15.0
+    max_frames: int = 200
+    frame_ms: int = 80
+    flow_grid: int = 6
+    sphere_res: int = 16
+    title: str | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("max_points_per_robot", "max_points_per_trace", "max_frames", "frame_ms",
+                     "flow_grid", "sphere_res"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 2):
+                raise ValueError(f"ViewConfig.{name}: must be an integer >= 2, got {v!r}")
+        _positive(self.turn_deg, "ViewConfig.turn_deg")
+
+
+def decimate(points: ArrayLike, budget: int, turn_deg: float = 15.0) -> NDArray[np.int64]:
+    """Indices (sorted) of at most ``budget`` points that keep the shape of a polyline.
+
+    Kept: the first and last point; the turning points (direction change above ``turn_deg``
+    degrees; the sharpest ones if there are more than ``budget // 2``); and every k-th point,
+    k the smallest stride that fits the rest of the budget. A path already within the budget is
+    returned whole.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    n = len(p)
+    if budget < 2:
+        raise ValueError(f"budget: must be >= 2 points, got {budget}")
+    if n <= budget:
+        return np.arange(n)
+    seg = np.diff(p, axis=0)
+    length = np.linalg.norm(seg, axis=1)
+    unit = seg / np.maximum(length, 1e-12)[:, None]
+    cos = np.einsum("ij,ij->i", unit[:-1], unit[1:]).clip(-1.0, 1.0)
+    angle = np.degrees(np.arccos(cos))
+    angle[(length[:-1] < 1e-12) | (length[1:] < 1e-12)] = 0.0  # a pause is not a turn
+    turns = np.flatnonzero(angle > turn_deg) + 1
+    if len(turns) > budget // 2:
+        turns = turns[np.argsort(-angle[turns - 1], kind="stable")[: budget // 2]]
+    stride = math.ceil(n / (budget - len(turns) - 2))
+    keep = np.union1d(np.arange(0, n, stride), turns)
+    return np.union1d(keep, [0, n - 1]).astype(np.int64)
+
+
+# ------------------------------------------------------------------ time
+
+
+def sample_at(times: NDArray[np.float64], dt: float, n: int) -> NDArray[np.int64]:
+    """The sample index shown at each time: the nearest step, held at the last one."""
+    return np.minimum(np.rint(times / dt).astype(np.int64), n - 1)
+
+
+def frame_times(flights: Sequence[Flight], movers: Sequence[MoverTrack],
+                max_frames: int) -> NDArray[np.float64]:
+    """Times (s) of the animation frames: evenly spaced from 0 to the longest flight (or
+    mover track), one per physics step when that fits in ``max_frames``."""
+    tracks = [(f.duration_s, f.dt) for f in flights]
+    tracks += [((len(m.centers) - 1) * m.dt, m.dt) for m in movers]
+    if not tracks:
+        return np.zeros(1)
+    end = max(t for t, _ in tracks)
+    steps = round(end / min(dt for _, dt in tracks))
+    return np.linspace(0.0, end, min(max_frames, steps + 1))
