@@ -10,6 +10,7 @@ import ctypes
 import logging
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -117,6 +118,9 @@ def ray_executor(
         ) from None
     started = not ray.is_initialized()
     if started:
+        if address:
+            _probe(address)  # Ray itself retries an unreachable address for minutes
+        os.environ.setdefault("RAY_BACKEND_LOG_LEVEL", "error")  # no C++ warnings on stderr
         quiet = {"log_to_driver": False, "logging_level": logging.ERROR}
         try:
             if address:
@@ -138,6 +142,21 @@ def ray_executor(
     finally:
         if started:
             ray.shutdown()
+
+
+def _probe(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast (one line) when nothing listens at a ``host:port`` / ``ray://host:port``
+    address; other forms (``auto``) are left to Ray."""
+    hostport = address.split("://", 1)[-1]
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        raise ValueError(f"--address: cannot reach Ray at {address!r} ({why}); start the "
+                         "cluster (ray start --head) or fix the address") from None
 
 
 def _ray_call(fn: Callable[[Any], Any], task: Any) -> Any:

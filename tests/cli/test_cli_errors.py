@@ -1,0 +1,91 @@
+"""Bad input anywhere on the command line: exit 2, one line naming what to fix, no debris."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from nanonav.cli import main
+
+GOOD = {"format": "nanonav.scene/1", "size": 50.0, "obstacles": [], "start": [5.0, 5.0, 5.0],
+        "goal": [45.0, 45.0, 45.0]}
+
+
+def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    return err
+
+
+def test_output_naming_a_folder_is_refused_and_leaves_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["scene", "generate", "--size", "50", "-o", str(tmp_path)]) == 2
+    assert "-o/--out" in _one_line_error(capsys) and os.listdir(tmp_path) == []
+
+
+def test_an_unwritable_output_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                      ) -> None:
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        if os.access(ro, os.W_OK):
+            pytest.skip("running as root: permissions are not enforced")
+        assert main(["scene", "generate", "--size", "50", "-o", str(ro / "s.json")]) == 2
+        assert "Permission denied" in _one_line_error(capsys)
+        assert main(["train", "--steps", "8", "--out", str(ro / "run")]) == 2
+        assert "cannot write" in _one_line_error(capsys)
+    finally:
+        ro.chmod(0o700)
+
+
+def test_scene_show_prints_strict_json_or_refuses(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({**GOOD, "meta": {"w": 1}}).replace('"w": 1', '"w": 1e999'))
+    assert main(["scene", "show", str(path)]) == 2
+    assert "meta.w: must be finite" in _one_line_error(capsys)
+    path.write_text(json.dumps(GOOD))
+    assert main(["scene", "show", str(path)]) == 0
+    json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(c))
+
+
+def test_a_dqn_checkpoint_under_the_idqn_label_exits_2(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    from nanonav.agents.planner import shipped_model
+
+    if not shipped_model("dqn").is_file():
+        pytest.skip("no shipped dqn model in this install")
+    scene = tmp_path / "s.json"
+    scene.write_text(json.dumps(GOOD))
+    assert main(["plan", str(scene), "--planner", "idqn", "--checkpoint",
+                 str(shipped_model("dqn"))]) == 2
+    assert "holds a 'dqn' network, not 'idqn'" in _one_line_error(capsys)
+
+
+def test_resume_without_a_checkpoint_exits_2(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["train", "--steps", "8", "--out", str(tmp_path), "--resume"]) == 2
+    assert "holds no checkpoint.pt" in _one_line_error(capsys)
+
+
+def test_an_unreachable_ray_cluster_is_one_line(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    t = time.perf_counter()
+    proc = subprocess.run(  # a process of its own: Ray installs signal handlers
+        [sys.executable, "-m", "nanonav.cli", "bench", "--suite", "quick", "--out",
+         str(tmp_path), "--episodes", "1", "--planners", "greedy", "--executor", "ray",
+         "--address", "127.0.0.1:1", "--no-progress", "--no-report"],
+        capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1, proc.stderr
+    assert "--address: cannot reach Ray at '127.0.0.1:1' (Connection refused)" in proc.stderr
+    assert time.perf_counter() - t < 60
