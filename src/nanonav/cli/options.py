@@ -26,8 +26,39 @@ def _fmt(x: float) -> str:
     return f"{x:g}" if isinstance(x, float) else str(x)
 
 
+class _Range:
+    """What :class:`finite_number` and :class:`integer` share: the range text, the refusal
+    and a range test."""
+
+    lo: float
+    hi: float
+    unit: str
+    lo_open: bool = False
+    what = "a number"  # "a finite number", "an integer"
+
+    def describe(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{'(' if self.lo_open else '['}{_fmt(self.lo)}, {_fmt(self.hi)}]{unit}"
+
+    def refuse(self, text: str) -> argparse.ArgumentTypeError:
+        return argparse.ArgumentTypeError(f"must be {self.what} in {self.describe()}, "
+                                          f"got {_short(text)}")
+
+    def accepts(self, value: float) -> bool:
+        """Whether ``value`` is in range (for tests that walk every option)."""
+        try:
+            self(repr(value))  # type: ignore[operator]
+        except argparse.ArgumentTypeError:
+            return False
+        return True
+
+    @property
+    def __name__(self) -> str:  # argparse names the type in some messages
+        return self.what.split()[-1]
+
+
 @dataclass(frozen=True)
-class finite_number:  # lower case: used like a type, ``type=finite_number(...)``
+class finite_number(_Range):  # lower case: used like a type, ``type=finite_number(...)``
     """An argparse ``type``: a finite float in ``[lo, hi]`` (``(lo, hi]`` when ``lo_open``).
 
     Attributes:
@@ -40,6 +71,7 @@ class finite_number:  # lower case: used like a type, ``type=finite_number(...)`
     hi: float
     lo_open: bool = False
     unit: str = ""
+    what = "a finite number"
 
     def __call__(self, text: str) -> float:
         try:
@@ -49,55 +81,24 @@ class finite_number:  # lower case: used like a type, ``type=finite_number(...)`
         ok = math.isfinite(value) and value <= self.hi and (
             value > self.lo if self.lo_open else value >= self.lo)
         if not ok:
-            raise argparse.ArgumentTypeError(f"must be a finite number in {self.describe()}, "
-                                             f"got {_short(text)}")
+            raise self.refuse(text)
         return value
-
-    def describe(self) -> str:
-        unit = f" {self.unit}" if self.unit else ""
-        return f"{'(' if self.lo_open else '['}{_fmt(self.lo)}, {_fmt(self.hi)}]{unit}"
-
-    def accepts(self, value: float) -> bool:
-        """Whether ``value`` is in range (for tests that walk every option)."""
-        try:
-            self(repr(value))
-        except argparse.ArgumentTypeError:
-            return False
-        return True
-
-    @property
-    def __name__(self) -> str:  # argparse names the type in some messages
-        return "number"
 
 
 @dataclass(frozen=True)
-class integer:
+class integer(_Range):
     """An argparse ``type``: a decimal integer in ``[lo, hi]`` (``1.5``, ``1e3`` refused)."""
 
     lo: int
     hi: int
     unit: str = ""
+    what = "an integer"
 
     def __call__(self, text: str) -> int:
         s = text.strip()
-        value: int | None = None
-        if s.lstrip("+-").isdigit() and len(s) <= 30:
-            value = int(s)
-        if value is None or not self.lo <= value <= self.hi:
-            raise argparse.ArgumentTypeError(f"must be an integer in {self.describe()}, "
-                                             f"got {_short(text)}")
-        return value
-
-    def describe(self) -> str:
-        unit = f" {self.unit}" if self.unit else ""
-        return f"[{self.lo}, {self.hi}]{unit}"
-
-    def accepts(self, value: float) -> bool:
-        return float(value).is_integer() and self.lo <= value <= self.hi
-
-    @property
-    def __name__(self) -> str:
-        return "integer"
+        if not (s.lstrip("+-").isdigit() and len(s) <= 30 and self.lo <= int(s) <= self.hi):
+            raise self.refuse(text)
+        return int(s)
 
 
 def _short(text: str) -> str:
@@ -117,3 +118,4 @@ N_ENVS = integer(1, 4096)
 THREADS = integer(1, 256)
 BATCH = integer(1, 100_000)
 BUDGET_S = finite_number(0.0, 3600.0, lo_open=True, unit="s")
+SENSE_RANGE = finite_number(0.0, 1000.0, lo_open=True, unit="mm")
