@@ -19,26 +19,25 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from test_agent_train import TINY as TRAIN_TINY
 
 from nanonav.agents.checkpoints import Checkpoint, CheckpointError, load_checkpoint, save_checkpoint
 from nanonav.agents.train import Budget, TrainConfig, config_from_preset, train
 from nanonav.cli import main
 from nanonav.world.files import FolderLock
 
-TINY = """
-env: {n_envs: 8}
-network: {d_model: 16, ff: 32, heads: 8, rays_per_token: 13, hidden: 32}
-dqn: {batch_size: 32, buffer_size: 2000, learning_starts: 64, eps_decay: 400, n_step: 2}
-curriculum: {window: 5, threshold: 0.0}
-log_every_s: 0.0
-checkpoint_every_s: 0.3
-"""
+#: The training tests' tiny agent, checkpointing every 0.3 s so kills land between them.
+TINY = TRAIN_TINY.replace("checkpoint_every_s: 1000.0", "checkpoint_every_s: 0.3")
 
 
 @pytest.fixture(scope="module")
 def tiny_preset(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("preset") / "tiny.yaml"
-    path.write_text(TINY)
+    assert "checkpoint_every_s: 0.3" in TINY
+    return _write(tmp_path_factory.mktemp("preset") / "tiny.yaml", TINY)
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
     return path
 
 
