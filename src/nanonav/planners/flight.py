@@ -78,6 +78,11 @@ class TrackerConfig:
         cross_weight: weight of the velocity error across the desired direction relative to the
             error along it (above 1: hold the direction, let the speed give).
         curve_window_mm: path length over which turns add up when setting a vertex's speed.
+        compensate_flow: pick the action whose *ground* velocity (command plus the flow the
+            robot measures at its own position, ``Simulator.flow_at``) is closest to the
+            desired one, i.e. command = desired ground velocity minus the measured drift,
+            within the drive limit. Off (default, the registered ``astar``): the command is
+            the desired velocity and the flow is felt, not corrected (``astar-ff`` turns it on).
     """
 
     lookahead_mm: float = 1.0
@@ -88,6 +93,7 @@ class TrackerConfig:
     window: int = 4
     cross_weight: float = 4.0
     curve_window_mm: float = 2.0
+    compensate_flow: bool = False
 
     def __post_init__(self) -> None:
         for name in ("lookahead_mm", "corner_speed_floor", "goal_speed", "brake_factor",
@@ -219,6 +225,9 @@ class Tracker:
         cfg, params = self.config, self.physics
         actions = np.empty(len(rows), dtype=np.int64)
         cand, ok = candidate_velocities(sim.vel[rows], params)
+        drift = sim.flow_at(rows) if cfg.compensate_flow else None
+        if drift is not None:  # compare ground velocities: command + measured drift
+            cand = cand + drift[:, None, :]
         for k, i in enumerate(rows):
             ref = self.refs[i]
             assert ref is not None, "a robot without a plan does not fly"
@@ -230,6 +239,8 @@ class Tracker:
             to_carrot = carrot - p
             dist = float(np.linalg.norm(to_carrot))
             speed = ref.speed_limit(s_done)
+            if drift is not None and dist > 1e-12:  # a current along the path may carry it faster
+                speed += max(0.0, float(drift[k] @ to_carrot) / dist)
             # Do not overshoot the carrot within one step when it is the path's end.
             if s_done + cfg.lookahead_mm >= ref.total:
                 speed = min(speed, dist / params.dt)
@@ -242,6 +253,16 @@ class Tracker:
 
     def info(self, k: int) -> dict[str, Any]:
         return {}
+
+    def retarget(self, i: int, path: ArrayLike) -> None:
+        """Give robot ``i`` a new reference path (a replanning navigator's new plan, ``(n, 3)``
+        mm from the robot's position); tracking restarts at its beginning."""
+        p = np.asarray(path, dtype=np.float64).reshape(-1, 3)
+        cfg, physics = self.config, self.physics
+        self.refs[i] = _Reference(p, physics.v_max, cfg.brake_factor * physics.dv / physics.dt,
+                                  cfg)
+        self.seg_index[i] = 0
+        self.s_done[i] = 0.0
 
 
 # ---------------------------------------------------------------------------- flights
@@ -309,7 +330,8 @@ def fly(
         plans = [navigator.plan(v.scene, seed=s, budget=budget)
                  for v, s in zip(views, seeds, strict=True)]
         starts = np.stack([sc.start_array for sc in scenes]) if scenes else np.zeros((0, 3))
-        controller = Tracker([p.path if p.success else None for p in plans], starts, params)
+        controller = Tracker([p.path if p.success else None for p in plans], starts, params,
+                             getattr(navigator, "tracker", None))  # a planner's own settings
     flying = np.array([p is None or p.success for p in plans], dtype=bool)
     entries = [SceneEntry.of(sc) for sc in scenes]
     sim = Simulator(len(scenes), params, interval=controller.decision_interval,
