@@ -137,6 +137,7 @@ def test_frames_move_the_markers_and_hold_the_end():
         assert np.allclose([swarm["x"][0], swarm["y"][0], swarm["z"][0]],
                            flights[1].trajectory[min(k, 30)], atol=1e-4)
         assert swarm["customdata"][0, 1] == min(k, 30)  # the time shown is the robot's own
+        assert (swarm["customdata"][0, 2] == 0.0) == (k == 0 or k > 30)  # at rest at the ends
     slider = fig.figure.layout.sliders[0]
     assert len(slider.steps) == 61 and list(slider.steps[-1].args[0]) == ["60"]
     assert [b.label for b in fig.figure.layout.updatemenus[0].buttons] == ["play", "pause"]

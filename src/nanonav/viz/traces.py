@@ -148,13 +148,15 @@ def plan_trace(navigator: str, flights: Sequence[Flight], color: str) -> go.Scat
 
 def robot_states(flights: Sequence[Flight], times: NDArray[np.float64], scene: Scene,
                   movers: Sequence[MoverTrack]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-    """Positions ``(F, R, 3)`` and hover data ``(F, R, 4)`` of R robots at F frame times."""
+    """Positions ``(F, R, 3)`` and hover data ``(F, R, 4)`` of R robots at F frame times. A
+    robot whose flight has ended rests where it ended (speed 0, its own end time)."""
     pos = np.empty((len(times), len(flights), 3))
     data = np.empty((len(times), len(flights), 4))
     for j, f in enumerate(flights):
         idx = sample_at(times, f.dt, len(f.trajectory))
         pos[:, j] = f.trajectory[idx]
-        data[:, j, 0], data[:, j, 1], data[:, j, 2] = f.robot, idx * f.dt, _speeds(f)[idx]
+        speed = np.where(times > f.duration_s + 0.5 * f.dt, 0.0, _speeds(f)[idx])
+        data[:, j, 0], data[:, j, 1], data[:, j, 2] = f.robot, idx * f.dt, speed
     data[:, :, 3] = _clearance(pos.reshape(-1, 3), data[:, :, 1].ravel(), scene,
                                movers).reshape(pos.shape[:2])
     return pos.astype(np.float32), data.astype(np.float32)
