@@ -253,3 +253,13 @@ def test_frames_serialise_as_typed_arrays_that_decode_to_the_positions():
     assert fr["x"]["dtype"] == "f4" and fr["customdata"]["shape"] == "1, 4"
     x = np.frombuffer(base64.b64decode(fr["x"]["bdata"]), dtype="<f4")
     assert np.allclose(x, flights[0].trajectory[45, 0], atol=1e-4)
+
+
+def test_hover_reads_out_position_time_speed_and_clearance():
+    fig = build_view(SCENE, _flights())
+    for trace in (*_by_role(fig, "flown"), *_by_role(fig, "robot")):
+        tpl = trace.hovertemplate
+        for part in ("%{x:", "%{y:", "%{z:", "t = %{customdata[1]", "speed %{customdata[2]",
+                     "clearance %{customdata[3]", "robot %{customdata[0]}"):
+            assert part in tpl, (trace.name, part)
+    assert all(t.hoverinfo == "skip" for t in _by_role(fig, "obstacles"))
