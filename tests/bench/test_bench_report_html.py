@@ -154,14 +154,19 @@ def test_missing_report_md_is_a_clear_error(tiny_report, tmp_path):
 
 
 def test_thousands_of_rows_stay_under_20_mb(tmp_path):
-    """The committed paper suite (5,500 rows, 11 cells with path figures)."""
+    """The committed paper suite (5,500 rows, 11 cells with path figures; its report.md as
+    committed, so the page converts exactly what the repository shows)."""
     out = tmp_path / "paper"
     shutil.copytree(RESULTS / "paper", out, ignore=shutil.ignore_patterns("figures"))
-    assert len(load_results(out).rows) >= 1000
+    res = load_results(out)
+    assert len(res.rows) >= 1000
     page_path = render_html(out)
     assert page_path.stat().st_size < 20e6
     page = _parse(page_path)
-    assert len(page.specs) == 11 and len(page.tables) >= 5
+    figured = {r["cell"] for r in res.rows if "trajectory" in r}
+    assert len(page.specs) == len(figured) >= 10  # one interactive figure per cell
+    rules = [ln for ln in (out / "report.md").read_text().splitlines() if ln.startswith("|---")]
+    assert len(page.tables) == len(rules) >= 5  # every Markdown table, whatever its columns
 
 
 # ------------------------------------------------------------------ markdown pieces
