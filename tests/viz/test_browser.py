@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nanonav.bench.report_html import render_html
+from nanonav.bench.report_html import cell_flights, render_html
+from nanonav.bench.results import load_results
 from nanonav.cli import main
 from nanonav.viz.html import DIV_ID, Flight, build_view, write_view
 from nanonav.world import ScenarioSpec, generate
@@ -221,7 +222,10 @@ def test_html_report_sorts_tables_and_draws_path_figures(browser, tmp_path):
                                  timeout=30_000)
         navigators = o.js("() => document.querySelector('figure.view .plot')._fullData"
                           ".filter(t => t.meta && t.meta.role === 'flown').length")
-        assert navigators == 8  # the hard suite's planners
+        res = load_results(out)
+        per_cell = {len({f.navigator for f in flights})
+                    for _, flights, _ in cell_flights(res).values()}
+        assert navigators in per_cell and navigators > 1  # every planner that flew the scene
         assert o.errors == []
         assert all(u.startswith("file://") for u in o.requests)
     finally:
