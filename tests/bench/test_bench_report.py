@@ -220,3 +220,17 @@ def test_table_6_rates_include_the_faithful_pair(beside_paper):
     assert ("100", faithful_pair) in pairs and ("100", "IDQN vs DQN") in pairs
     faithful = next(r for r in rates if r[1] == faithful_pair and r[0] == "100")
     assert faithful[2] != "n/a" and faithful[3] == "11.5"  # (5.2 - 4.6) / 5.2 by the paper
+
+
+def test_each_table_quotes_its_own_printing():
+    """The mixed difficult 100 mm cell is printed twice: IDQN 4.7 s in Table 5, 4.6 s in
+    Table 6; and only Table 5 gives its path length."""
+    from nanonav.bench import paper
+
+    t5 = paper.published("Table 5", "mixed", "difficult", 100, "idqn")
+    t6 = paper.published("Table 6", "mixed", "difficult", 100, "idqn-paper")
+    assert (t5.time_s, t5.path_mm, t6.time_s, t6.nodes) == (4.7, 94.0, 4.6, 9.0)
+    assert t6.path_mm != t6.path_mm  # NaN: Table 6 prints no length
+    assert paper.published("Table 5", "mixed", "difficult", 100, "apf") is None
+    assert paper.ablation_change("no_energy") == ("TAR", -36.2)
+    assert paper.ablation_change("no_attention") is None

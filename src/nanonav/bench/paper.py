@@ -71,12 +71,15 @@ def _data(name: str) -> list[dict[str, str]]:
 
 
 @cache
-def _tables() -> dict[tuple[str, str, float, str], Published]:
+def _tables() -> dict[tuple[str, str, str, float, str], Published]:
+    """Keyed by table too: the mixed difficult 100 mm cell is in Tables 5 and 6, and the paper
+    prints IDQN's time there as 4.7 s in one and 4.6 s in the other."""
     out = {}
     for r in _data("tables.csv"):
-        key = (r["kind"], r["difficulty"], float(r["size_mm"]), r["planner"])
-        out[key] = Published(f"Table {r['table']}", _float(r["success_pct"]),
-                             _float(r["path_mm"]), _float(r["time_s"]), _float(r["nodes"]))
+        table = f"Table {r['table']}"
+        key = (table, r["kind"], r["difficulty"], float(r["size_mm"]), r["planner"])
+        out[key] = Published(table, _float(r["success_pct"]), _float(r["path_mm"]),
+                             _float(r["time_s"]), _float(r["nodes"]))
     return out
 
 
@@ -86,12 +89,14 @@ def _ablation() -> dict[str, tuple[str, float]]:
             for r in _data("ablation.csv")}
 
 
-def published(kind: str, difficulty: str, size_mm: float, planner: str) -> Published | None:
-    """The paper's figures for our ``planner`` on (kind, difficulty, size), or None."""
+def published(table: str, kind: str, difficulty: str, size_mm: float,
+              planner: str) -> Published | None:
+    """The paper's figures in ``table`` (``"Table 3"`` .. ``"Table 6"``) for our ``planner``
+    on (kind, difficulty, size), or None."""
     name = PAPER_PLANNER.get(planner)
     if name is None:
         return None
-    return _tables().get((kind, difficulty, float(size_mm), name))
+    return _tables().get((table, kind, difficulty, float(size_mm), name))
 
 
 def ablation_change(variant: str) -> tuple[str, float] | None:
@@ -104,8 +109,8 @@ def ablation_change(variant: str) -> tuple[str, float] | None:
 def reduction_rates(difficulty: str, kind: str, size_mm: float) -> tuple[float, float]:
     """Table 6's IDQN-vs-DQN reduction rates (time, nodes), ``(DQN - IDQN) / DQN``, from the
     paper's own figures (NaN where missing)."""
-    d = _tables().get((kind, difficulty, float(size_mm), "dqn"))
-    i = _tables().get((kind, difficulty, float(size_mm), "idqn"))
+    d = published("Table 6", kind, difficulty, size_mm, "dqn")
+    i = published("Table 6", kind, difficulty, size_mm, "idqn")
     if d is None or i is None:
         return math.nan, math.nan
     return reduction_rate(i.time_s, d.time_s), reduction_rate(i.nodes, d.nodes)

@@ -168,7 +168,7 @@ def kinds_tables(res: Results, size: float = 100.0) -> list[Table]:
             key = f"{kind}/{level}/{size:g}"
             for p in res.planners:
                 s = res.cell(key, p)
-                pub = published_figures.published(kind, level, size, p)
+                pub = published_figures.published(name, kind, level, size, p)
                 t.rows.append(_kind_row(res, s, pub, level, p))
                 cmp = _comparison(s, pub, p) if s else {}
                 t.raw.append({"level": level, "planner": p, **(_raw(s) if s else {}), **cmp})
@@ -222,7 +222,7 @@ def scales_tables(res: Results, kind: str = "mixed", level: str = "difficult") -
             if s is None:
                 main.rows.append([f"{size:g}", label(p), "missing"] + [NA] * 8)
                 continue
-            c = _comparison(s, published_figures.published(kind, level, size, p), p)
+            c = _comparison(s, published_figures.published("Table 6", kind, level, size, p), p)
             main.rows.append([
                 f"{size:g}", label(p), success_text(s), fig(c["paper_success_pct"]),
                 delta(100 * s.success_rate, c["paper_success_pct"]),
@@ -277,6 +277,46 @@ def hard_tables(res: Results) -> list[Table]:
         "planner on that scene, so the best planner on a scene scores about 1."
     )
     return [succ, ratio]
+
+
+def robust_tables(res: Results) -> list[Table]:
+    """Issue 11: success by condition (navigator columns), and why the failures failed."""
+    present = {r["cell"] for r in res.rows}
+    cells = [c for c in res.manifest.get("cells", []) if c in present]
+    labels = res.manifest.get("cell_labels", {})
+    header = ["Condition", "Knowledge"] + [label(p) for p in res.planners]
+    succ = Table("robust_success", "Success % [95% CI] by condition", list(header))
+    fail = Table("robust_failures", "Failures by condition (collision / timeout / energy / "
+                 "no_path, of the episodes)", list(header))
+    length = Table("robust_length", "Executed length / best known path (median, successes)",
+                   list(header))
+    levels = {r["cell"]: r.get("knowledge", "map") for r in res.rows}
+    for key in cells:
+        name = labels.get(key, key)
+        row_s, row_f, row_l = [name, levels[key]], [name, levels[key]], [name, levels[key]]
+        for p in res.planners:
+            st = res.cell(key, p)
+            if st is None:
+                row_s.append("missing")
+                row_f.append("missing")
+                row_l.append("missing")
+                continue
+            row_s.append(success_text(st))
+            row_f.append(" / ".join(str(st.reasons.get(k, 0))
+                                    for k in ("collision", "timeout", "energy", "no_path")))
+            row_l.append(num(st.length_ratio_median, 3))
+            succ.raw.append({"condition": name, "knowledge": levels[key], "planner": p,
+                             **_raw(st)})
+        succ.rows.append(row_s)
+        fail.rows.append(row_f)
+        length.rows.append(row_l)
+    succ.notes.append(
+        "Flow strengths are in units of v_max (uniform and Poiseuille flow across the "
+        "start-goal line; ABC and Taylor-Green at their RMS speed); the disturbance is quoted "
+        "as the Peclet number Pe = v_max * 1 mm / D. At map knowledge navigators know the "
+        "obstacles only: flow and movers are felt, not known. A navigator that cannot fly at a "
+        "level refuses (no_path).")
+    return [succ, fail, length]
 
 
 ABLATION_METRICS = (("tar", "success_rate"), ("pfr", "pfr"), ("cr", "cr"),
@@ -380,6 +420,7 @@ def _definitions_note() -> str:
 
 
 TABLES = {
+    "robust": robust_tables,
     "kinds": kinds_tables,
     "scales": scales_tables,
     "hard": hard_tables,
