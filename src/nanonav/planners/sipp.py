@@ -1,0 +1,421 @@
+"""``sipp``: safe-interval path planning over the movers' known motion (``full`` knowledge).
+
+**Safe intervals** (Phillips & Likhachev, "SIPP", ICRA 2011). Time is cut into bins of
+``bin_s`` seconds from the moment of planning. A grid node (A*'s inflated grid of the static
+obstacles, :class:`~nanonav.planners.replanning.SceneGrid`) is *unsafe* in a bin when some
+mover's centre, at the bin's middle, is closer to it than the mover's radius, plus the
+robot's radius, ``d_safe``, half a grid diagonal, ``slack_mm`` (what the tracker may lag) and
+the mover's travel in half a bin. The maximal runs of safe bins are the node's safe intervals;
+beyond the horizon (``horizon_s``) every node counts as safe (the robot plans again long
+before). A node's intervals are computed the first time the search reaches it, from the
+movers' positions at every bin (:func:`nanonav.world.movers.mover_position`), culled by each
+mover's bounding box over chunks of 16 bins.
+
+**Search.** A state is a (node, safe interval) pair, its cost the earliest arrival time.
+Moving to a neighbour takes ``length / (speed_fraction v_max)``; the robot may wait in its
+node first, and the move is allowed when the robot's node stays safe until it arrives and the
+neighbour's interval covers the whole move (both nodes are held during a move, the
+conservative rule). The heuristic is the octile distance at that speed. The first state at the
+goal node ends the search: the robot's episode ends when it reaches the goal. Intervals,
+states and the queue are compiled with numba.
+
+**Flight.** The plan is a timed polyline (waits included). The controller steers towards the
+plan's point ``lookahead_s`` ahead in time (its ground velocity minus the drift it measures,
+within the drive limit), and plans again from where and when it is every ``replan_every``
+decisions, so a lag or a push is absorbed by the next plan.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from nanonav.planners.api import register_planner
+from nanonav.planners.astar import AStarConfig
+from nanonav.planners.dstar import _moves
+from nanonav.planners.flight import _velocity_cost
+from nanonav.planners.replanning import SceneGrid
+from nanonav.world.knowledge import View
+from nanonav.world.movers import LinearMotion, mover_position
+from nanonav.world.physics import PhysicsParams, candidate_velocities
+from nanonav.world.simulator import Simulator
+
+FloatArray = NDArray[np.float64]
+_CHUNK = 16  # bins per mover bounding box
+
+
+@dataclass(frozen=True)
+class SippConfig:
+    """Settings of ``sipp``.
+
+    Attributes:
+        speed_fraction: share of v_max the plan moves at (headroom for the tracker to catch
+            up when it lags).
+        bin_s: length of a time bin, s.
+        horizon_s: how far ahead movers are taken into account, s.
+        slack_mm: extra clearance round each mover for tracking error, mm.
+        replan_every: decisions between plans.
+        lookahead_s: how far ahead in time the tracker's target point is, s.
+        max_states: safe-interval states a plan may create before it gives up.
+    """
+
+    speed_fraction: float = 0.6
+    bin_s: float = 1.0
+    horizon_s: float = 300.0
+    slack_mm: float = 1.0
+    replan_every: int = 10
+    lookahead_s: float = 2.0
+    max_states: int = 1 << 19
+
+    def __post_init__(self) -> None:
+        for name in ("speed_fraction", "bin_s", "horizon_s", "lookahead_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: must be a finite number > 0, got {value}")
+        if self.speed_fraction > 1:
+            raise ValueError(f"speed_fraction: must be <= 1, got {self.speed_fraction}")
+        if not (math.isfinite(self.slack_mm) and self.slack_mm >= 0):
+            raise ValueError(f"slack_mm: must be a finite number >= 0 mm, got {self.slack_mm}")
+        if self.replan_every < 1 or self.max_states < 16:
+            raise ValueError("replan_every: must be >= 1; max_states: must be >= 16")
+
+
+# --------------------------------------------------------------------- compiled search
+
+
+@numba.njit(cache=True)
+def _intervals(c, shape, res, pos, reach2, lo, hi, t0, bin_s, pool_a, pool_b, used):
+    """Append node ``c``'s safe intervals (absolute times, s) to the pool at ``used``; returns
+    the new ``used`` (-1: the pool is full)."""
+    ny, nz = shape[1], shape[2]
+    x = (c // (ny * nz)) * res
+    y = ((c // nz) % ny) * res
+    z = (c % nz) * res
+    nb = pos.shape[1]
+    unsafe = np.zeros(nb, np.bool_)
+    for m in range(pos.shape[0]):
+        for ch in range(lo.shape[1]):
+            if not (lo[m, ch, 0] <= x <= hi[m, ch, 0] and lo[m, ch, 1] <= y <= hi[m, ch, 1]
+                    and lo[m, ch, 2] <= z <= hi[m, ch, 2]):
+                continue
+            for b in range(ch * _CHUNK, min(nb, (ch + 1) * _CHUNK)):
+                dx, dy, dz = pos[m, b, 0] - x, pos[m, b, 1] - y, pos[m, b, 2] - z
+                if dx * dx + dy * dy + dz * dz < reach2[m]:
+                    unsafe[b] = True
+    b = 0
+    while b <= nb:
+        while b < nb and unsafe[b]:
+            b += 1
+        start = b
+        while b < nb and not unsafe[b]:
+            b += 1
+        if used == len(pool_a):
+            return -1
+        pool_a[used] = t0 + start * bin_s
+        pool_b[used] = t0 + b * bin_s if b < nb else np.inf
+        used += 1
+        if b >= nb:
+            break
+    return used
+
+
+@numba.njit(cache=True)
+def _sipp(  # noqa: C901  (one search loop in one piece)
+        free, shape, res, start, t_start, goal, speed, pos, reach2, lo, hi, t0, bin_s,
+        max_states):
+    """Safe-interval A*; returns (status, states used, goal state, state cell, arrival,
+    parent). status: 1 found, 0 no path, -1 out of states."""
+    n = free.size
+    first = np.full(n, -1, np.int64)
+    count = np.zeros(n, np.int32)
+    pool_a = np.empty(max_states, np.float64)
+    pool_b = np.empty(max_states, np.float64)
+    cell = np.empty(max_states, np.int64)
+    arrive = np.full(max_states, np.inf)
+    parent = np.full(max_states, -1, np.int64)
+    closed = np.zeros(max_states, np.bool_)
+    offs, length, _ = _moves(shape[1] * shape[2], shape[2], res)
+    ny, nz = shape[1], shape[2]
+    gi, gj, gk = goal // (ny * nz), (goal // nz) % ny, goal % nz
+    heap_f = np.empty(2 * max_states, np.float64)
+    heap_s = np.empty(2 * max_states, np.int64)
+    size = 0
+    used = 0
+    # The start node: its safe intervals, the one holding t_start (if the robot is inside an
+    # unsafe zone already, a short interval from now: it must leave).
+    used = _intervals(start, shape, res, pos, reach2, lo, hi, t0, bin_s, pool_a, pool_b, used)
+    first[start], count[start] = 0, used
+    s0 = -1
+    for j in range(used):
+        cell[j] = start
+        if pool_a[j] <= t_start < pool_b[j]:
+            s0 = j
+    if s0 < 0:
+        s0 = used
+        pool_a[s0], pool_b[s0], cell[s0] = t_start, t_start + 2.0 * bin_s, start
+        used += 1
+        count[start] += 1
+    arrive[s0] = t_start
+    heap_f[0], heap_s[0] = t_start, s0
+    size = 1
+    while size > 0:
+        s = heap_s[0]  # pop the smallest f
+        size -= 1
+        if size > 0:
+            lf, ls = heap_f[size], heap_s[size]
+            i = 0
+            while True:
+                ch = 2 * i + 1
+                if ch >= size:
+                    break
+                if ch + 1 < size and heap_f[ch + 1] < heap_f[ch]:
+                    ch += 1
+                if heap_f[ch] >= lf:
+                    break
+                heap_f[i], heap_s[i] = heap_f[ch], heap_s[ch]
+                i = ch
+            heap_f[i], heap_s[i] = lf, ls
+        if closed[s]:
+            continue
+        closed[s] = True
+        u = cell[s]
+        if u == goal:
+            return 1, used, s, cell, arrive, parent
+        t = arrive[s]
+        b_u = pool_b[s]
+        for q in range(26):
+            v = u + offs[q]
+            if not free[v]:
+                continue
+            if first[v] < 0:
+                new = _intervals(v, shape, res, pos, reach2, lo, hi, t0, bin_s, pool_a,
+                                 pool_b, used)
+                if new < 0:
+                    return -1, used, -1, cell, arrive, parent
+                first[v], count[v] = used, new - used
+                for j in range(used, new):
+                    cell[j] = v
+                used = new
+            dur = length[q] / 1e9 / speed
+            vi, vj, vk = v // (ny * nz), (v // nz) % ny, v % nz
+            dx, dy, dz = abs(vi - gi), abs(vj - gj), abs(vk - gk)
+            lo3 = min(dx, min(dy, dz))
+            hi3 = max(dx, max(dy, dz))
+            mid = dx + dy + dz - lo3 - hi3
+            h = res * (1.7320508075688772 * lo3 + 1.4142135623730951 * (mid - lo3)
+                       + (hi3 - mid)) / speed
+            for j in range(first[v], first[v] + count[v]):
+                a_v, b_v = pool_a[j], pool_b[j]
+                if a_v >= b_u:
+                    break  # sorted: later intervals open after the robot must have left
+                td = max(t, a_v)
+                ta = td + dur
+                if ta > b_u or ta >= b_v or closed[j]:
+                    continue
+                if ta < arrive[j]:
+                    arrive[j], parent[j] = ta, s
+                    if size == len(heap_f):
+                        return -1, used, -1, cell, arrive, parent
+                    fv = ta + h
+                    i = size  # push
+                    size += 1
+                    while i > 0:
+                        p = (i - 1) >> 1
+                        if heap_f[p] <= fv:
+                            break
+                        heap_f[i], heap_s[i] = heap_f[p], heap_s[p]
+                        i = p
+                    heap_f[i], heap_s[i] = fv, j
+    return 0, used, -1, cell, arrive, parent
+
+
+# ------------------------------------------------------------------------ the planner
+
+
+@dataclass(frozen=True)
+class TimedPath:
+    """A plan in space and time: the robot is at ``points[k]`` (mm) at ``times[k]`` (s) and
+    moves linearly in between (equal consecutive points: a wait)."""
+
+    times: FloatArray
+    points: FloatArray
+
+    def at(self, t: float) -> FloatArray:
+        """The planned position at time ``t`` (clamped to the ends)."""
+        if t <= self.times[0]:
+            return self.points[0]
+        if t >= self.times[-1]:
+            return self.points[-1]
+        k = int(np.searchsorted(self.times, t, side="right") - 1)
+        span = self.times[k + 1] - self.times[k]
+        w = (t - self.times[k]) / span if span > 0 else 1.0
+        return self.points[k] + w * (self.points[k + 1] - self.points[k])
+
+
+class SippGrid(SceneGrid):
+    """A*'s grid of the static obstacles plus the movers' motion laws; plans timed paths."""
+
+    def __init__(self, view: View, cfg: AStarConfig, sipp: SippConfig,
+                 physics: PhysicsParams) -> None:
+        super().__init__(view.scene, cfg)
+        self.sipp = sipp
+        self.physics = physics
+        self.movers = view.scene.movers
+        self.robot_radius = float(view.scene.robot_radius)
+        self.free = np.ascontiguousarray((~self.grid.blocked).ravel())
+        self.speed = sipp.speed_fraction * physics.v_max
+        self.states = 0
+
+    def _mover_table(self, t0: float) -> tuple[FloatArray, ...]:
+        """Mover centres at each bin's middle, squared reaches, and per-chunk boxes."""
+        cfg = self.sipp
+        nb = math.ceil(cfg.horizon_s / cfg.bin_s)
+        mid = t0 + (np.arange(nb) + 0.5) * cfg.bin_s
+        size = self.scene.size_array
+        m = len(self.movers)
+        pos = np.zeros((m, nb, 3))
+        reach = np.zeros(m)
+        for k, mover in enumerate(self.movers):
+            pos[k] = mover_position(mover, mid, size)
+            motion = mover.motion
+            if isinstance(motion, LinearMotion):
+                vmax = float(np.linalg.norm(motion.velocity))
+            else:  # |c'| <= 2 pi |A| / period
+                vmax = 2 * math.pi * float(np.linalg.norm(motion.amplitude)) / motion.period
+            reach[k] = (mover.radius + self.robot_radius + self.cfg.d_safe + cfg.slack_mm
+                        + 0.5 * math.sqrt(3.0) * self.resolution + 0.5 * vmax * cfg.bin_s)
+        nch = (nb + _CHUNK - 1) // _CHUNK
+        lo = np.full((m, nch, 3), np.inf)
+        hi = np.full((m, nch, 3), -np.inf)
+        for ch in range(nch):
+            part = pos[:, ch * _CHUNK:(ch + 1) * _CHUNK]
+            lo[:, ch] = part.min(axis=1) - reach[:, None]
+            hi[:, ch] = part.max(axis=1) + reach[:, None]
+        return pos, reach**2, lo, hi
+
+    def timed_path(self, position: FloatArray, t: float) -> TimedPath | None:
+        """The earliest-arrival plan from ``position`` at time ``t`` (None: none found)."""
+        node = self.node(position)
+        if node is None or self.goal_node is None:
+            return None
+        tic = time.perf_counter()
+        shape = self.grid.blocked.shape
+        pos, reach2, lo, hi = self._mover_table(t)
+        status, used, s, cell, arrive, parent = _sipp(
+            self.free, np.array(shape, np.int64), self.resolution,
+            int(np.ravel_multi_index(node, shape)), float(t),
+            int(np.ravel_multi_index(self.goal_node, shape)), self.speed, pos, reach2, lo, hi,
+            float(t), self.sipp.bin_s, self.sipp.max_states)
+        self.search_time_s += time.perf_counter() - tic
+        self.states += int(used)
+        if status != 1:
+            return None
+        chain = []
+        while s >= 0:
+            chain.append(s)
+            s = parent[s]
+        chain.reverse()
+        nodes = np.stack(np.unravel_index(cell[chain], shape), axis=-1) * self.resolution
+        times, points = [t], [position]
+        for k in range(1, len(chain)):
+            dur = float(np.linalg.norm(nodes[k] - nodes[k - 1])) / self.speed
+            times += [arrive[chain[k]] - dur, arrive[chain[k]]]  # wait, then move
+            points += [nodes[k - 1], nodes[k]]
+        times.append(times[-1] + float(np.linalg.norm(self.goal - nodes[-1])) / self.speed)
+        points.append(self.goal)
+        return TimedPath(np.asarray(times), np.asarray(points))
+
+
+class SippController:
+    """Plans timed paths for a batch of robots and tracks them (module docstring)."""
+
+    decision_interval = 1
+    timed = True
+    sensing_range_mm = 20.0
+
+    def __init__(self, make_grid: Sequence[Any], physics: PhysicsParams,
+                 config: SippConfig) -> None:
+        self.make_grid = list(make_grid)
+        self.grids: list[SippGrid | None] = [None] * len(self.make_grid)
+        self.paths: list[TimedPath | None] = [None] * len(self.make_grid)
+        self.physics = physics
+        self.config = config
+        n = len(self.make_grid)
+        self.since = np.full(n, config.replan_every, dtype=np.int64)
+        self.plans = np.zeros(n, dtype=np.int64)
+        self.failed = np.zeros(n, dtype=np.int64)
+        self.plan_s: list[list[float]] = [[] for _ in range(n)]
+
+    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+        cfg, params = self.config, self.physics
+        cand, ok = candidate_velocities(sim.vel[rows], params)
+        cand = cand + sim.flow_at(rows)[:, None, :]  # ground velocities
+        actions = np.empty(len(rows), dtype=np.int64)
+        for k, i in enumerate(rows):
+            p = sim.pos[i].copy()
+            t = float(sim.steps[i]) * params.dt
+            if self.grids[i] is None:
+                self.grids[i] = self.make_grid[i]()
+            grid = self.grids[i]
+            self.since[i] += 1
+            if self.since[i] >= cfg.replan_every or self.paths[i] is None:
+                tic = time.perf_counter()
+                plan = grid.timed_path(p, t)
+                self.plan_s[i].append(time.perf_counter() - tic)
+                self.plans[i] += 1
+                self.since[i] = 0
+                if plan is None:
+                    self.failed[i] += 1
+                    if self.paths[i] is None:  # nothing yet: hold the position
+                        plan = TimedPath(np.array([t]), p[None])
+                if plan is not None:
+                    self.paths[i] = plan
+            path = self.paths[i]
+            assert path is not None
+            target = path.at(t + params.dt + cfg.lookahead_s)
+            v_des = (target - p) / (cfg.lookahead_s + params.dt)
+            cost = np.where(ok[k], _velocity_cost(cand[k], v_des, 4.0), np.inf)
+            actions[k] = int(np.argmin(cost))
+        return actions
+
+    def info(self, k: int) -> dict[str, Any]:
+        grid = self.grids[k]
+        times = self.plan_s[k]
+        return {
+            "plans": int(self.plans[k]),
+            "failed_plans": int(self.failed[k]),
+            "search_time_s": grid.search_time_s if grid is not None else 0.0,
+            "states": grid.states if grid is not None else 0,
+            "plan_median_s": float(np.median(times)) if times else 0.0,
+            "speed_fraction": self.config.speed_fraction,
+        }
+
+
+@dataclass
+class SippNavigator:
+    """``sipp`` (module docstring): ``full`` knowledge only (it needs the movers' laws)."""
+
+    config: SippConfig = field(default_factory=SippConfig)
+    astar: AStarConfig = field(default_factory=AStarConfig)
+    name: str = "sipp"
+    closed_loop: bool = True
+    knowledge: tuple[str, ...] = ("full",)
+
+    def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> SippController:
+        grids = [partial(SippGrid, v, self.astar, self.config, physics) for v in views]
+        return SippController(grids, physics, self.config)
+
+
+@register_planner("sipp")
+def make_sipp(*, resolution: float = 1.0, **kwargs: Any) -> SippNavigator:
+    """Registry factory: ``make_planner("sipp", speed_fraction=0.6)`` (keywords as in
+    :class:`SippConfig`, and the grid ``resolution`` in mm)."""
+    return SippNavigator(SippConfig(**kwargs), AStarConfig(resolution=resolution))
