@@ -100,7 +100,9 @@ def build_tasks(
                 continue
             full = len(todo) == len(planners) * len(chunk) * len(seeds)
             tasks.append(Task(suite.name, cell, planners, chunk, seeds, suite.physics, figure,
-                              suite.config_id(), dict(code), None if full else todo))
+                              suite.config_id(), dict(code), None if full else todo,
+                              knowledge=cell.knowledge or suite.knowledge,
+                              sense_range_mm=suite.sense_range_mm))
     return tasks
 
 
@@ -178,6 +180,7 @@ def _manifest(suite: Suite, code: Mapping[str, Any], missing_planners: Mapping[s
         "episodes": suite.episodes,
         "planners": [p.key for p in suite.planners],
         "cells": [c.key for c in suite.cells],
+        "cell_labels": {c.key: c.label for c in suite.cells if c.label},
         "config_id": suite.config_id(),
         "config": suite.config(),
         "tables": list(suite.tables),

@@ -19,6 +19,8 @@ Suites:
         mixed at 50, 100 and 200 mm). Sized for ``make bench``: 100 episodes per cell.
     ``quick``: the same planners plus greedy, a few scenes on a few cells, for CI and smoke runs.
     ``hard``: every planner on the issue-6 families (porous, fibre, maze, trap) at 100 mm.
+    ``robust``: every navigator under flow, disturbance and moving obstacles, and mazes with
+        ``local`` knowledge (issue 11).
     ``ablation``: Table 1 of the paper: IDQN retrained without one observation group or one of
         its own parts at a time, 3 training seeds each (see :class:`Ablation`).
 """
@@ -96,18 +98,36 @@ class Cell:
         difficulty: ``simple``, ``medium`` or ``difficult``.
         size: workspace side L, mm.
         options: extra :class:`ScenarioSpec` fields as ``(key, value)`` pairs.
+        conditions: :class:`~nanonav.world.conditions.ConditionsSpec` fields as ``(key,
+            value)`` pairs: the flow, disturbance and movers added to every scene of the cell.
+        knowledge: what the navigators may know on this cell (None: the suite's level).
+        label: the cell's name in the report (None: the key).
     """
 
     kind: str
     difficulty: str = "difficult"
     size: float = 100.0
     options: tuple[tuple[str, Any], ...] = ()
+    conditions: tuple[tuple[str, Any], ...] = ()
+    knowledge: str | None = None
+    label: str | None = None
 
     @property
     def key(self) -> str:
-        """Stable name of the cell, e.g. ``mixed/difficult/100`` (options appended if any)."""
+        """Stable name of the cell, e.g. ``mixed/difficult/100`` (options, conditions and a
+        knowledge level other than the suite's appended if any)."""
         opts = "".join(f",{k}={v}" for k, v in self.options)
-        return f"{self.kind}/{self.difficulty}/{self.size:g}{opts}"
+        cond = "".join(f"+{k}={v}" for k, v in self.conditions)
+        know = f"@{self.knowledge}" if self.knowledge else ""
+        return f"{self.kind}/{self.difficulty}/{self.size:g}{opts}{cond}{know}"
+
+    def conditions_spec(self) -> Any:
+        """The cell's :class:`~nanonav.world.conditions.ConditionsSpec` (None: calm)."""
+        if not self.conditions:
+            return None
+        from nanonav.world.conditions import ConditionsSpec
+
+        return ConditionsSpec(**dict(self.conditions))
 
     def spec(self, seed: int) -> ScenarioSpec:
         """The scenario of scene ``seed`` (raises ValueError for an unregistered kind)."""
@@ -174,6 +194,7 @@ class Suite:
         physics: the physics every planner is executed under.
         split: ``test`` (scene seeds from ``EVAL_SEED_OFFSET`` up: report these) or
             ``validation`` (seeds below it, for comparing settings: never report these).
+        sense_range_mm: the sensors' reach at ``local`` knowledge, mm.
         knowledge: what the navigators may know (``full``, ``map``, ``local``;
             docs/design.md): a navigator that cannot use it refuses (``no_path``).
         tables: table layouts the report renders (``kinds``, ``scales``, ``hard``,
@@ -194,6 +215,7 @@ class Suite:
     seed_base: int = EVAL_SEED_OFFSET
     physics: PhysicsParams = field(default_factory=PhysicsParams)
     knowledge: str = "map"
+    sense_range_mm: float = 20.0
     split: str = "test"
     tables: tuple[str, ...] = ("cells",)
     figure_episodes: int = 1
@@ -227,12 +249,18 @@ class Suite:
         return range(self.seed_base, self.seed_base + n)
 
     def with_options(
-        self, *, episodes: int | None = None, planners: list[str] | None = None
+        self, *, episodes: int | None = None, planners: list[str] | None = None,
+        knowledge: str | None = None, sense_range_mm: float | None = None,
     ) -> Suite:
-        """The suite with another episode count or a subset of its planners."""
+        """The suite with another episode count, a subset of its planners, or another
+        knowledge level or sensing range."""
         out = self
         if episodes is not None:
             out = replace(out, episodes=int(episodes))
+        if knowledge is not None:
+            out = replace(out, knowledge=knowledge)
+        if sense_range_mm is not None:
+            out = replace(out, sense_range_mm=float(sense_range_mm))
         if planners is not None:
             known = {p.key for p in self.planners}
             bad = [p for p in planners if p not in known]
@@ -256,7 +284,7 @@ class Suite:
         grow by a variant; its training budget and seeds stay in.
         """
         data = asdict(self)
-        for key, default in (("knowledge", "map"), ("split", "test")):
+        for key, default in (("knowledge", "map"), ("split", "test"), ("sense_range_mm", 20.0)):
             if data[key] == default:  # configurations from before these fields keep their id
                 data.pop(key)
         for key in ("episodes", "description", "planners", "cells", "chunk", "tables",
@@ -413,11 +441,45 @@ def ablation_suite() -> Suite:
     )
 
 
+#: The robust suite's conditions (issue 11), each ``(label, ConditionsSpec fields)``. Flow
+#: strengths are in units of v_max; uniform and Poiseuille flow run across the start-goal line.
+ROBUST_CONDITIONS: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = (
+    ("calm", ()),
+    ("uniform 0.5", (("flow", "uniform"), ("flow_speed", 0.5))),
+    ("ABC 0.6", (("flow", "abc"), ("flow_speed", 0.6))),
+    ("Taylor-Green 0.8", (("flow", "taylor_green"), ("flow_speed", 0.8))),
+    ("Poiseuille pipe 0.8", (("flow", "poiseuille"), ("flow_speed", 0.8))),
+    ("disturbance Pe 20", (("disturbance_pe", 20.0),)),
+    ("6 movers 0.3", (("movers", 6), ("mover_speed", 0.3))),
+    ("3 gates", (("gates", 3),)),
+)
+
+
+def robust_suite() -> Suite:
+    """Issue 11: every navigator under each uncertain-world condition on the paper's difficult
+    mixed 100 mm scenes, and the maze family flown with ``local`` knowledge. Navigators know
+    the ``map`` (what a user has): flow and movers are felt, not known."""
+    cells = tuple(Cell("mixed", "difficult", 100.0, conditions=cond, label=name)
+                  for name, cond in ROBUST_CONDITIONS)
+    maze = Cell("maze", "difficult", 100.0, knowledge="local", label="maze, local knowledge")
+    return Suite(
+        name="robust",
+        description="Success by condition: flow, disturbance and moving obstacles on difficult "
+                    "mixed 100 mm scenes, and mazes with local knowledge",
+        planners=(*_classical(), PlannerEntry("greedy"), *_learned()),
+        cells=(*cells, maze),
+        episodes=100,
+        tables=("robust",),
+        chunk=10,
+    )
+
+
 SUITES = {
     "paper": paper_suite,
     "quick": quick_suite,
     "hard": hard_suite,
     "ablation": ablation_suite,
+    "robust": robust_suite,
 }
 
 

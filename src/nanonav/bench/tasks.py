@@ -46,8 +46,9 @@ class Task:
     code: Mapping[str, Any]
     #: ``(planner key, scene_seed, seed)`` still to run; None runs all of them.
     todo: frozenset[tuple[str, int, int]] | None = None
-    #: What the navigators may know (docs/design.md, *Knowledge*).
+    #: What the navigators may know (docs/design.md, *Knowledge*) and their sensors' reach.
     knowledge: str = "map"
+    sense_range_mm: float = 20.0
 
     def wanted(self, planner: str, scene_seed: int, seed: int) -> bool:
         return self.todo is None or (planner, scene_seed, seed) in self.todo
@@ -71,8 +72,14 @@ def load_registry() -> None:
 
 @functools.lru_cache(maxsize=256)
 def scene_for(cell: Cell, scene_seed: int) -> Scene:
-    """The (deterministic) scene ``scene_seed`` of ``cell``, cached per process."""
-    return generators.generate(cell.spec(scene_seed))
+    """The (deterministic) scene ``scene_seed`` of ``cell``, cached per process: the family's
+    scene, with the cell's conditions drawn from the scene seed's own child stream."""
+    cond = cell.conditions_spec()
+    if cond is None:
+        return generators.generate(cell.spec(scene_seed))
+    from nanonav.world.conditions import generate_with
+
+    return generate_with(cell.spec(scene_seed), cond)
 
 
 def scene_id(scene: Scene) -> str:
@@ -132,7 +139,10 @@ def check_cells(cells: Iterable[Cell], seed: int) -> dict[str, str]:
     for c in cells:
         try:
             c.spec(seed)
-        except ValueError as exc:
+            c.conditions_spec()
+            if c.knowledge not in (None, "full", "map", "local"):
+                raise ValueError(f"knowledge: unknown level {c.knowledge!r}")
+        except (ValueError, TypeError) as exc:
             missing[c.key] = str(exc)
     return missing
 
@@ -177,14 +187,14 @@ def _solve_all(
     scenes = [sc for _, sc in pairs]
     try:
         return fly(planner, scenes, seeds, physics=task.physics, budget=entry.budget,
-                   knowledge=task.knowledge)
+                   knowledge=task.knowledge, sense_range_mm=task.sense_range_mm)
     except Exception:
         pass
     out: list[Any] = []
     for sc, rs in zip(scenes, seeds, strict=True):
         try:
             out.append(fly(planner, [sc], [rs], physics=task.physics, budget=entry.budget,
-                           knowledge=task.knowledge)[0])
+                           knowledge=task.knowledge, sense_range_mm=task.sense_range_mm)[0])
         except Exception as exc:  # one failing scene is a row, not a lost run
             out.append(exc)
     return out

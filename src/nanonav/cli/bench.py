@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from nanonav.bench.suites import SUITES
-from nanonav.cli.options import EPISODES, STEPS, WORKERS
+from nanonav.cli.options import EPISODES, SENSE_RANGE, STEPS, WORKERS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,6 +28,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
     p.add_argument("--train-steps", type=STEPS, default=None,
                    help="ablation: training budget per model in environment steps")
+    p.add_argument("--knowledge", choices=("full", "map", "local"), default=None,
+                   help="what the navigators may know (default: the suite's, map); cells that "
+                   "set their own level keep it")
+    p.add_argument("--sense-range", type=SENSE_RANGE, default=None, metavar="MM",
+                   help="the sensors' reach at local knowledge, mm (default 20)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-report", action="store_true", help="write rows only, render nothing")
     p.set_defaults(func=run)
@@ -41,7 +46,9 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes is not None and args.episodes < 1:
         raise ValueError(f"--episodes: must be >= 1, got {args.episodes}")
     planners = [p.strip() for p in args.planners.split(",") if p.strip()] if args.planners else None
-    suite = get_suite(args.suite).with_options(episodes=args.episodes, planners=planners)
+    suite = get_suite(args.suite).with_options(episodes=args.episodes, planners=planners,
+                                               knowledge=args.knowledge,
+                                               sense_range_mm=args.sense_range)
     if suite.ablation is not None:
         from nanonav.bench.ablation import run_ablation
 

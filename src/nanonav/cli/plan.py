@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from nanonav.cli.options import BUDGET_S, SEED, TOLERANCE
+from nanonav.cli.options import BUDGET_S, SEED, SENSE_RANGE, TOLERANCE
 from nanonav.planners import (
     KNOWLEDGE,
     Outcome,
@@ -75,6 +75,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="what the navigator may know: full (map, flow, movers' motion), map "
                    "(the static obstacles; the default) or local (only what its sensors see); "
                    "a navigator that cannot use it refuses with no_path")
+    p.add_argument("--sense-range", type=SENSE_RANGE, default=20.0, metavar="MM",
+                   help="the sensors' reach at local knowledge, mm (default 20)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",
                    help="draw the scene with the plan and the executed path")
@@ -183,11 +185,13 @@ def run(args: argparse.Namespace) -> int:
         if planner is None:
             continue
         # One unscored flight first: a network's first call and lazy loads are start-up.
-        solve(planner, _warm_scene(), seed=0, budget=args.budget, knowledge=args.knowledge)
+        solve(planner, _warm_scene(), seed=0, budget=args.budget, knowledge=args.knowledge,
+              sense_range_mm=args.sense_range)
         startup = _process_age_s()
         tic = time.perf_counter()
         outcome = solve(planner, scene, seed=args.seed, physics=PhysicsParams(),
-                        budget=args.budget, knowledge=args.knowledge)
+                        budget=args.budget, knowledge=args.knowledge,
+                        sense_range_mm=args.sense_range)
         outcomes.append(outcome)
         rows.append(result_object(outcome, startup_s=startup, knowledge=args.knowledge))
         _LOADED_SHIFT[0] += time.perf_counter() - tic  # later planners' start-up excludes it
