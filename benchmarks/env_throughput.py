@@ -9,7 +9,9 @@ steps are four times as many). Numba compile time is excluded by a warm-up.
     .venv/bin/python benchmarks/env_throughput.py [--seconds 2] [--backend numba] [--parallel]
 
 Targets on the 2-core machines: >= 1e6 robot-steps/s at batch 4096 (decision_interval=1) and
-a scalar ``step()`` under 100 microseconds.
+a scalar ``step()`` under 100 microseconds, calm and with ABC flow and 8 movers (printed last).
+Each run prints a fixed reference workload first (``benchmarks/reference.py``): compare figures
+between machines only after dividing by it.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 
 from nanonav.env import NanoNavEnv, NanoNavVectorEnv
 from nanonav.world import ScenarioSpec, generate
+from nanonav.world.conditions import ConditionsSpec, generate_with
 from reference import reference_line
 
 
@@ -102,6 +105,18 @@ def main() -> None:
                 print(f"{tag:8s} decision_interval={interval} batch={n:5d}: {best:12,.0f} / "
                       f"{med:12,.0f} / {cpu:12,.0f} robot-steps/s (x{interval} physics steps)")
     best, med, cpu = scalar_step_us(scene, args.seconds, args.backend)
+    print(f"scalar NanoNavEnv.step() (decision_interval=1): {best:.1f} us best window / "
+          f"{med:.1f} us median / {cpu:.1f} us CPU")
+    # The same scene under ABC flow (0.6 v_max) with 8 movers (5 linear, 3 gates): the cost
+    # of the uncertain world in the one simulator.
+    hard = generate_with(ScenarioSpec(size=100.0, kind="mixed", difficulty="difficult", seed=7),
+                         ConditionsSpec(flow="abc", flow_speed=0.6, movers=5, gates=3))
+    print(f"with ABC flow 0.6 and {len(hard.movers)} movers:")
+    for n in args.batches:
+        best, med, cpu = vector_rate(hard, n, 1, args.seconds, args.backend, False)
+        print(f"serial   decision_interval=1 batch={n:5d}: {best:12,.0f} / {med:12,.0f} / "
+              f"{cpu:12,.0f} robot-steps/s")
+    best, med, cpu = scalar_step_us(hard, args.seconds, args.backend)
     print(f"scalar NanoNavEnv.step() (decision_interval=1): {best:.1f} us best window / "
           f"{med:.1f} us median / {cpu:.1f} us CPU")
 
