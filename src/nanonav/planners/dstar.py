@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import AStarConfig
+from nanonav.planners.astar import AStarConfig, _less, _sift_up
 from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
@@ -110,29 +110,6 @@ def _cost(free, flow, u, q, offs, length, unit, speed):
     return np.int64(math.ceil(length[q] / s))
 
 
-@numba.njit(cache=True, inline="always")
-def _kless(a1, a2, an, b1, b2, bn):
-    if a1 != b1:
-        return a1 < b1
-    if a2 != b2:
-        return a2 < b2
-    return an < bn
-
-
-@numba.njit(cache=True)
-def _sift_up(hk1, hk2, hn, hpos, i):
-    k1, k2, v = hk1[i], hk2[i], hn[i]
-    while i > 0:
-        p = (i - 1) >> 1
-        if not _kless(k1, k2, v, hk1[p], hk2[p], hn[p]):
-            break
-        hk1[i], hk2[i], hn[i] = hk1[p], hk2[p], hn[p]
-        hpos[hn[i]] = i
-        i = p
-    hk1[i], hk2[i], hn[i] = k1, k2, v
-    hpos[v] = i
-
-
 @numba.njit(cache=True)
 def _sift_down(hk1, hk2, hn, hpos, i, size):
     k1, k2, v = hk1[i], hk2[i], hn[i]
@@ -140,9 +117,9 @@ def _sift_down(hk1, hk2, hn, hpos, i, size):
         c = 2 * i + 1
         if c >= size:
             break
-        if c + 1 < size and _kless(hk1[c + 1], hk2[c + 1], hn[c + 1], hk1[c], hk2[c], hn[c]):
+        if c + 1 < size and _less(hk1[c + 1], hk2[c + 1], hn[c + 1], hk1[c], hk2[c], hn[c]):
             c += 1
-        if not _kless(hk1[c], hk2[c], hn[c], k1, k2, v):
+        if not _less(hk1[c], hk2[c], hn[c], k1, k2, v):
             break
         hk1[i], hk2[i], hn[i] = hk1[c], hk2[c], hn[c]
         hpos[hn[i]] = i
@@ -236,14 +213,14 @@ def _compute(free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, 
     while ints[_SIZE] > 0:
         s2 = min(g[start], rhs[start])
         s1 = s2 + ints[_KM]  # h(start, start) = 0
-        if not _kless(hk1[0], hk2[0], hn[0], s1, s2, -1) and rhs[start] == g[start]:
+        if not _less(hk1[0], hk2[0], hn[0], s1, s2, -1) and rhs[start] == g[start]:
             break
         u = hn[0]
         k1_old, k2_old = hk1[0], hk2[0]
         k2 = min(g[u], rhs[u])
         k1 = k2 + _h(start, u, ints, reals, length) + ints[_KM]
         expanded += 1
-        if _kless(k1_old, k2_old, u, k1, k2, u):  # stale key: re-queue at the true one
+        if _less(k1_old, k2_old, u, k1, k2, u):  # stale key: re-queue at the true one
             hk1[0], hk2[0] = k1, k2
             _sift_down(hk1, hk2, hn, hpos, 0, ints[_SIZE])
             continue
@@ -435,7 +412,19 @@ def path_cost(nodes: ArrayLike, resolution: float = 1.0) -> float:
 # ---------------------------------------------------------------------- the navigator
 
 
-class _SensedGrid(SceneGrid):
+class IncrementalGrid(SceneGrid):
+    """A :class:`~nanonav.planners.replanning.SceneGrid` whose searches are one D* Lite
+    (``search``; None while there is no goal node)."""
+
+    search: DStarLite | None = None
+
+    def plan_nodes(self, node: tuple[int, int, int]) -> GridPlan:
+        if self.search is None:
+            return GridPlan(False, math.inf, np.zeros((0, 3), np.int64), 0)
+        return self.search.plan(node)
+
+
+class _SensedGrid(IncrementalGrid):
     """The grid of what a ``local`` view has seen so far, searched by D* Lite."""
 
     def __init__(self, view: View, cfg: AStarConfig, config: ReplanConfig) -> None:
@@ -466,11 +455,6 @@ class _SensedGrid(SceneGrid):
         self.search_time_s += time.perf_counter() - tic
         self.repairs += 1
         return True
-
-    def plan_nodes(self, node: tuple[int, int, int]) -> GridPlan:
-        if self.search is None:
-            return GridPlan(False, math.inf, np.zeros((0, 3), np.int64), 0)
-        return self.search.plan(node)
 
 
 @dataclass

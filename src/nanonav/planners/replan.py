@@ -33,16 +33,16 @@ import numpy as np
 
 from nanonav.planners.api import register_planner
 from nanonav.planners.astar import AStarConfig, AStarPlanner
-from nanonav.planners.dstar import DStarLite
+from nanonav.planners.dstar import DStarLite, IncrementalGrid
 from nanonav.planners.flight import TrackerConfig
-from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
+from nanonav.planners.replanning import ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.flows import flow_velocity
 from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 
 
-class FlowGrid(SceneGrid):
+class FlowGrid(IncrementalGrid):
     """A*'s grid with travel-time edge costs under a known flow field, searched by D* Lite."""
 
     def __init__(self, scene: Scene, cfg: AStarConfig, config: ReplanConfig,
@@ -53,16 +53,10 @@ class FlowGrid(SceneGrid):
         nodes = np.stack(np.meshgrid(*[np.arange(n) * self.resolution for n in shape],
                                      indexing="ij"), axis=-1).reshape(-1, 3)
         u = flow_velocity(scene.flow, nodes, scene.size_array) + np.asarray(physics.flow)
-        self.search: DStarLite | None = None
         if self.goal_node is not None:
             self.search = DStarLite(~self.grid.blocked, self.goal_node, self.resolution,
                                     speed=drive_fraction * physics.v_max, flow=u)
         self.search_time_s += time.perf_counter() - tic
-
-    def plan_nodes(self, node: tuple[int, int, int]) -> GridPlan:
-        if self.search is None:
-            return GridPlan(False, math.inf, np.zeros((0, 3), np.int64), 0)
-        return self.search.plan(node)
 
 
 @dataclass
