@@ -130,7 +130,10 @@ def _report_text(res: Results, tables: Sequence[Table], figs: Sequence[tuple[str
     m = res.manifest
     lines = [f"# nanonav benchmark: `{m['suite']}` suite", "", m.get("description", ""), ""]
     lines += _run_facts(res)
-    lines += ["", "## Published figures", "", STATEMENT, ""]
+    if {"kinds", "scales", "ablation"} & set(m.get("tables", [])):  # the paper's tables
+        lines += ["", "## Published figures", "", STATEMENT, ""]
+    else:
+        lines += [""]
     notes_md = res.out / "notes.md"
     if notes_md.exists():
         lines += ["## Discussion", "", notes_md.read_text().strip(), ""]

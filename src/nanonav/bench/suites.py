@@ -45,6 +45,10 @@ PLANNER_LABELS = {
     "idqn": "IDQN",
     "dqn-argmax": "DQN argmax",
     "idqn-argmax": "IDQN argmax",
+    "astar-ff": "A* (flow-comp.)",
+    "replan": "Replan A*",
+    "dstar": "D* Lite",
+    "sipp": "SIPP",
     "dqn-paper": "DQN paper preset",
     "idqn-paper": "IDQN paper preset",
 }
@@ -455,19 +459,29 @@ ROBUST_CONDITIONS: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = (
 )
 
 
+#: Conditions the robust suite also flies at ``full`` knowledge.
+ROBUST_FULL = ("Taylor-Green 0.8", "6 movers 0.3", "3 gates")
+
+
 def robust_suite() -> Suite:
     """Issue 11: every navigator under each uncertain-world condition on the paper's difficult
     mixed 100 mm scenes, and the maze family flown with ``local`` knowledge. Navigators know
     the ``map`` (what a user has): flow and movers are felt, not known."""
     cells = tuple(Cell("mixed", "difficult", 100.0, conditions=cond, label=name)
                   for name, cond in ROBUST_CONDITIONS)
+    # Where knowing more can win (issue 12): the flow's routes and the movers' motion laws.
+    known = tuple(Cell("mixed", "difficult", 100.0, conditions=cond, knowledge="full",
+                       label=f"{name}, full knowledge")
+                  for name, cond in ROBUST_CONDITIONS if name in ROBUST_FULL)
     maze = Cell("maze", "difficult", 100.0, knowledge="local", label="maze, local knowledge")
     return Suite(
         name="robust",
         description="Success by condition: flow, disturbance and moving obstacles on difficult "
                     "mixed 100 mm scenes, and mazes with local knowledge",
-        planners=(*_classical(), PlannerEntry("greedy"), *_learned()),
-        cells=(*cells, maze),
+        planners=(*_classical(), PlannerEntry("astar-ff"), PlannerEntry("replan"),
+                  PlannerEntry("dstar"), PlannerEntry("sipp"), PlannerEntry("greedy"),
+                  *_learned()),
+        cells=(*cells, *known, maze),
         episodes=100,
         tables=("robust",),
         chunk=10,

@@ -279,6 +279,12 @@ def hard_tables(res: Results) -> list[Table]:
     return [succ, ratio]
 
 
+def _refused(res: Results, cell: str, planner: str) -> bool:
+    """Whether ``planner`` refused every scene of ``cell`` (a knowledge level it cannot use)."""
+    return all("refused" in (r.get("info") or {}) for r in res.rows
+               if r["cell"] == cell and r["planner"] == planner)
+
+
 def robust_tables(res: Results) -> list[Table]:
     """Issue 11: success by condition (navigator columns), and why the failures failed."""
     present = {r["cell"] for r in res.rows}
@@ -300,6 +306,11 @@ def robust_tables(res: Results) -> list[Table]:
                 row_s.append("missing")
                 row_f.append("missing")
                 row_l.append("missing")
+                continue
+            if st.reasons.get("no_path", 0) == st.n and _refused(res, key, p):
+                row_s.append("refuses")  # it cannot fly at this knowledge level
+                row_f.append("refuses")
+                row_l.append("refuses")
                 continue
             row_s.append(success_text(st))
             row_f.append(" / ".join(str(st.reasons.get(k, 0))
