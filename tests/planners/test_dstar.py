@@ -43,13 +43,15 @@ def _check(plan, free, start, goal) -> None:
         assert np.abs(np.diff(plan.nodes, axis=0)).max() <= 1
 
 
-def test_dstar_equals_astar_from_scratch_on_random_sensed_grids() -> None:
-    rng = np.random.default_rng(12)
+@pytest.mark.parametrize("refresh_after", [20_000, 0, 7])
+def test_dstar_equals_astar_from_scratch_on_random_sensed_grids(refresh_after: int) -> None:
+    """Also with the map-aware heuristic switched in at once (0) or mid-search (7)."""
+    rng = np.random.default_rng(12 + refresh_after)
     for _ in range(25):
         free = _random_grid(rng, int(rng.integers(6, 22)), float(rng.uniform(0.1, 0.4)))
         cells = np.argwhere(free)
         start, goal = (tuple(int(x) for x in cells[k]) for k in rng.integers(len(cells), size=2))
-        search = DStarLite(free, goal)
+        search = DStarLite(free, goal, refresh_after=refresh_after)
         plan = search.plan(start)
         _check(plan, free, start, goal)
         for _ in range(4):  # the robot moves along its path, then senses new blocked cells
@@ -61,6 +63,8 @@ def test_dstar_equals_astar_from_scratch_on_random_sensed_grids() -> None:
             free[tuple(new.T)] = False
             plan = search.plan(start)
             _check(plan, free, start, goal)
+        if refresh_after == 0:
+            assert search.refreshes >= 1
 
 
 @pytest.fixture(scope="module")

@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import AStarConfig, _less, _sift_up
+from nanonav.planners.astar import AStarConfig, _fill_field, _less, _sift_up
 from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
@@ -142,13 +142,13 @@ def _heap_remove(hk1, hk2, hn, hpos, i, size):
     return size
 
 
-# ints: [heap size, start, goal, ny, nz, k_m]; reals: [speed, heuristic scale]
-_SIZE, _START, _GOAL, _NY, _NZ, _KM = 0, 1, 2, 3, 4, 5
+# ints: [heap size, start, goal, ny, nz, k_m, field unit]; reals: [speed, heuristic scale]
+_SIZE, _START, _GOAL, _NY, _NZ, _KM, _FUNIT = 0, 1, 2, 3, 4, 5, 6
 _SPEED, _HSCALE = 0, 1
 
 
 @numba.njit(cache=True)
-def _h(a, b, ints, reals, length):
+def _h(a, b, ints, reals, length, field):
     """The heuristic: the integer octile distance (exact 26-connected length in free space
     under the integer move lengths) over the fastest ground speed, rounded down, so that
     ``h(a) <= c(a, b) + h(b)`` holds exactly."""
@@ -162,18 +162,20 @@ def _h(a, b, ints, reals, length):
     mid = x + y + z - lo - hi
     # Move 0 is (-1, -1, -1), move 1 (-1, -1, 0), move 4 (-1, 0, 0).
     d = length[0] * lo + length[1] * (mid - lo) + length[4] * (hi - mid)
+    if field.shape[0] > 0 and field[a] >= 0 and field[b] >= 0:  # the map-aware bound
+        d = max(d, (field[b] - field[a]) * ints[_FUNIT])
     if reals[_HSCALE] == 1.0:
         return d
     return np.int64(math.floor(d * reals[_HSCALE]))
 
 
 @numba.njit(cache=True)
-def _requeue(u, g, rhs, hk1, hk2, hn, hpos, ints, reals, length):
+def _requeue(u, g, rhs, hk1, hk2, hn, hpos, ints, reals, length, field):
     """Queue ``u`` at its key if it is inconsistent, else take it out of the queue."""
     i = hpos[u]
     if g[u] != rhs[u]:
         k2 = min(g[u], rhs[u])
-        k1 = k2 + _h(ints[_START], u, ints, reals, length) + ints[_KM]
+        k1 = k2 + _h(ints[_START], u, ints, reals, length, field) + ints[_KM]
         if i >= 0:
             hk1[i], hk2[i] = k1, k2
             _sift_up(hk1, hk2, hn, hpos, i)
@@ -188,7 +190,8 @@ def _requeue(u, g, rhs, hk1, hk2, hn, hpos, ints, reals, length):
 
 
 @numba.njit(cache=True)
-def _update_vertex(u, free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, unit):
+def _update_vertex(u, free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, unit,
+                   field):
     """D* Lite's UpdateVertex: ``rhs(u)`` from all 26 successors, then requeue."""
     if u != ints[_GOAL]:
         best = INF
@@ -200,14 +203,16 @@ def _update_vertex(u, free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs,
                     if val < best:
                         best = val
         rhs[u] = best
-    _requeue(u, g, rhs, hk1, hk2, hn, hpos, ints, reals, length)
+    _requeue(u, g, rhs, hk1, hk2, hn, hpos, ints, reals, length, field)
 
 
 @numba.njit(cache=True)
-def _compute(free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, unit):
+def _compute(free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, unit, field,
+             limit):
     """D* Lite's ComputeShortestPath (with the usual refinement: a node whose ``g`` falls
     offers its predecessors ``c + g`` directly, and only the predecessors whose ``rhs`` came
-    through a node whose ``g`` rose are rescanned); returns the number of expansions."""
+    through a node whose ``g`` rose are rescanned). Stops after ``limit`` expansions if
+    ``limit`` >= 0; returns (expansions, whether it finished)."""
     start, goal, speed = ints[_START], ints[_GOAL], reals[_SPEED]
     expanded = 0
     while ints[_SIZE] > 0:
@@ -215,10 +220,12 @@ def _compute(free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, 
         s1 = s2 + ints[_KM]  # h(start, start) = 0
         if not _less(hk1[0], hk2[0], hn[0], s1, s2, -1) and rhs[start] == g[start]:
             break
+        if expanded == limit:
+            return expanded, False
         u = hn[0]
         k1_old, k2_old = hk1[0], hk2[0]
         k2 = min(g[u], rhs[u])
-        k1 = k2 + _h(start, u, ints, reals, length) + ints[_KM]
+        k1 = k2 + _h(start, u, ints, reals, length, field) + ints[_KM]
         expanded += 1
         if _less(k1_old, k2_old, u, k1, k2, u):  # stale key: re-queue at the true one
             hk1[0], hk2[0] = k1, k2
@@ -234,24 +241,39 @@ def _compute(free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, 
                     c = _cost(free, flow, v, 25 - q, offs, length, unit, speed)
                     if c < INF and c + gu < rhs[v]:
                         rhs[v] = c + gu
-                        _requeue(v, g, rhs, hk1, hk2, hn, hpos, ints, reals, length)
+                        _requeue(v, g, rhs, hk1, hk2, hn, hpos, ints, reals, length, field)
         else:  # underconsistent: raise, rescan whoever relied on the old cost
             g_old = g[u]
             g[u] = INF
             _update_vertex(u, free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs,
-                           length, unit)
+                           length, unit, field)
             for q in range(26):
                 v = u + offs[q]
                 if free[v] and v != goal:
                     c = _cost(free, flow, v, 25 - q, offs, length, unit, speed)
                     if c < INF and c + g_old == rhs[v]:
                         _update_vertex(v, free, flow, g, rhs, hk1, hk2, hn, hpos, ints,
-                                       reals, offs, length, unit)
-    return expanded
+                                       reals, offs, length, unit, field)
+    return expanded, True
 
 
 @numba.njit(cache=True)
-def _block(cells, free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, unit):
+def _rekey(g, rhs, hk1, hk2, hn, hpos, ints, reals, length, field):
+    """Every queued key afresh (after a new heuristic or a reset ``k_m``), then re-heapify.
+    ``g`` and ``rhs`` do not depend on the heuristic, so the search carries on from here."""
+    size = ints[_SIZE]
+    start = ints[_START]
+    for i in range(size):
+        u = hn[i]
+        hk2[i] = min(g[u], rhs[u])
+        hk1[i] = hk2[i] + _h(start, u, ints, reals, length, field) + ints[_KM]
+    for i in range(size // 2 - 1, -1, -1):
+        _sift_down(hk1, hk2, hn, hpos, i, size)
+
+
+@numba.njit(cache=True)
+def _block(cells, free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, unit,
+           field):
     """Block ``cells`` (flat, interior) and re-examine them and their neighbours. A cell the
     search never reached (``g`` and ``rhs`` infinite) changes nobody's costs: only marked."""
     for c in cells:
@@ -259,14 +281,14 @@ def _block(cells, free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, len
     for c in cells:
         if g[c] < INF or rhs[c] < INF or hpos[c] >= 0:
             _update_vertex(c, free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs,
-                           length, unit)
+                           length, unit, field)
         if g[c] == INF:
             continue  # no neighbour's rhs came through it
         for q in range(26):
             v = c + offs[q]
             if free[v]:
                 _update_vertex(v, free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs,
-                               length, unit)
+                               length, unit, field)
 
 
 @numba.njit(cache=True)
@@ -313,7 +335,8 @@ class DStarLite:
     """
 
     def __init__(self, free: ArrayLike, goal: Sequence[int], resolution: float = 1.0, *,
-                 speed: float = 1.0, flow: ArrayLike | None = None) -> None:
+                 speed: float = 1.0, flow: ArrayLike | None = None,
+                 refresh_after: int = 20_000) -> None:
         grid = np.array(free, dtype=np.uint8)
         if grid.ndim != 3 or min(grid.shape) < 3:
             raise ValueError(f"free: must be a 3D grid at least 3 nodes a side, got {grid.shape}")
@@ -345,7 +368,14 @@ class DStarLite:
         g_flat = self._flat(goal)
         if not self.free[g_flat]:
             raise ValueError(f"goal: node {tuple(goal)} is blocked")
-        self.ints = np.array([0, g_flat, g_flat, grid.shape[1], grid.shape[2], 0], np.int64)
+        # A*'s flood (astar._fill_field) counts a grid step as at most 999, 1414, 1732
+        # thousandths: times res * 1e6 that never exceeds the integer move lengths.
+        funit = math.floor(1e6 * self.resolution)
+        self.ints = np.array([0, g_flat, g_flat, grid.shape[1], grid.shape[2], 0, funit],
+                             np.int64)
+        self.field = np.zeros(0, np.int64)
+        self.refresh_after = refresh_after if flow is None else -1
+        self.refreshes = 0
         self.reals = np.array([self.speed, 1.0 / (self.speed + umax)])
         self.rhs[g_flat] = 0
         self.hk1[0], self.hk2[0], self.hn[0] = 0, 0, g_flat  # a lower bound: re-keyed on pop
@@ -361,15 +391,30 @@ class DStarLite:
 
     def _state(self) -> tuple[Any, ...]:
         return (self.free, self.flow, self.g, self.rhs, self.hk1, self.hk2, self.hn, self.hpos,
-                self.ints, self.reals, self.offs, self.length, self.unit)
+                self.ints, self.reals, self.offs, self.length, self.unit, self.field)
 
     def _move_start(self, start: int) -> None:
         old = int(self.ints[_START])
         if start != old:
             if self._moved:  # keys queued for the old start stay lower bounds
-                self.ints[_KM] += _h(old, start, self.ints, self.reals, self.length)
+                self.ints[_KM] += _h(old, start, self.ints, self.reals, self.length, self.field)
             self.ints[_START] = start
         self._moved = True
+
+    def _refresh(self, start: int) -> None:
+        """Make the heuristic ``max(octile, F(node) - F(start))``, F the distance from the
+        robot's node over the grid as it is now (A*'s Dial flood, stopped once the goal is
+        settled). Cells only ever become blocked, so F stays a lower bound as the grid fills in
+        and the robot moves (its differences obey the triangle inequality ``k_m`` relies on).
+        The queue is re-keyed with ``k_m`` = 0; ``g`` and ``rhs`` stand."""
+        field = np.empty(self.free.size, np.int64)
+        _fill_field(self.free.view(np.bool_).reshape(self.shape), start, field,
+                    int(self.ints[_GOAL]))
+        self.field = field
+        self.ints[_KM] = 0
+        _rekey(self.g, self.rhs, self.hk1, self.hk2, self.hn, self.hpos, self.ints, self.reals,
+               self.length, self.field)
+        self.refreshes += 1
 
     def is_free(self, node: Sequence[int]) -> bool:
         return bool(self.free[self._flat(node)])
@@ -392,7 +437,12 @@ class DStarLite:
         """The optimal path from node ``start`` to the goal on the grid as it is now."""
         s = self._flat(start)
         self._move_start(s)
-        expanded = int(_compute(*self._state()))
+        expanded, done = _compute(*self._state(), self.refresh_after)
+        if not done:  # a big repair: a heuristic that knows the walls, then carry on
+            self._refresh(s)
+            more, _ = _compute(*self._state(), -1)
+            expanded += more
+        expanded = int(expanded)
         if not (self.free[s] and self.g[s] < INF):
             return GridPlan(False, math.inf, np.zeros((0, 3), np.int64), expanded)
         flat = _extract(self.free, self.flow, self.g, s, int(self.ints[_GOAL]), self.speed,
