@@ -384,9 +384,10 @@ def quick_suite() -> Suite:
 def hard_suite() -> Suite:
     """Issue 6: scenes where local decisions fail, every planner, length over the best path.
 
-    The default physics: a maze's detour (several times the straight line) does not fit the
-    paper's budget (4 L of steps, 3 L of energy), so maze scenes carry their own ``limits``
-    (10 L of both) in the scene file, and any navigator flying one gets that budget.
+    The default physics: a maze's detour (several times the straight line) and a trap's escape
+    do not fit the paper's budget (4 L of steps, 3 L of energy), so maze and trap scenes carry
+    their own ``limits`` (10 L of both) in the scene file, and any navigator flying one gets
+    that budget.
     """
     astar, rrt, apf = _classical()
     dqn, idqn = _learned()

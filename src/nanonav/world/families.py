@@ -80,6 +80,9 @@ MAZE_MIN_SIZE = 40.0
 #: Every maze scene carries this budget (steps and energy, in workspace lengths): its paths
 #: are long by design (2.4-2.7 straight lengths through the openings, more when flown).
 MAZE_LIMITS = Limits(step_lengths=10.0, energy_lengths=10.0)
+#: Trap scenes carry the same: a navigator that heads into a cup must back out of it, so its
+#: path is long by design (the family exists to measure that escape, not the budget).
+TRAP_LIMITS = MAZE_LIMITS
 
 # ------------------------------------------------------------------------------- trap
 
@@ -501,4 +504,4 @@ def trap_family(spec: ScenarioSpec, rng: np.random.Generator) -> Scene | None:
     frame = _Frame(size, rng)
     boxes = [frame.box(lo, hi) for cup in cups for lo, hi in cup]
     scene = make_scene(spec, frame.point(start), frame.point(goal), [], boxes)
-    return _with_meta(scene, cups=len(cups))
+    return replace(_with_meta(scene, cups=len(cups)), limits=TRAP_LIMITS)
