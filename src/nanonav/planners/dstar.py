@@ -332,11 +332,16 @@ class DStarLite:
         resolution: node spacing, mm.
         speed: the drive's speed (mm/s) that turns lengths into travel times (1: costs in mm).
         flow: ``(nx, ny, nz, 3)`` flow velocity at each node, mm/s (None: still fluid).
+        refresh_after: expansions of one search after which it switches to the map-aware
+            heuristic (:meth:`_refresh`; still fluid only; < 0: never). A repair in a maze,
+            where a newly seen wall raises the costs of much of what was searched, costs a
+            flood (60-85 ns a node) instead of seconds of re-expansions; 5000 halved a 100 mm
+            local maze flight's planning against 20000, and cost open scenes little.
     """
 
     def __init__(self, free: ArrayLike, goal: Sequence[int], resolution: float = 1.0, *,
                  speed: float = 1.0, flow: ArrayLike | None = None,
-                 refresh_after: int = 20_000) -> None:
+                 refresh_after: int = 5_000) -> None:
         grid = np.array(free, dtype=np.uint8)
         if grid.ndim != 3 or min(grid.shape) < 3:
             raise ValueError(f"free: must be a 3D grid at least 3 nodes a side, got {grid.shape}")

@@ -239,7 +239,11 @@ class Tracker:
             to_carrot = carrot - p
             dist = float(np.linalg.norm(to_carrot))
             speed = ref.speed_limit(s_done)
-            if drift is not None and dist > 1e-12:  # a current along the path may carry it faster
+            if drift is not None and dist > 1e-12:
+                # A current along the path adds to the ground speed (the drive stays on along
+                # the path, as replan's travel-time costs assume; riding the current with the
+                # drive off instead saved no flights in ABC or pipe flow and lost 2 of 20 in
+                # Taylor-Green).
                 speed += max(0.0, float(drift[k] @ to_carrot) / dist)
             # Do not overshoot the carrot within one step when it is the path's end.
             if s_done + cfg.lookahead_mm >= ref.total:
