@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import json
 import os
 from pathlib import Path
@@ -12,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scene_cases import edit, rejects
 
 from nanonav.world.scenes import (
     D_SAFE,
@@ -42,31 +42,7 @@ GOOD: dict[str, Any] = {
 
 def edited(path: str, value: Any = None, *, delete: bool = False) -> dict[str, Any]:
     """A copy of GOOD with one field (``a.b[2].c`` style path) replaced or removed."""
-    data = copy.deepcopy(GOOD)
-    keys: list[Any] = []
-    for part in path.replace("]", "").replace("[", ".").split("."):
-        keys.append(int(part) if part.isdigit() else part)
-    target = data
-    for k in keys[:-1]:
-        target = target[k]
-    if delete:
-        del target[keys[-1]]
-    else:
-        target[keys[-1]] = value
-    return data
-
-
-def rejects(data: Any, field: str) -> str:
-    """Assert the data is rejected with one line that starts with ``field:``; return it."""
-    with pytest.raises(SceneError) as info:
-        from_dict(data)
-    msg = str(info.value)
-    assert "\n" not in msg
-    assert msg.startswith(f"{field}:"), msg
-    # The same data read from a file gives the same message.
-    with pytest.raises(SceneError, match=r"^" + __import__("re").escape(msg) + "$"):
-        Scene.from_json(json.dumps(data))
-    return msg
+    return edit(GOOD, path, value, delete=delete)
 
 
 def test_the_design_example_loads() -> None:
