@@ -52,13 +52,14 @@ class Observer:
         self.dim = len(self.low)
         self._columns = obs_mod.group_offsets(self.kind, config).record()
         self._dirs, self._inv_dirs = kernels.ray_tables(config.directions())
+        self._range = float(config.sensing_range_mm)
 
     def __call__(self, sim: Simulator, rows: NDArray[np.integer] | None = None
                  ) -> NDArray[np.float32]:
         """Observations of ``rows`` (all by default); refreshes the robots' sensed clearance
         (``d_obs``, ``obs_dist``, ``min_clear``) and broad phase."""
-        idx = np.arange(sim.n) if rows is None else np.asarray(rows, dtype=np.int64)
-        if sim.range != float(self.config.sensing_range_mm):
+        idx = sim._all if rows is None else np.asarray(rows, dtype=np.int64)
+        if sim.range != self._range:
             raise SimulatorError("sensing_range_mm: the simulator's and the observation's differ")
         if sim.backend == "numba":
             out = np.empty((len(idx), self.dim), dtype=np.float32)
@@ -143,9 +144,8 @@ class RobotBatch(Simulator):
     def step(self, actions: Any, autoreset: bool = True) -> DecisionResult:
         """One decision for all robots; ended ones restart in the same step when ``autoreset``
         (their last observation is then in ``final_obs``)."""
-        a = self.check_actions(actions)
         d_prev, e_prev = self.d_goal.copy(), self.energy.copy()
-        event, infeasible, taken, _ = self.advance(a)
+        event, infeasible, taken, _ = self.advance(actions)  # checks the actions
         diff = self.goal - self.pos
         self.d_goal = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         obs = self.observe()

@@ -296,6 +296,8 @@ class Simulator:
         self.noise = np.zeros((NOISE_BLOCK + self.interval - 1, n, 3))
         self.noise_ptr = np.zeros(n, dtype=np.int64)
         self.noise_fill = np.zeros(n, dtype=np.int64)
+        self._all = np.arange(n, dtype=np.int64)
+        self._no_trace = np.zeros((0, 1, 3))  # the kernels' "not recorded"
 
     def obstacles(self, rows: NDArray[np.integer] | slice = slice(None)) -> Obstacles:
         """Batched obstacle sets of ``rows`` (copies, one per robot)."""
@@ -411,9 +413,12 @@ class Simulator:
     def _ensure_noise(self, rows: NDArray[np.int64], interval: int) -> None:
         """Rows with fewer than ``interval`` samples left append a new block after them (rows
         without noise draw nothing)."""
-        rows = rows[self.noise_std[rows] > 0]
         left = self.noise_fill[rows] - self.noise_ptr[rows]
-        for r, k in zip(rows[left < interval], left[left < interval], strict=True):
+        need = left < interval
+        if not need.any():  # the common case: every robot has its decision's noise
+            return
+        need &= self.noise_std[rows] > 0
+        for r, k in zip(rows[need].tolist(), left[need].tolist(), strict=True):
             p = self.noise_ptr[r]
             self.noise[:k, r] = self.noise[p:p + k, r]
             self.noise[k:k + NOISE_BLOCK, r] = self.rngs[r].standard_normal((NOISE_BLOCK, 3))
@@ -425,7 +430,7 @@ class Simulator:
         """Fly ``rows`` (default: all) through one decision of ``interval`` physics steps
         (default: the simulator's), action ``actions[k]`` for robot ``rows[k]``; a robot stops
         at the step that ends its episode. ``record`` also returns each step's position."""
-        idx = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
+        idx = self._all if rows is None else np.asarray(rows, dtype=np.int64)
         m = len(idx)
         a = self.check_actions(actions, m)
         k = self.interval if interval is None else int(interval)
@@ -435,7 +440,7 @@ class Simulator:
         event = np.zeros(m, dtype=np.int8)
         infeasible = np.zeros(m, dtype=np.int64)
         taken = np.zeros(m, dtype=np.int64)
-        trace = np.zeros((m if record else 0, k, 3))
+        trace = np.zeros((m, k, 3)) if record else self._no_trace
         if self.backend == "numba":
             fly = kernels.fly_parallel if m >= self.parallel_from else kernels.fly
             fly(
@@ -448,8 +453,12 @@ class Simulator:
             )
         else:
             self._advance_numpy(idx, a, k, event, infeasible, taken, trace)
-        self.infeasible[idx] += infeasible
-        self.decisions[idx] += 1
+        if rows is None:
+            self.infeasible += infeasible
+            self.decisions += 1
+        else:
+            self.infeasible[idx] += infeasible
+            self.decisions[idx] += 1
         return Advance(event, infeasible, taken, trace if record else None)
 
     def _advance_numpy(self, idx, actions, interval, event, infeasible, taken, trace) -> None:
