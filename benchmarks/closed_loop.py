@@ -44,6 +44,7 @@ def _ms(xs: list[float]) -> str:
 
 def dstar_figures(n: int) -> None:
     repairs: list[float] = []
+    blocks: list[float] = []
     rerun: list[float] = []
     exp_d: list[int] = []
     exp_a: list[int] = []
@@ -63,6 +64,7 @@ def dstar_figures(n: int) -> None:
         took = time.perf_counter() - tic
         if pending["on"]:
             repairs.append(pending["t"] + took)
+            blocks.append(pending["t"])
             exp_d.append(out.expanded)
             free = self.free.reshape(self.shape).astype(bool)
             s = int(np.ravel_multi_index(tuple(start), self.shape))
@@ -74,23 +76,26 @@ def dstar_figures(n: int) -> None:
         pending.update(t=0.0, on=False)
         return out
 
+    cases = [(kind, generate(ScenarioSpec(size=100.0, kind=kind, difficulty=diff, seed=seed)),
+              seed) for kind, diff in (("mixed", "difficult"), ("maze", "simple"))
+             for seed in range(n)]
     DStarLite.block, DStarLite.plan = timed_block, timed_plan
-    try:
-        flights = []
-        for kind, diff in (("mixed", "difficult"), ("maze", "simple")):
-            for seed in range(n):
-                scene = generate(ScenarioSpec(size=100.0, kind=kind, difficulty=diff, seed=seed))
-                out = solve(make_planner("dstar"), scene, seed=seed, knowledge="local")
-                ref = solve(make_planner("astar"), scene, seed=seed, knowledge="map")
-                flights.append((kind, out, ref))
+    try:  # instrumented flights: every repair timed, and A* rerun beside it
+        for _, scene, seed in cases:
+            solve(make_planner("dstar"), scene, seed=seed, knowledge="local")
     finally:
         DStarLite.block, DStarLite.plan = block, plan
-    for seed in range(n):  # the coarser grid (8x fewer nodes), not part of the repair figures
-        scene = generate(ScenarioSpec(size=100.0, kind="maze", difficulty="simple", seed=seed))
-        out = solve(make_planner("dstar", resolution=2.0), scene, seed=seed, knowledge="local")
+    flights = []  # the same flights again, untouched, for their planning totals
+    for kind, scene, seed in cases:
         ref = solve(make_planner("astar"), scene, seed=seed, knowledge="map")
-        flights.append(("maze at 2 mm", out, ref))
+        out = solve(make_planner("dstar"), scene, seed=seed, knowledge="local")
+        flights.append((kind, out, ref))
+        if kind == "maze":  # the coarser grid (8x fewer nodes)
+            out = solve(make_planner("dstar", resolution=2.0), scene, seed=seed,
+                        knowledge="local")
+            flights.append(("maze at 2 mm", out, ref))
     print(f"dstar repair at 100 mm: {_ms(repairs)}; expansions median {np.median(exp_d):.0f}")
+    print(f"  of which blocking the new cells (queueing their neighbours): {_ms(blocks)}")
     print(f"  A* from scratch on the same sensed grids: {_ms(rerun)}; expansions median "
           f"{np.median(exp_a):.0f}")
     for kind in ("mixed", "maze", "maze at 2 mm"):
