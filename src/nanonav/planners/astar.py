@@ -136,25 +136,32 @@ def _sift_up(hf, hh, hn, slot, pos):
 
 
 @numba.njit(cache=True, inline="always")
+def _sift_down(hf, hh, hn, slot, pos, size):
+    """Move heap entry ``pos`` down to its place in a heap of ``size`` entries, keeping
+    ``slot[node]`` = its heap index (D* Lite uses it too, :mod:`nanonav.planners.dstar`)."""
+    fv, hv, v = hf[pos], hh[pos], hn[pos]
+    while True:
+        c = 2 * pos + 1
+        if c >= size:
+            break
+        if c + 1 < size and _less(hf[c + 1], hh[c + 1], hn[c + 1], hf[c], hh[c], hn[c]):
+            c += 1
+        if not _less(hf[c], hh[c], hn[c], fv, hv, v):
+            break
+        hf[pos], hh[pos], hn[pos] = hf[c], hh[c], hn[c]
+        slot[hn[pos]] = pos
+        pos = c
+    hf[pos], hh[pos], hn[pos] = fv, hv, v
+    slot[v] = pos
+
+
+@numba.njit(cache=True, inline="always")
 def _pop(hf, hh, hn, slot, size):
     """Remove the heap's top entry (``size`` entries before); the new size."""
     size -= 1
     if size > 0:
-        lf, lh, ln = hf[size], hh[size], hn[size]
-        pos = 0
-        while True:
-            c = 2 * pos + 1
-            if c >= size:
-                break
-            if c + 1 < size and _less(hf[c + 1], hh[c + 1], hn[c + 1], hf[c], hh[c], hn[c]):
-                c += 1
-            if not _less(hf[c], hh[c], hn[c], lf, lh, ln):
-                break
-            hf[pos], hh[pos], hn[pos] = hf[c], hh[c], hn[c]
-            slot[hn[pos]] = pos
-            pos = c
-        hf[pos], hh[pos], hn[pos] = lf, lh, ln
-        slot[ln] = pos
+        hf[0], hh[0], hn[0] = hf[size], hh[size], hn[size]
+        _sift_down(hf, hh, hn, slot, 0, size)
     return size
 
 

@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import AStarConfig, _fill_field, _less, _sift_up
+from nanonav.planners.astar import AStarConfig, _fill_field, _less, _sift_down, _sift_up
 from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
@@ -108,24 +108,6 @@ def _cost(free, flow, u, q, offs, length, unit, speed):
     if s == 1.0:
         return length[q]
     return np.int64(math.ceil(length[q] / s))
-
-
-@numba.njit(cache=True)
-def _sift_down(hk1, hk2, hn, hpos, i, size):
-    k1, k2, v = hk1[i], hk2[i], hn[i]
-    while True:
-        c = 2 * i + 1
-        if c >= size:
-            break
-        if c + 1 < size and _less(hk1[c + 1], hk2[c + 1], hn[c + 1], hk1[c], hk2[c], hn[c]):
-            c += 1
-        if not _less(hk1[c], hk2[c], hn[c], k1, k2, v):
-            break
-        hk1[i], hk2[i], hn[i] = hk1[c], hk2[c], hn[c]
-        hpos[hn[i]] = i
-        i = c
-    hk1[i], hk2[i], hn[i] = k1, k2, v
-    hpos[v] = i
 
 
 @numba.njit(cache=True)
