@@ -76,3 +76,123 @@ def test_a_mover_collision_ends_the_episode_with_reason_collision():
             break
     assert terminated and info["reason"] == "collision"
     assert d0 < 1.0  # the sensors saw it coming (d_obs below the range at the start)
+
+
+# ------------------------------------------------------------------ closing speed per ray
+
+SPEED_OBS = ObservationConfig(closing_speed=True)
+PLUS_X = 22  # the action (+dv, 0, 0)
+
+
+def _closing_env(backend: str, obstacles: tuple = (), movers: tuple = ()) -> NanoNavEnv:
+    """A 50 mm cube, the robot at the centre with no noise, one step of +x (v = 0.2 mm/s)."""
+    from nanonav.world.physics import PhysicsParams
+    from nanonav.world.scenes import Sphere
+
+    scene = Scene((50.0,) * 3, tuple(Sphere(c, r) for c, r in obstacles), (), (25.0,) * 3,
+                  (25.0, 45.0, 45.0))
+    scene = replace(scene, movers=movers)
+    return NanoNavEnv(scenes=[scene], decision_interval=1, obs_config=SPEED_OBS,
+                      physics=PhysicsParams(brownian=False), backend=backend)
+
+
+def _ray(direction) -> int:
+    return int(np.argmax(SPEED_OBS.directions() @ np.asarray(direction, dtype=float)))
+
+
+def test_the_ray_speed_group_comes_last_and_is_off_by_default():
+    from nanonav.env.observations import observation_bounds, observation_layout
+
+    assert "ray_speed" not in observation_layout("sensor", ObservationConfig(flow=True))
+    cfg = ObservationConfig(flow=True, closing_speed=True)
+    layout = observation_layout("sensor", cfg)
+    assert list(layout)[-3:] == ["rays", "flow", "ray_speed"]
+    assert layout["ray_speed"].stop - layout["ray_speed"].start == cfg.n_rays
+    low, high = observation_bounds("sensor", cfg)
+    assert np.all(low[layout["ray_speed"]] == -1) and np.all(high[layout["ray_speed"]] == 1)
+    assert "ray_speed" not in observation_layout("paper", cfg)  # a sensor group
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_a_mover_coming_head_on_closes_at_both_speeds(backend):
+    mover = Mover((40.0, 25.0, 25.0), 2.0, LinearMotion((-0.5, 0.0, 0.0)))
+    env = _closing_env(backend, movers=(mover,))
+    env.reset(seed=0)
+    obs, *_ = env.step(PLUS_X)
+    lay = env.observation_layout
+    speed, rays = obs[lay["ray_speed"]], obs[lay["rays"]]
+    v_max = env.unwrapped._batch.physics.v_max
+    ahead = _ray((1, 0, 0))
+    assert rays[ahead] < 1.0  # it sees the mover, 14.3 mm ahead
+    assert speed[ahead] == pytest.approx((0.2 + 0.5) / (2 * v_max), rel=1e-5)
+    # Every other ray hits nothing within the 20 mm range (the walls are 25 mm away or more).
+    others = np.arange(len(rays)) != ahead
+    np.testing.assert_array_equal(rays[others], 1.0)
+    np.testing.assert_array_equal(speed[others], 0.0)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_a_static_obstacle_ahead_closes_at_the_robots_speed_along_the_ray(backend):
+    env = _closing_env(backend, obstacles=(((35.0, 25.0, 25.0), 3.0),))
+    env.reset(seed=0)
+    obs, *_ = env.step(PLUS_X)
+    lay = env.observation_layout
+    speed, rays = obs[lay["ray_speed"]], obs[lay["rays"]]
+    v_max = env.unwrapped._batch.physics.v_max
+    v = np.array([0.2, 0.0, 0.0])
+    hit = rays < 1.0
+    assert hit[_ray((1, 0, 0))] and hit.sum() >= 1
+    np.testing.assert_allclose(speed[hit], SPEED_OBS.directions()[hit] @ v / (2 * v_max),
+                               rtol=1e-5)
+    np.testing.assert_array_equal(speed[~hit], 0.0)  # nothing in range: 0
+    # Backing away from it, the same ray reads a negative closing speed.
+    env.reset(seed=0)
+    obs, *_ = env.step(4)  # (-dv, 0, 0)
+    assert obs[lay["ray_speed"]][_ray((1, 0, 0))] == pytest.approx(-0.2 / (2 * v_max),
+                                                                   rel=1e-5)
+
+
+def test_numba_and_numpy_backends_agree_on_closing_speeds():
+    cfg = ObservationConfig(flow=True, closing_speed=True)
+    cond = replace(UNCERTAIN, movers=8, mover_speed=0.8, gates=2)
+    kw = dict(scenario=SMALL, conditions=cond, obs_config=cfg, decision_interval=2)
+    envs = [NanoNavVectorEnv(6, backend=b, **kw) for b in ("numba", "numpy")]
+    outs = [e.reset(seed=3)[0] for e in envs]
+    np.testing.assert_allclose(outs[0], outs[1], atol=1e-6)
+    rng = np.random.default_rng(2)
+    for _ in range(40):
+        a = rng.integers(0, 27, 6)
+        (o1, r1, te1, tr1, _), (o2, r2, te2, tr2, _) = (e.step(a) for e in envs)
+        np.testing.assert_allclose(o1, o2, atol=1e-5)
+        np.testing.assert_allclose(r1, r2, atol=1e-6)
+        np.testing.assert_array_equal(te1, te2)
+        np.testing.assert_array_equal(tr1, tr2)
+    # Random states, some inside obstacles or movers or outside the workspace: the kernel
+    # equals the NumPy reference, and some rays close on a mover faster than on a wall.
+    batches = [e._batch for e in envs]
+    state = dict(pos=rng.uniform(-1.0, 51.0, (6, 3)), vel=rng.uniform(-0.6, 0.6, (6, 3)),
+                 steps=rng.integers(0, 300, 6))
+    seen = []
+    for _ in range(30):
+        for b in batches:
+            for k, v in state.items():
+                getattr(b, k)[:] = v
+        fast, ref = (b.observe() for b in batches)
+        np.testing.assert_allclose(fast, ref, atol=1e-6)
+        lay = envs[0].observation_layout
+        static = (state["vel"] @ cfg.directions().T) / (2 * batches[0].physics.v_max)
+        near = fast[:, lay["rays"]] < 1.0
+        seen.append(np.abs(fast[:, lay["ray_speed"]] - static)[near].max(initial=0.0))
+        state = dict(pos=rng.uniform(-1.0, 51.0, (6, 3)), vel=rng.uniform(-0.6, 0.6, (6, 3)),
+                     steps=rng.integers(0, 300, 6))
+    assert max(seen) > 0.05  # some ray hit a moving mover
+
+
+@pytest.mark.filterwarnings("error")
+def test_gymnasium_checker_passes_with_closing_speeds():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("nanonav/Nav3D-v0", scenario=SMALL, conditions=UNCERTAIN,
+                   obs_config=ObservationConfig(flow=True, closing_speed=True))
+    check_env(env.unwrapped)
+    assert "ray_speed" in env.unwrapped.observation_layout

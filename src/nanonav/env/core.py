@@ -79,13 +79,14 @@ class Observer:
         sim.obs_dist[idx] = od
         static = np.minimum(od, wall_distance(p, sim.size[idx]))
         sim.min_clear[idx] = np.minimum(sim.min_clear[idx], static)
-        sensed = sim.sensed_obstacles(idx)  # the movers too, where they are now
-        sim.d_obs[idx] = np.minimum(static, obstacle_distance(p, sensed))
+        movers = sim.sensed_movers(idx)  # where they are now, and how fast
+        sim.d_obs[idx] = np.minimum(static, obstacle_distance(p, movers.added_to(o)))
         return obs_mod.observe(
             self.kind, self.config, position=p, velocity=sim.vel[idx],
             goal=sim.goal[idx], size=sim.size[idx], energy=sim.energy[idx],
-            steps=sim.steps[idx], step_limit=sim.limit[idx], obstacles=sensed,
+            steps=sim.steps[idx], step_limit=sim.limit[idx], obstacles=o,
             physics=sim.physics, flow=sim.flow_at(idx) if "flow" in self.layout else None,
+            movers=movers,
         )
 
 

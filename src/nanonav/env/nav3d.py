@@ -32,9 +32,13 @@ A flat float32 ``Box``; ``env.observation_layout`` maps group names to slices. D
 | energy          | 1      | energy left b                               | [0, 1]   |
 | rays            | 26     | first hit along each ray / range            | [0, 1]   |
 | flow (optional) | 3      | flow velocity at the robot / v_max          | [-2, 2]  |
+| ray_speed (opt.)| 26     | closing speed along each ray / (2 v_max)    | [-1, 1]  |
 
 ``flow`` is added with ``ObservationConfig(flow=True)``: the drift a robot can measure. Movers
-are seen by ``d_obs`` and the rays where they are at that step.
+are seen by ``d_obs`` and the rays where they are at that step. ``ray_speed`` is added with
+``ObservationConfig(closing_speed=True)``: per ray, (v - v_hit) . u, the speed at which the
+robot and what the ray hit close in (v_hit: 0 for walls and static obstacles, a mover's
+velocity over the next physics step; 0 for a ray that hits nothing in range).
 
 ``"paper"``: the NP-IDQN state ``[x, y, z, vx, vy, vz, rho, d_obs, step, b]`` normalised the
 same way (position by L); it carries no goal. ``ObservationConfig.drop`` removes groups.

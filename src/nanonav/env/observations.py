@@ -16,6 +16,9 @@ d_obs           1       min(clearance, R) / R                        [0, 1]
 step            1       physics steps / step limit                   [0, 1]
 energy          1       b, the energy left                           [0, 1]
 rays            n_rays  first-hit distance along each ray / R        [0, 1]
+flow            3       u / v_max, the flow at the robot  (option)   [-2, 2]
+ray_speed       n_rays  closing speed along each ray / (2 v_max)     [-1, 1]
+                        (option)
 ==============  ======  ===========================================  ============
 
 ``R`` is the sensing range (``sensing_range_mm``); ``clearance`` is the distance to the nearest
@@ -42,7 +45,7 @@ from numpy.typing import NDArray
 
 from nanonav.world.geometry import Obstacles, clearance, fibonacci_directions, ray_cast
 from nanonav.world.physics import PhysicsParams
-from nanonav.world.simulator import SenseColumns
+from nanonav.world.simulator import SenseColumns, SensedMovers
 
 #: Group order of each observation kind, with each group's size (``rays`` is n_rays).
 PAPER_GROUPS: tuple[str, ...] = ("position", "velocity", "resistance", "d_obs", "step", "energy")
@@ -56,7 +59,8 @@ _FIXED_SIZES = {
     "position": 3, "goal": 3, "goal_distance": 1, "velocity": 3, "resistance": 1, "d_obs": 1,
     "step": 1, "energy": 1, "flow": 3,
 }
-_LOWER = {"goal": -1.0, "velocity": -1.0, "flow": -2.0}  # the others: bounded below by 0
+#: Lower bounds (the others: 0).
+_LOWER = {"goal": -1.0, "velocity": -1.0, "flow": -2.0, "ray_speed": -1.0}
 _UPPER = {"flow": 2.0}  # the others: bounded above by 1
 
 
@@ -79,6 +83,14 @@ class ObservationConfig:
         drop: group names removed from the observation (ablations), e.g. ``("rays",)``.
         flow: add the ``flow`` group to the ``sensor`` observation: the flow velocity at the
             robot (the drift it can measure), over v_max, clipped to [-2, 2].
+        closing_speed: add the ``ray_speed`` group to the ``sensor`` observation (after
+            ``rays`` and ``flow``): per ray, the speed (mm/s) at which the robot and what the
+            ray hit close in along the ray, (v_robot - v_hit) . u, over 2 v_max, clipped to
+            [-1, 1]. v_robot is the robot's command (``velocity``); v_hit is 0 for walls and
+            static obstacles and, for a mover, its velocity taken as the chord over the next
+            physics step, (c(t + dt) - c(t)) / dt (exact for a linear mover between
+            reflections). A ray that hits nothing within the sensing range reads 0. It tells
+            a policy which echo is coming at it, which one reading of the rays cannot.
     """
 
     n_rays: int = 26
@@ -86,6 +98,7 @@ class ObservationConfig:
     sensing_range_mm: float = 20.0
     drop: tuple[str, ...] = ()
     flow: bool = False
+    closing_speed: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_rays, int) or isinstance(self.n_rays, bool) or self.n_rays < 1:
@@ -103,6 +116,9 @@ class ObservationConfig:
             raise ObservationError(f"drop: must be a tuple of group names, got {self.drop!r}")
         if not isinstance(self.flow, bool):
             raise ObservationError(f"flow: must be True or False, got {self.flow!r}")
+        if not isinstance(self.closing_speed, bool):
+            raise ObservationError(
+                f"closing_speed: must be True or False, got {self.closing_speed!r}")
         unknown = [g for g in self.drop if g not in ALL_GROUPS]
         if unknown:
             raise ObservationError(
@@ -135,6 +151,8 @@ def groups(kind: str, config: ObservationConfig) -> tuple[str, ...]:
     base = PAPER_GROUPS if check_kind(kind) == "paper" else SENSOR_GROUPS
     if config.flow and kind == "sensor":
         base = (*base, "flow")
+    if config.closing_speed and kind == "sensor":
+        base = (*base, "ray_speed")
     kept = tuple(g for g in base if g not in config.drop)
     if not kept:
         raise ObservationError(f"drop: removes every group of the {kind!r} observation")
@@ -142,7 +160,7 @@ def groups(kind: str, config: ObservationConfig) -> tuple[str, ...]:
 
 
 def group_size(group: str, config: ObservationConfig) -> int:
-    return config.n_rays if group == "rays" else _FIXED_SIZES[group]
+    return config.n_rays if group in ("rays", "ray_speed") else _FIXED_SIZES[group]
 
 
 def observation_layout(kind: str, config: ObservationConfig) -> dict[str, slice]:
@@ -190,6 +208,7 @@ def observe(
     obstacles: Obstacles,
     physics: PhysicsParams,
     flow: NDArray[np.float64] | None = None,
+    movers: SensedMovers | None = None,
 ) -> NDArray[np.float32]:
     """Observations of N robots, ``(N, D)`` float32 (NumPy reference implementation).
 
@@ -199,9 +218,14 @@ def observe(
         position, velocity, goal, size: ``(N, 3)`` arrays (mm, mm/s, mm, mm).
         energy: ``(N,)`` energy left (fraction of the budget).
         steps, step_limit: ``(N,)`` physics steps taken and the episode's step limit.
-        obstacles: batched per robot (``(N, S, 3)``) or one set shared by all.
+        obstacles: the static obstacles, batched per robot (``(N, S, 3)``) or one set
+            shared by all.
         physics: for v_max, k_d and F_max.
         flow: ``(N, 3)`` flow velocity at each robot, mm/s (the ``flow`` group; None: still).
+        movers: the movers each robot senses now, with their velocities
+            (:meth:`nanonav.world.simulator.Simulator.sensed_movers`; None: none). ``d_obs``
+            and the rays see them after the static obstacles; ``ray_speed`` reads their
+            velocity.
     """
     p = np.asarray(position, dtype=np.float64)
     n = len(p)
@@ -211,6 +235,12 @@ def observe(
     out = np.empty((n, max(sl.stop for sl in layout.values())), dtype=np.float64)
     speed = np.linalg.norm(velocity, axis=-1)
     diff = goal - p
+    static = obstacles
+    if movers is not None:
+        if not obstacles.batched:  # one shared set: one copy per robot, to add the movers
+            obstacles = Obstacles(*(np.broadcast_to(a, (n, *a.shape)) for a in (
+                obstacles.centers, obstacles.radii, obstacles.box_min, obstacles.box_max)))
+        obstacles = movers.added_to(obstacles)
     values = {
         "position": lambda: p / s,
         "goal": lambda: diff / s,
@@ -224,8 +254,44 @@ def observe(
         "energy": lambda: np.asarray(energy, dtype=np.float64)[:, None],
         "rays": lambda: ray_cast(p, config.directions(), obstacles, s, r) / r,
         "flow": lambda: (np.zeros((n, 3)) if flow is None else np.asarray(flow)) / physics.v_max,
+        "ray_speed": lambda: closing_speeds(p, velocity, config.directions(), static, movers,
+                                            s, r) / (2.0 * physics.v_max),
     }
     for g, sl in layout.items():
         out[:, sl] = values[g]()
     low, high = observation_bounds(kind, config)
     return np.clip(out, low, high).astype(np.float32)
+
+
+def closing_speeds(
+    position: NDArray[np.float64],
+    velocity: NDArray[np.float64],
+    directions: NDArray[np.float64],
+    obstacles: Obstacles,
+    movers: SensedMovers | None,
+    size: NDArray[np.float64],
+    max_range: float,
+) -> NDArray[np.float64]:
+    """Per ray, the speed (mm/s) at which each robot and what the ray hits first close in,
+    (v - v_hit) . u, ``(N, R)``; 0 for a ray that hits nothing closer than ``max_range``.
+
+    The hit is decided as the sensing kernel decides it: walls and static ``obstacles``
+    first (v_hit = 0), then each mover in index order, which takes the ray only where it is
+    strictly nearer than everything before it (a robot inside a mover: every ray not already
+    at 0). Positions, velocities and size are ``(N, 3)`` (mm, mm/s, mm), directions
+    ``(R, 3)`` unit vectors.
+    """
+    u = np.asarray(directions, dtype=np.float64)
+    t = ray_cast(position, u, obstacles, size, max_range)
+    hit_v = np.zeros((*t.shape, 3))
+    if movers is not None:
+        no_boxes = np.zeros((len(t), 0, 3))
+        for k in range(movers.radii.shape[1]):
+            one = Obstacles(movers.centers[:, k:k + 1], movers.radii[:, k:k + 1], no_boxes,
+                            no_boxes)
+            tk = ray_cast(position, u, one, size, max_range)
+            nearer = tk < t
+            hit_v = np.where(nearer[..., None], movers.velocity[:, None, k], hit_v)
+            t = np.minimum(t, tk)
+    rel = np.asarray(velocity, dtype=np.float64)[:, None, :] - hit_v
+    return np.where(t < max_range, np.einsum("nrk,rk->nr", rel, u), 0.0)

@@ -414,6 +414,57 @@ def _write_state(i, p, vel, goal, size, energy, steps, limit, clear, radius, col
         row[col.energy] = energy[i]
 
 
+@njit(cache=True, inline="always")
+def _mover_rays(movers, count, si, p, now, dt, radius, dirs, t, track, tm, own, mv):
+    """Lower the rays ``t`` from p where slot si's movers, as they are at time ``now``, come
+    nearer. With ``track``, also records in ``own`` which mover each ray hit (-1: a wall or
+    a static obstacle; a mover takes a ray only where it is strictly nearer than everything
+    before it) and in ``mv`` each mover's velocity, the chord over the next physics step
+    (c(now + dt) - c(now)) / dt, as :meth:`nanonav.world.simulator.Simulator.sensed_movers`."""
+    if track:
+        own[:] = -1
+    for j in range(count):
+        m0, m1, m2 = mover_at(movers[si, j], now)
+        w0, w1, w2 = m0 - p[0], m1 - p[1], m2 - p[2]
+        rj = movers[si, j].radius
+        cc = w0 * w0 + w1 * w1 + w2 * w2 - rj * rj
+        if track:
+            n0, n1, n2 = mover_at(movers[si, j], now + dt)
+            mv[j, 0], mv[j, 1], mv[j, 2] = (n0 - m0) / dt, (n1 - m1) / dt, (n2 - m2) / dt
+        if cc <= 0.0:  # inside the mover
+            if track:
+                for r in range(t.shape[0]):
+                    if t[r] > 0.0:
+                        own[r] = j
+            t[:] = 0.0
+        elif math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) - rj <= radius:
+            if track:
+                tm[:] = t
+                _sphere_rays(w0, w1, w2, cc, dirs, tm)
+                for r in range(t.shape[0]):
+                    if tm[r] < t[r]:
+                        own[r] = j
+                        t[r] = tm[r]
+            else:
+                _sphere_rays(w0, w1, w2, cc, dirs, t)
+
+
+@njit(cache=True, inline="always")
+def _write_ray_speed(i, vel, dirs, t, own, mv, radius, scale, out):
+    """The ``ray_speed`` group into ``out`` (n_rays,): (v_i - v_hit) . u times ``scale``
+    (1 / (2 v_max)) on each ray that hit something nearer than ``radius`` (``t``), 0 on the
+    others; v_hit is mover ``own[r]``'s velocity ``mv[own[r]]`` or 0 (``own[r] < 0``: a wall
+    or a static obstacle). As :func:`nanonav.env.observations.closing_speeds`."""
+    v0, v1, v2 = vel[i, 0], vel[i, 1], vel[i, 2]
+    for r in range(t.shape[0]):
+        h0 = h1 = h2 = 0.0
+        j = own[r]
+        if j >= 0:
+            h0, h1, h2 = mv[j, 0], mv[j, 1], mv[j, 2]
+        speed = (v0 - h0) * dirs[0, r] + (v1 - h1) * dirs[1, r] + (v2 - h2) * dirs[2, r]
+        out[r] = speed * scale if t[r] < radius else 0.0
+
+
 @njit(cache=True)
 def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, centers, radii,
                 bmin, bmax, flows, movers, n_movers, list_idx, list_n, list_origin, radius, skin,
@@ -425,7 +476,9 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
     :class:`nanonav.world.simulator.SenseColumns` record: -1 when absent); ``consts[0]``: the
     physics constants by name (a :class:`nanonav.world.simulator.StepConstants` record).
     Movers are sensed as they are at the robot's time (``steps * dt``): they shorten the rays
-    and the sensed clearance ``d_obs``. Also stores each robot's clipped static obstacle
+    and the sensed clearance ``d_obs``; with the ``ray_speed`` group each ray also remembers
+    which mover (if any) it hit after the static rays, for that mover's velocity (the chord
+    over the next physics step). Also stores each robot's clipped static obstacle
     distance ``obs_dist`` and running minimum static clearance ``min_clear`` (movers are not
     part of those: the flight kernel tests them exactly instead).
     """
@@ -436,6 +489,9 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
     t = np.empty(dirs.shape[1])
     p = np.empty(3)
     dj = np.empty(list_idx.shape[1])
+    tm = np.empty(dirs.shape[1])  # one mover's rays (ray_speed)
+    own = np.empty(dirs.shape[1], dtype=np.int64)  # which mover each ray hit (-1: none)
+    mv = np.empty((movers.shape[1], 3))  # each mover's velocity, mm/s
     for n in range(lo, hi):
         i = rows[n]
         si = slot[i]
@@ -460,20 +516,18 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
             row[col.flow] = (c.flow_x + u0) / c.v_max
             row[col.flow + 1] = (c.flow_y + u1) / c.v_max
             row[col.flow + 2] = (c.flow_z + u2) / c.v_max
-        if col.rays >= 0:
+        track = col.ray_speed >= 0
+        if col.rays >= 0 or track:
             _rays(i, si, p, dirs, inv, radius, centers, radii, bmin, bmax, list_idx, list_n, dj,
                   size, t)
-            for j in range(n_movers[si]):
-                m0, m1, m2 = mover_at(movers[si, j], now)
-                w0, w1, w2 = m0 - p[0], m1 - p[1], m2 - p[2]
-                rj = movers[si, j].radius
-                cc = w0 * w0 + w1 * w1 + w2 * w2 - rj * rj
-                if cc <= 0.0:  # inside the mover
-                    t[:] = 0.0
-                elif math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) - rj <= radius:
-                    _sphere_rays(w0, w1, w2, cc, dirs, t)
-            for r in range(t.shape[0]):
-                row[col.rays + r] = t[r] / radius
+            _mover_rays(movers, n_movers[si], si, p, now, c.dt, radius, dirs, t, track, tm,
+                        own, mv)
+            if col.rays >= 0:
+                for r in range(t.shape[0]):
+                    row[col.rays + r] = t[r] / radius
+            if track:
+                _write_ray_speed(i, vel, dirs, t, own, mv, radius, 0.5 / c.v_max,
+                                 row[col.ray_speed:col.ray_speed + t.shape[0]])
         for k in range(dim):
             out[n, k] = min(max(row[k], low[k]), high[k])
 

@@ -124,10 +124,29 @@ class SenseColumns(NamedTuple):
     energy: int = -1
     rays: int = -1
     flow: int = -1
+    ray_speed: int = -1
 
     def record(self) -> NDArray[np.void]:
         """A one-element structured array with these fields (see ``StepConstants.record``)."""
         return _record(self, np.int64)
+
+
+class SensedMovers(NamedTuple):
+    """Movers as N robots' sensors see them at one instant (K = the most movers of any of
+    their scenes; unused entries are far away with radius 0 and no velocity)."""
+
+    centers: NDArray[np.float64]  # (N, K, 3) mm
+    radii: NDArray[np.float64]  # (N, K) mm
+    velocity: NDArray[np.float64]  # (N, K, 3) mm/s
+
+    def added_to(self, obstacles: Obstacles) -> Obstacles:
+        """``obstacles`` (batched over the same N robots) with the movers appended as
+        spheres after the static ones: everything the rays see."""
+        if self.radii.shape[1] == 0:
+            return obstacles
+        return Obstacles(np.concatenate([obstacles.centers, self.centers], axis=1),
+                         np.concatenate([obstacles.radii, self.radii], axis=1),
+                         obstacles.box_min, obstacles.box_max)
 
 
 def _record(values: NamedTuple, kind: type) -> NDArray[np.void]:
@@ -305,25 +324,34 @@ class Simulator:
         t = self.slots
         return Obstacles(t.centers[k], t.radii[k], t.box_min[k], t.box_max[k])
 
+    def sensed_movers(self, rows: NDArray[np.integer]) -> SensedMovers:
+        """The movers the range sensors of robots ``rows`` see (NumPy reference of the sensing
+        kernel): where they are at each robot's time t = ``steps * dt``, and their velocity
+        taken as the chord over the next physics step, (c(t + dt) - c(t)) / dt (exact for a
+        linear mover between reflections; the contact test's model of an oscillating one)."""
+        idx = np.asarray(rows, dtype=np.int64)
+        k = int(self.slots.n_movers[self.slot[idx]].max()) if len(idx) else 0
+        centers = np.full((len(idx), k, 3), FAR)
+        radii = np.zeros((len(idx), k))
+        velocity = np.zeros((len(idx), k, 3))
+        dt = self.physics.dt
+        for n, r in enumerate(idx):
+            movers = self.entries[r].scene.movers  # type: ignore[union-attr]
+            if movers:
+                t = float(self.steps[r] * dt)
+                now = mover_positions(movers, t, self.size[r])
+                centers[n, :len(movers)] = now
+                radii[n, :len(movers)] = [m.radius for m in movers]
+                velocity[n, :len(movers)] = (mover_positions(movers, t + dt, self.size[r])
+                                             - now) / dt
+        return SensedMovers(centers, radii, velocity)
+
     def sensed_obstacles(self, rows: NDArray[np.integer]) -> Obstacles:
         """What the range sensors of robots ``rows`` see (NumPy reference of the sensing
         kernel): each one's static obstacles plus its scene's movers, as spheres where they
         are at that robot's time (``steps * dt``)."""
         idx = np.asarray(rows, dtype=np.int64)
-        o = self.obstacles(idx)
-        extra = int(self.slots.n_movers[self.slot[idx]].max()) if len(idx) else 0
-        if extra == 0:
-            return o
-        centers = np.concatenate([o.centers, np.full((len(idx), extra, 3), FAR)], axis=1)
-        radii = np.concatenate([o.radii, np.zeros((len(idx), extra))], axis=1)
-        s0 = o.radii.shape[1]
-        for k, r in enumerate(idx):
-            movers = self.entries[r].scene.movers  # type: ignore[union-attr]
-            if movers:
-                t = float(self.steps[r] * self.physics.dt)
-                centers[k, s0:s0 + len(movers)] = mover_positions(movers, t, self.size[r])
-                radii[k, s0:s0 + len(movers)] = [m.radius for m in movers]
-        return Obstacles(centers, radii, o.box_min, o.box_max)
+        return self.sensed_movers(idx).added_to(self.obstacles(idx))
 
     def seed(self, rngs: list[np.random.Generator], rows: list[int] | None = None) -> None:
         """Give robots new generators (all, or ``rows``); drops their unused noise."""
