@@ -196,3 +196,16 @@ def test_gymnasium_checker_passes_with_closing_speeds():
                    obs_config=ObservationConfig(flow=True, closing_speed=True))
     check_env(env.unwrapped)
     assert "ray_speed" in env.unwrapped.observation_layout
+
+
+def test_training_settings_carry_the_uncertain_world_observation_groups():
+    """A model trained with the flow / closing-speed groups is rebuilt with the same layout:
+    the options live in the settings its checkpoint saves."""
+    from nanonav.agents.settings import EnvSettings, make_vector_env
+
+    settings = EnvSettings(n_envs=2, flow_obs=True, closing_speed_obs=True)
+    cfg = settings.env_config(0.99)
+    assert cfg.obs_config.flow and cfg.obs_config.closing_speed
+    env = make_vector_env(settings, 0.99, scenario_sampler=None)
+    assert {"flow", "ray_speed"} <= set(env.observation_layout)
+    assert "flow" not in make_vector_env(EnvSettings(n_envs=1), 0.99).observation_layout

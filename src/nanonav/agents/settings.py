@@ -40,6 +40,8 @@ class EnvSettings:
         goal_radius_mm: the training episodes' goal radius, mm (None: the physics default,
             1 mm). The ``paper`` preset sets 0.1 mm, eq. (24)'s radius, so its episodes end
             where its goal bonus is paid. Planning and evaluation use their own physics.
+        flow_obs: the ``sensor`` observation carries the flow at the robot (``flow`` group).
+        closing_speed_obs: ... and each ray's closing speed (``ray_speed`` group).
     """
 
     n_envs: int = 64
@@ -52,6 +54,8 @@ class EnvSettings:
     reward_overrides: dict[str, float] = field(default_factory=dict)
     drop: tuple[str, ...] = ()
     goal_radius_mm: float | None = None
+    flow_obs: bool = False
+    closing_speed_obs: bool = False
 
     def __post_init__(self) -> None:
         from nanonav.env.observations import PAPER_GROUPS, SENSOR_GROUPS
@@ -89,7 +93,8 @@ class EnvSettings:
             overrides.setdefault("gamma", gamma)  # the learner's discount unless set explicitly
         reward_cfg = dataclasses.replace(reward_cfg, **overrides)
         obs_cfg = ObservationConfig(n_rays=self.n_rays, ray_set=self.ray_set,
-                                    sensing_range_mm=self.sensing_range_mm)
+                                    sensing_range_mm=self.sensing_range_mm, flow=self.flow_obs,
+                                    closing_speed=self.closing_speed_obs)
         if physics is None:
             physics = (PhysicsParams() if self.goal_radius_mm is None
                        else PhysicsParams(goal_radius=self.goal_radius_mm))
