@@ -48,6 +48,12 @@ SQRT2 = math.sqrt(2.0)
 SQRT3 = math.sqrt(3.0)
 
 
+#: The 26 grid moves (di, dj, dk), each axis in {-1, 0, 1}, in lexicographic order (move
+#: ``25 - q`` is the reverse of move ``q``): the one table every grid search here uses.
+MOVES = np.array([(di, dj, dk) for di in (-1, 0, 1) for dj in (-1, 0, 1) for dk in (-1, 0, 1)
+                  if (di, dj, dk) != (0, 0, 0)], dtype=np.int64)
+
+
 @dataclass(frozen=True)
 class AStarConfig:
     """Settings of the grid A* planner.
@@ -195,18 +201,13 @@ def _search(free, start, goal, res, field, limit):  # noqa: C901  (one tight loo
     odi = np.empty(26, np.int64)
     odj = np.empty(26, np.int64)
     odk = np.empty(26, np.int64)
-    m = 0
-    for di in range(-1, 2):
-        for dj in range(-1, 2):
-            for dk in range(-1, 2):
-                if di == 0 and dj == 0 and dk == 0:
-                    continue
-                offs[m] = di * sx + dj * sy + dk
-                odi[m], odj[m], odk[m] = di, dj, dk
-                s = abs(di) + abs(dj) + abs(dk)
-                cost[m] = res * (1.0 if s == 1 else (1.4142135623730951 if s == 2 else
-                                                     1.7320508075688772))
-                m += 1
+    for m in range(26):
+        di, dj, dk = MOVES[m, 0], MOVES[m, 1], MOVES[m, 2]
+        offs[m] = di * sx + dj * sy + dk
+        odi[m], odj[m], odk[m] = di, dj, dk
+        s = abs(di) + abs(dj) + abs(dk)
+        cost[m] = res * (1.0 if s == 1 else (1.4142135623730951 if s == 2 else
+                                             1.7320508075688772))
     # slot[v]: heap index of an open node, _NEW, or _SHUT (one array read per neighbour).
     slot = np.empty(n, np.int32)
     for t in range(n):

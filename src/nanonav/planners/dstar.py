@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import AStarConfig, _fill_field, _less, _sift_down, _sift_up
+from nanonav.planners.astar import MOVES, AStarConfig, _fill_field, _less, _sift_down, _sift_up
 from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
@@ -71,17 +71,12 @@ def _moves(sx, sy, res):
     offs = np.empty(26, np.int64)
     length = np.empty(26, np.int64)
     unit = np.empty((26, 3), np.float64)
-    m = 0
-    for di in range(-1, 2):
-        for dj in range(-1, 2):
-            for dk in range(-1, 2):
-                if di == 0 and dj == 0 and dk == 0:
-                    continue
-                offs[m] = di * sx + dj * sy + dk
-                n = math.sqrt(di * di + dj * dj + dk * dk)
-                length[m] = np.int64(math.ceil(SCALE * res * n))
-                unit[m, 0], unit[m, 1], unit[m, 2] = di / n, dj / n, dk / n
-                m += 1
+    for m in range(26):
+        di, dj, dk = MOVES[m, 0], MOVES[m, 1], MOVES[m, 2]
+        offs[m] = di * sx + dj * sy + dk
+        n = math.sqrt(di * di + dj * dj + dk * dk)
+        length[m] = np.int64(math.ceil(SCALE * res * n))
+        unit[m, 0], unit[m, 1], unit[m, 2] = di / n, dj / n, dk / n
     return offs, length, unit
 
 
