@@ -39,20 +39,28 @@ def test_gymnasium_and_sb3_checkers_pass_with_conditions_and_the_flow_group():
     assert env.action_space.contains(int(model.predict(env.reset(seed=1)[0])[0]))
 
 
-def test_numba_and_numpy_backends_agree_under_flow_and_movers():
-    kw = dict(scenario=SMALL, conditions=UNCERTAIN, obs_config=FLOW_OBS, decision_interval=2)
+def _backends_agree(steps: int, **kw) -> list[NanoNavVectorEnv]:
+    """The numba and numpy vector envs built with ``kw`` give the same observations, rewards
+    and episode ends for ``steps`` random decisions; returns the two envs."""
     envs = [NanoNavVectorEnv(6, backend=b, **kw) for b in ("numba", "numpy")]
     outs = [e.reset(seed=3)[0] for e in envs]
     np.testing.assert_allclose(outs[0], outs[1], atol=1e-6)
-    assert np.abs(outs[0][:, envs[0].observation_layout["flow"]]).max() > 0.05  # it flows
     rng = np.random.default_rng(2)
-    for _ in range(60):
+    for _ in range(steps):
         a = rng.integers(0, 27, 6)
         (o1, r1, te1, tr1, _), (o2, r2, te2, tr2, _) = (e.step(a) for e in envs)
         np.testing.assert_allclose(o1, o2, atol=1e-5)
         np.testing.assert_allclose(r1, r2, atol=1e-6)
         np.testing.assert_array_equal(te1, te2)
         np.testing.assert_array_equal(tr1, tr2)
+    return envs
+
+
+def test_numba_and_numpy_backends_agree_under_flow_and_movers():
+    envs = _backends_agree(60, scenario=SMALL, conditions=UNCERTAIN, obs_config=FLOW_OBS,
+                           decision_interval=2)
+    obs = envs[0]._batch.observe()
+    assert np.abs(obs[:, envs[0].observation_layout["flow"]]).max() > 0.05  # it flows
 
 
 def test_the_flow_group_reads_the_flow_at_the_robot():
@@ -155,21 +163,12 @@ def test_a_static_obstacle_ahead_closes_at_the_robots_speed_along_the_ray(backen
 def test_numba_and_numpy_backends_agree_on_closing_speeds():
     cfg = ObservationConfig(flow=True, closing_speed=True)
     cond = replace(UNCERTAIN, movers=8, mover_speed=0.8, gates=2)
-    kw = dict(scenario=SMALL, conditions=cond, obs_config=cfg, decision_interval=2)
-    envs = [NanoNavVectorEnv(6, backend=b, **kw) for b in ("numba", "numpy")]
-    outs = [e.reset(seed=3)[0] for e in envs]
-    np.testing.assert_allclose(outs[0], outs[1], atol=1e-6)
-    rng = np.random.default_rng(2)
-    for _ in range(40):
-        a = rng.integers(0, 27, 6)
-        (o1, r1, te1, tr1, _), (o2, r2, te2, tr2, _) = (e.step(a) for e in envs)
-        np.testing.assert_allclose(o1, o2, atol=1e-5)
-        np.testing.assert_allclose(r1, r2, atol=1e-6)
-        np.testing.assert_array_equal(te1, te2)
-        np.testing.assert_array_equal(tr1, tr2)
+    envs = _backends_agree(40, scenario=SMALL, conditions=cond, obs_config=cfg,
+                           decision_interval=2)
     # Random states, some inside obstacles or movers or outside the workspace: the kernel
     # equals the NumPy reference, and some rays close on a mover faster than on a wall.
     batches = [e._batch for e in envs]
+    rng = np.random.default_rng(5)
     state = dict(pos=rng.uniform(-1.0, 51.0, (6, 3)), vel=rng.uniform(-0.6, 0.6, (6, 3)),
                  steps=rng.integers(0, 300, 6))
     seen = []

@@ -223,7 +223,7 @@ FLOW_CASES = [
 
 @pytest.mark.parametrize(("path", "value", "field"), FLOW_CASES)
 def test_flow_rules(path: str, value: Any, field: str) -> None:
-    rejects(edited(path, value), field)
+    assert rejects(edited(path, value), field)
 
 
 MOVER_CASES = [
@@ -252,7 +252,7 @@ MOVER_CASES = [
 
 @pytest.mark.parametrize(("path", "value", "field"), MOVER_CASES)
 def test_mover_rules(path: str, value: Any, field: str) -> None:
-    rejects(edited(path, value), field)
+    assert rejects(edited(path, value), field)
 
 
 def test_a_missing_mover_field_is_named() -> None:
@@ -292,7 +292,7 @@ ROBOT_CASES = [
 
 @pytest.mark.parametrize(("path", "value", "field"), ROBOT_CASES)
 def test_robot_rules(path: str, value: Any, field: str) -> None:
-    rejects(edited(path, value), field)
+    assert rejects(edited(path, value), field)
 
 
 def test_a_missing_robot_field_is_named_and_the_later_robot_is_blamed() -> None:
@@ -323,7 +323,7 @@ OTHER_CASES = [
 
 @pytest.mark.parametrize(("path", "value", "field"), OTHER_CASES)
 def test_noise_and_limits_rules(path: str, value: Any, field: str) -> None:
-    rejects(edited(path, value), field)
+    assert rejects(edited(path, value), field)
 
 
 def test_unknown_top_level_key_in_v2_and_unknown_format() -> None:
