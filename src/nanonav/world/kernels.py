@@ -532,6 +532,46 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
             out[n, k] = min(max(row[k], low[k]), high[k])
 
 
+@njit(cache=True)
+def robot_contacts(group, start, end, radius, out):
+    """Robot-robot contacts of one physics step into ``out`` (M,): for robot i flying
+    ``start[i] -> end[i]``, the lowest index j of a robot of the same ``group`` (group -1:
+    alone) whose centre comes closer than ``2 * radius[i]`` during the step, -1 for none.
+    Both move linearly, so the distance is the minimum of a quadratic, computed in the same
+    operation order as :func:`nanonav.world.movers.closest_approach` (the NumPy reference is
+    :func:`nanonav.world.swarm.robot_contacts`). O(M^2) pairs, each culled first by the
+    triangle bound |a_i - a_j| - |step_i| - |step_j| (a pair that far apart cannot touch)."""
+    m = start.shape[0]
+    seg = np.empty(m)
+    for i in range(m):
+        out[i] = -1
+        e0, e1, e2 = end[i, 0] - start[i, 0], end[i, 1] - start[i, 1], end[i, 2] - start[i, 2]
+        seg[i] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    for i in range(m):
+        if group[i] < 0:
+            continue
+        reach = 2.0 * radius[i]
+        for j in range(m):
+            if j == i or group[j] != group[i]:
+                continue
+            d0 = start[i, 0] - start[j, 0]
+            d1 = start[i, 1] - start[j, 1]
+            d2 = start[i, 2] - start[j, 2]
+            gap = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - seg[i] - seg[j]
+            if gap > reach * (1.0 + 1e-9) + 1e-12:  # margin: never cull a rounding-close pair
+                continue
+            e0 = (end[i, 0] - start[i, 0]) - (end[j, 0] - start[j, 0])
+            e1 = (end[i, 1] - start[i, 1]) - (end[j, 1] - start[j, 1])
+            e2 = (end[i, 2] - start[i, 2]) - (end[j, 2] - start[j, 2])
+            ee = e0 * e0 + e1 * e1 + e2 * e2
+            s = -(d0 * e0 + d1 * e1 + d2 * e2) / (ee if ee > 0.0 else 1.0)
+            s = min(max(s, 0.0), 1.0)
+            q0, q1, q2 = d0 + s * e0, d1 + s * e1, d2 + s * e2
+            if math.sqrt(q0 * q0 + q1 * q1 + q2 * q2) < reach:
+                out[i] = j
+                break
+
+
 #: Robots per parallel work item: large enough to amortise scheduling, small enough to balance.
 CHUNK = 256
 

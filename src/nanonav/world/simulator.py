@@ -23,6 +23,17 @@ A decision that needs more samples than are left appends a new block after the u
 so a robot's noise at physics step ``t`` is sample ``t`` of the concatenated blocks whatever
 the decision interval and the batch: two navigators flying the same scene with the same
 generator seed meet the same noise, step for step.
+
+**Swarms.** :meth:`Simulator.start_swarm` starts the K robots of one swarm scene in K rows that
+share the scene's slot, each at its own start with its own goal, and gives them one *group*
+id. A decision flies a group's rows in lockstep: physics steps outside, robots inside, and
+after each step every pair of the group's robots still flying is tested for contact exactly
+(:func:`nanonav.world.kernels.robot_contacts`; centre distance below ``2 * robot_radius`` at
+any instant of the step). A contact ends both episodes with ``collision`` (the worst event of
+the step wins) and ``robot_hit`` records the other robot's row. A robot whose episode ended
+(at its goal, or anywhere else) leaves the workspace: it is no longer tested against the
+others. So a swarm's running robots must be advanced together, in one call. Rows without a
+group (``group == -1``) fly exactly as before, one robot's steps in a row.
 """
 
 from __future__ import annotations
@@ -40,6 +51,7 @@ from nanonav.world.movers import MOVER_DTYPE, mover_hits, mover_positions, pack_
 from nanonav.world.physics import N_ACTIONS, Event, PhysicsParams
 from nanonav.world.physics import step as physics_step
 from nanonav.world.scenes import Scene, scene_physics
+from nanonav.world.swarm import robot_contacts, swarm_robots
 
 #: Physics steps of noise drawn at a time per robot.
 NOISE_BLOCK = 256
@@ -316,6 +328,9 @@ class Simulator:
         self.noise_ptr = np.zeros(n, dtype=np.int64)
         self.noise_fill = np.zeros(n, dtype=np.int64)
         self._all = np.arange(n, dtype=np.int64)
+        self.group = np.full(n, -1, dtype=np.int64)  # swarm id (-1: a robot on its own)
+        self.robot_hit = np.full(n, -1, dtype=np.int64)  # row of the robot it touched
+        self._groups = 0  # swarm ids handed out so far
         self._no_trace = np.zeros((0, 1, 3))  # the kernels' "not recorded"
 
     def obstacles(self, rows: NDArray[np.integer] | slice = slice(None)) -> Obstacles:
@@ -396,6 +411,24 @@ class Simulator:
         self.min_clear[rows] = np.inf
         self.obs_dist[rows] = 0.0  # unknown until sensed: the first step tests exactly
         self.list_origin[rows] = np.inf
+        self.group[rows] = -1
+        self.robot_hit[rows] = -1
+
+    def start_swarm(self, rows: NDArray[np.integer], entry: SceneEntry) -> int:
+        """Start the swarm of ``entry``'s scene: robot k of its ``robots`` in ``rows[k]``, at
+        rest at its own start with its own goal, all sharing the scene's slot and one new group
+        id (returned). A scene without ``robots`` is a swarm of one."""
+        rows = np.asarray(rows, dtype=np.int64)
+        robots = swarm_robots(entry.scene)
+        if len(rows) != len(robots):
+            raise SimulatorError(f"rows: the swarm has {len(robots)} robots, got {len(rows)} "
+                                 "rows")
+        self.start(rows, [entry] * len(rows))
+        self.pos[rows] = np.array([r.start for r in robots], dtype=np.float64)
+        self.goal[rows] = np.array([r.goal for r in robots], dtype=np.float64)
+        self.group[rows] = self._groups
+        self._groups += 1
+        return self._groups - 1
 
     def _budget(self, entry: SceneEntry, length: float) -> tuple[int, float, float]:
         """(step limit, E_0, noise std) of a scene: the physics with the scene's ``limits``
@@ -469,8 +502,37 @@ class Simulator:
         infeasible = np.zeros(m, dtype=np.int64)
         taken = np.zeros(m, dtype=np.int64)
         trace = np.zeros((m, k, 3)) if record else self._no_trace
+        swarm = self.group[idx] >= 0
+        if not swarm.any():  # robots on their own: today's loop, bit for bit
+            self._fly(idx, a, k, event, infeasible, taken, trace)
+        else:
+            alone = np.flatnonzero(~swarm)
+            if alone.size:
+                out = self._outputs(alone.size, k, record)
+                self._fly(idx[alone], a[alone], k, *out)
+                for dst, src in zip((event, infeasible, taken), out, strict=False):
+                    dst[alone] = src
+                if record:
+                    trace[alone] = out[3]
+            self._advance_swarms(idx, a, k, np.flatnonzero(swarm), event, infeasible, taken,
+                                 trace)
+        if rows is None:
+            self.infeasible += infeasible
+            self.decisions += 1
+        else:
+            self.infeasible[idx] += infeasible
+            self.decisions[idx] += 1
+        return Advance(event, infeasible, taken, trace if record else None)
+
+    def _outputs(self, m: int, k: int, record: bool) -> tuple[NDArray, ...]:
+        """Fresh per-row outputs (event, infeasible, taken, trace) for ``m`` rows."""
+        return (np.zeros(m, dtype=np.int8), np.zeros(m, dtype=np.int64),
+                np.zeros(m, dtype=np.int64), np.zeros((m, k, 3)) if record else self._no_trace)
+
+    def _fly(self, idx, a, k, event, infeasible, taken, trace) -> None:
+        """One decision of ``k`` steps for rows ``idx`` on the configured back end."""
         if self.backend == "numba":
-            fly = kernels.fly_parallel if m >= self.parallel_from else kernels.fly
+            fly = kernels.fly_parallel if len(idx) >= self.parallel_from else kernels.fly
             fly(
                 idx, a, k, self.consts, self.pos, self.vel, self.energy, self.e0, self.steps,
                 self.limit, self.goal, self.size, self.slot, *self.slots.arrays,
@@ -481,13 +543,42 @@ class Simulator:
             )
         else:
             self._advance_numpy(idx, a, k, event, infeasible, taken, trace)
-        if rows is None:
-            self.infeasible += infeasible
-            self.decisions += 1
+
+    def contacts(self, rows: NDArray[np.int64], before: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Robot-robot contacts of the step just flown by ``rows`` (from ``before``, ``(M,
+        3)``, to their positions now): per row the touched robot's row, -1 for none."""
+        radius = self.slots.robot_radius[self.slot[rows]]
+        group = self.group[rows]
+        if self.backend == "numba":
+            out = np.empty(len(rows), dtype=np.int64)
+            kernels.robot_contacts(group, before, self.pos[rows], radius, out)
         else:
-            self.infeasible[idx] += infeasible
-            self.decisions[idx] += 1
-        return Advance(event, infeasible, taken, trace if record else None)
+            out = robot_contacts(group, before, self.pos[rows], radius)
+        return np.where(out >= 0, rows[np.maximum(out, 0)], -1)
+
+    def _advance_swarms(self, idx, a, k, sub, event, infeasible, taken, trace) -> None:
+        """Lockstep decision for the swarm rows ``idx[sub]``: each physics step flies all of
+        them one step, then tests their pairs; a contact ends both robots' episodes."""
+        active = sub
+        for j in range(k):
+            rows = idx[active]
+            before = self.pos[rows].copy()
+            out = self._outputs(len(rows), 1, len(trace) > 0)
+            self._fly(rows, a[active], 1, *out)
+            ev, inf, tk, tr = out
+            hit = self.contacts(rows, before)
+            touched = hit >= 0
+            ev[touched] = Event.COLLISION
+            first = touched & (self.robot_hit[rows] < 0)
+            self.robot_hit[rows[first]] = hit[first]
+            event[active] = ev
+            infeasible[active] += inf
+            taken[active] += tk
+            if len(trace):
+                trace[active, j] = tr[:, 0]
+            active = active[ev == Event.NONE]
+            if active.size == 0:
+                break
 
     def _advance_numpy(self, idx, actions, interval, event, infeasible, taken, trace) -> None:
         active = np.ones(len(idx), dtype=bool)
