@@ -22,12 +22,14 @@ from nanonav.planners import (
     KNOWLEDGE,
     Outcome,
     available_planners,
+    fly_swarm,
     make_planner,
     path_length,
     solve,
     warm_up,
 )
 from nanonav.planners.api import DEFAULT_KNOWLEDGE
+from nanonav.planners.swarm import swarm_summary
 from nanonav.world import PhysicsParams, Scene
 
 #: Planners listed first by ``--planner all`` (the rest follow in name order).
@@ -89,7 +91,9 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
     is the planning itself, ``startup_s`` the process's one-time costs before it (imports,
     kernel loading, the navigator's unscored first flight)."""
     plan, ex = outcome.plan, outcome.execution
+    swarm = {k: plan.info[k] for k in ("robot", "robot_contact") if k in plan.info}
     return {
+        **swarm,
         "planner": plan.planner,
         "success": bool(ex.success),
         "reason": ex.reason,
@@ -170,6 +174,31 @@ def _table(rows: list[dict[str, Any]], straight: float) -> str:
     return "\n".join(lines)
 
 
+def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str, Any]]],
+                 as_json: bool) -> None:
+    """A swarm's report: one row (``--json``: one object) per robot and navigator, then each
+    navigator's swarm summary (``--json``: an object with ``"summary": true``)."""
+    if as_json:
+        for r in rows:
+            print(json.dumps(r))
+        for name, summary in summaries:
+            print(json.dumps({"summary": True, "planner": name, **summary}))
+        return
+    head = (f"{'planner':<12} {'robot':>5} {'success':<7} {'reason':<9} {'touched':>7} "
+            f"{'flown mm':>9} {'steps':>6} {'energy':>6}")
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        touched = "-" if r["robot_contact"] is None else str(r["robot_contact"])
+        print(f"{r['planner']:<12} {r['robot']:>5d} {('yes' if r['success'] else 'no'):<7} "
+              f"{r['reason']:<9} {touched:>7} {r['path_length_mm']:>9.2f} {r['steps']:>6d} "
+              f"{r['energy_left']:>6.3f}")
+    for name, s in summaries:
+        print(f"swarm {name}: {s['reached']}/{s['robots']} reached"
+              f"{' (all)' if s['all_reached'] else ''}, {s['robot_collisions']} robot-robot "
+              f"collisions, makespan {s['makespan_s']:g} s, flown {s['flown_mm']:.2f} mm")
+
+
 def run(args: argparse.Namespace) -> int:
     if args.budget is not None and not args.budget > 0:
         raise ValueError(f"--budget: must be > 0 seconds, got {args.budget}")
@@ -180,6 +209,7 @@ def run(args: argparse.Namespace) -> int:
     warm_up()  # numba's one-off start-up is not planning time
     rows: list[dict[str, Any]] = []
     outcomes: list[Outcome] = []
+    swarm_rows: list[tuple[str, dict[str, Any]]] = []
     for name in names:
         planner = _build(name, learned, many)
         if planner is None:
@@ -189,13 +219,22 @@ def run(args: argparse.Namespace) -> int:
               sense_range_mm=args.sense_range)
         startup = _process_age_s()
         tic = time.perf_counter()
-        outcome = solve(planner, scene, seed=args.seed, physics=PhysicsParams(),
-                        budget=args.budget, knowledge=args.knowledge,
-                        sense_range_mm=args.sense_range)
-        outcomes.append(outcome)
-        rows.append(result_object(outcome, startup_s=startup, knowledge=args.knowledge))
+        if scene.robots:  # a swarm: one outcome per robot, all flown together
+            flown = fly_swarm(planner, scene, args.seed, physics=PhysicsParams(),
+                              budget=args.budget, knowledge=args.knowledge,
+                              sense_range_mm=args.sense_range)
+            swarm_rows.append((name, swarm_summary(flown)))
+        else:
+            flown = [solve(planner, scene, seed=args.seed, physics=PhysicsParams(),
+                           budget=args.budget, knowledge=args.knowledge,
+                           sense_range_mm=args.sense_range)]
+        for outcome in flown:
+            outcomes.append(outcome)
+            rows.append(result_object(outcome, startup_s=startup, knowledge=args.knowledge))
         _LOADED_SHIFT[0] += time.perf_counter() - tic  # later planners' start-up excludes it
-    if args.json:
+    if scene.robots:
+        _print_swarm(rows, swarm_rows, args.json)
+    elif args.json:
         for r in rows:
             print(json.dumps(r))
     else:
@@ -207,9 +246,11 @@ def run(args: argparse.Namespace) -> int:
 
         paths: dict[str, Any] = {}
         for o in outcomes:
-            paths[f"{o.plan.planner} plan"] = o.plan.path
+            label = o.plan.planner + (f" robot {o.plan.info['robot']}"
+                                      if "robot" in o.plan.info else "")
+            paths[f"{label} plan"] = o.plan.path
             if len(o.execution.trajectory) > 1:
-                paths[f"{o.plan.planner} flown"] = o.execution.trajectory
+                paths[f"{label} flown"] = o.execution.trajectory
         save_figure(plot_scene(scene, paths, title=f"nanonav plan: {args.scene}"), args.plot)
         if not args.json:
             print(f"wrote {args.plot}")

@@ -25,12 +25,12 @@ from nanonav.planners.api import (
     register_lazy,
     register_planner,
 )
-from nanonav.planners.flight import fly, solve
+from nanonav.planners.flight import fly, fly_swarm, solve
 from nanonav.planners.paths import count_waypoints, merge_collinear
 from nanonav.world.geometry import path_length
 
 # Classical navigator modules register themselves on import.
-for _name in ("astar", "rrt_star", "apf", "greedy", "dstar", "replan", "sipp"):
+for _name in ("astar", "rrt_star", "apf", "greedy", "dstar", "replan", "sipp", "swarm"):
     importlib.import_module(f"nanonav.planners.{_name}")
 
 #: Learned navigators: registered by their module when first asked for.
@@ -62,6 +62,7 @@ __all__ = [
     "available_planners",
     "count_waypoints",
     "fly",
+    "fly_swarm",
     "make_planner",
     "merge_collinear",
     "path_length",

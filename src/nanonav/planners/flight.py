@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -53,8 +53,9 @@ from nanonav.world.knowledge import DEFAULT_SENSE_RANGE
 from nanonav.world.knowledge import view as make_view
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
-from nanonav.world.seeds import noise_rng
+from nanonav.world.seeds import noise_rng, swarm_seed
 from nanonav.world.simulator import SceneEntry, Simulator
+from nanonav.world.swarm import robot_scene, swarm_robots
 
 FloatArray = NDArray[np.float64]
 
@@ -323,6 +324,42 @@ def fly(
     scenes, seeds = list(scenes), list(seeds)
     if len(seeds) != len(scenes):
         raise ValueError(f"seeds: expected {len(scenes)} seeds, got {len(seeds)}")
+    return _fly(navigator, scenes, seeds, params, knowledge, sense_range_mm, budget)
+
+
+def fly_swarm(
+    navigator: Any,
+    scene: Scene,
+    seed: int | None,
+    *,
+    physics: PhysicsParams | None = None,
+    knowledge: str = DEFAULT_KNOWLEDGE,
+    sense_range_mm: float = DEFAULT_SENSE_RANGE,
+    budget: float | None = None,
+) -> list[Outcome]:
+    """Fly the swarm of ``scene`` (its ``robots``; a scene without them is a swarm of one) and
+    return one :class:`Outcome` per robot, in the order of ``robots``.
+
+    Each robot plans (or decides) on its own problem (:func:`~nanonav.world.swarm.robot_scene`:
+    its start and goal, the other robots unseen), which is what ``independent`` means; the
+    robots then fly in one simulator in lockstep, where they can touch
+    (:meth:`~nanonav.world.simulator.Simulator.start_swarm`). Robot ``k``'s seed is
+    :func:`~nanonav.world.seeds.swarm_seed` of ``seed``. The trajectories are time-aligned:
+    point t of every robot's is where it was after physics step t, from t = 0 to the step that
+    ended its episode. ``plan.info`` carries ``robot`` (k) and ``robot_contact`` (the robot it
+    touched, or None)."""
+    params = physics if physics is not None else PhysicsParams()
+    robots = swarm_robots(scene)
+    scenes = [robot_scene(scene, k) for k in range(len(robots))]
+    seeds = [swarm_seed(seed, k) for k in range(len(robots))]
+    return _fly(navigator, scenes, seeds, params, knowledge, sense_range_mm, budget, swarm=scene)
+
+
+def _fly(navigator: Any, scenes: list[Scene], seeds: list[int | None], params: PhysicsParams,
+         knowledge: str, sense_range_mm: float, budget: float | None,
+         swarm: Scene | None = None) -> list[Outcome]:
+    """:func:`fly` (``swarm`` None: each scene on its own) or :func:`fly_swarm` (``scenes``
+    are the robots' own problems in ``swarm``)."""
     why = refuses(navigator, knowledge)
     if why is not None:
         return [_refused(navigator.name, sc, why) for sc in scenes]
@@ -342,7 +379,9 @@ def fly(
                     sensing_range_mm=controller.sensing_range_mm,
                     max_counts=_max_counts(entries))
     sim.seed([noise_rng(s) for s in seeds])
-    if scenes:
+    if swarm is not None:
+        sim.start_swarm(np.arange(len(scenes)), SceneEntry.of(swarm))
+    elif scenes:
         sim.start(np.arange(len(scenes)), entries)
     rec = _run(sim, controller, flying)
     out = []
@@ -359,6 +398,10 @@ def fly(
                 nodes=int(sim.decisions[k]), waypoints=count_waypoints(ex.trajectory),
                 info={**controller.info(k), "decision_interval": controller.decision_interval,
                       "batch_size": len(scenes)})
+        if swarm is not None:
+            hit = int(sim.robot_hit[k])
+            plan = replace(plan, info={**plan.info, "robot": k,
+                                       "robot_contact": hit if hit >= 0 else None})
         out.append(Outcome(plan, ex))
     return out
 

@@ -47,3 +47,14 @@ def noise_rng(seed: int | None) -> np.random.Generator:
     entropy): the first child of ``SeedSequence(seed)``, independent of the seed's own
     stream."""
     return np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+
+
+def swarm_seed(seed: int | None, robot: int) -> int | None:
+    """The seed of robot ``robot`` of a swarm flown with ``seed``: the seed itself for robot 0
+    (a swarm of one flies as the single robot does), a child of (seed, robot) for the others,
+    so every robot plans and meets noise of its own (None: fresh entropy for all)."""
+    if seed is None:
+        return None
+    if robot == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), int(robot)]).generate_state(1)[0])

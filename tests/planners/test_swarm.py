@@ -1,0 +1,129 @@
+"""Swarm flights (``fly_swarm``), the ``independent`` navigator, the summary and ``nanonav plan``
+on a swarm scene."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from nanonav.cli import main
+from nanonav.planners import fly_swarm, make_planner, solve
+from nanonav.planners.swarm import swarm_summary
+from nanonav.world.scenes import SceneError, from_dict
+from nanonav.world.seeds import swarm_seed
+from nanonav.world.swarm import robot_scene
+
+
+def swarm_dict(robots, *, size: float = 40.0, radius: float = 0.5, **extra) -> dict:
+    return {"format": "nanonav.scene/2", "size": size, "obstacles": extra.pop("obstacles", []),
+            "start": robots[0][0], "goal": robots[0][1],
+            "robots": [{"start": s, "goal": g} for s, g in robots], "robot_radius": radius,
+            **extra}
+
+
+HEAD_ON = [([5.0, 20.0, 20.0], [35.0, 20.0, 20.0]), ([35.0, 20.0, 20.0], [5.0, 20.0, 20.0])]
+
+
+def test_head_on_robots_collide_under_independent() -> None:
+    out = fly_swarm(make_planner("independent"), from_dict(swarm_dict(HEAD_ON)), 0)
+    assert [o.execution.reason for o in out] == ["collision", "collision"]
+    assert [o.plan.info["robot_contact"] for o in out] == [1, 0]
+    assert [o.plan.info["robot"] for o in out] == [0, 1]
+    assert all(o.plan.success for o in out)  # the plans were fine: the robots met
+    s = swarm_summary(out)
+    assert (s["robots"], s["reached"], s["all_reached"], s["robot_collisions"]) == (2, 0, False, 2)
+
+
+def test_trajectories_are_time_aligned() -> None:
+    """Point t of every robot's trajectory is after physics step t: equal steps, equal time."""
+    robots = [([5.0, 5.0, 5.0], [35.0, 5.0, 5.0]), ([5.0, 35.0, 5.0], [15.0, 35.0, 5.0])]
+    scene = from_dict(swarm_dict(robots))
+    out = fly_swarm(make_planner("independent"), scene, 1)
+    for o, (start, _) in zip(out, robots, strict=True):
+        assert o.execution.success
+        assert len(o.execution.trajectory) == o.execution.steps + 1
+        np.testing.assert_array_equal(o.execution.trajectory[0], start)
+    assert out[1].execution.steps < out[0].execution.steps  # the short trip ended first
+    assert swarm_summary(out)["makespan_s"] == out[0].execution.steps * 1.0
+
+
+def test_a_robot_at_its_goal_no_longer_collides() -> None:
+    """Robot 0 parks short of robot 1's line end; robot 1 later flies right through that spot
+    and reaches its goal: robot 0 left when it arrived."""
+    robots = [([5.0, 20.0, 20.0], [10.0, 20.0, 20.0]), ([30.0, 20.0, 20.0], [4.0, 20.0, 20.0])]
+    out = fly_swarm(make_planner("independent"), from_dict(swarm_dict(robots)), 0)
+    assert [o.execution.reason for o in out] == ["goal", "goal"]
+    parked = out[0].execution.trajectory[-1]
+    t_parked = out[0].execution.steps
+    late = out[1].execution.trajectory[t_parked + 1:]
+    assert np.linalg.norm(late - parked, axis=1).min() < 2 * 0.5  # it would have touched
+    assert swarm_summary(out)["robot_collisions"] == 0
+
+
+def test_far_apart_robots_fly_as_single_robots() -> None:
+    """With room between them, each robot's flight is the single-robot flight of its own
+    problem with its swarm seed, bit for bit (noise and an obstacle included)."""
+    robots = [([5.0, 5.0 + 10.0 * k, 5.0], [35.0, 5.0 + 10.0 * k, 35.0]) for k in range(3)]
+    scene = from_dict(swarm_dict(robots, noise={"disturbance_D": 0.005}, obstacles=[
+        {"type": "sphere", "center": [20.0, 15.0, 20.0], "radius": 3.0}]))
+    nav = make_planner("independent")
+    out = fly_swarm(nav, scene, 7)
+    for k, o in enumerate(out):
+        one = solve(nav, robot_scene(scene, k), seed=swarm_seed(7, k))
+        np.testing.assert_array_equal(o.execution.trajectory, one.execution.trajectory)
+        assert o.execution.reason == one.execution.reason
+        np.testing.assert_array_equal(o.plan.path, one.plan.path)
+
+
+def test_swarm_seeds_differ_per_robot_and_repeat() -> None:
+    assert swarm_seed(5, 0) == 5 and swarm_seed(None, 3) is None
+    assert len({swarm_seed(5, k) for k in range(8)}) == 8
+    assert swarm_seed(5, 3) == swarm_seed(5, 3)
+
+
+def test_independent_refuses_a_closed_loop_base() -> None:
+    with pytest.raises(ValueError, match="base: 'greedy' is a closed-loop navigator"):
+        make_planner("independent", base="greedy")
+
+
+@pytest.mark.parametrize(("field", "edit"), [
+    ("robots[1].start", lambda d: d["robots"][1].update(start=[6.0, 20.0, 20.0])),  # too close
+    ("robots[0].goal", lambda d: d["robots"][0].update(goal=[30.0, 20.0, 20.0])),  # not top-level
+    ("robot_radius", lambda d: d.update(robot_radius=-1.0)),
+    ("robots[1].goal", lambda d: d["robots"][1].update(goal=[5.0, 20.0, 45.0])),  # outside
+])
+def test_swarm_scene_validation_names_the_field(field, edit) -> None:
+    data = swarm_dict(HEAD_ON)
+    edit(data)
+    with pytest.raises(SceneError, match="^" + re.escape(field)):
+        from_dict(data)
+
+
+# ------------------------------------------------------------------ the command line
+
+
+def test_plan_prints_one_object_per_robot_and_a_summary(tmp_path, capsys) -> None:
+    path = tmp_path / "swarm.json"
+    path.write_text(json.dumps(swarm_dict(HEAD_ON)))
+    assert main(["plan", str(path), "--planner", "independent", "--json"]) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [r.get("robot") for r in lines] == [0, 1, None]
+    assert [r["reason"] for r in lines[:2]] == ["collision", "collision"]
+    assert lines[0]["robot_contact"] == 1 and lines[0]["steps"] == len(lines[0]["path"]) - 1
+    assert lines[2]["summary"] is True and lines[2]["robot_collisions"] == 2
+    assert main(["plan", str(path), "--planner", "independent"]) == 0
+    text = capsys.readouterr().out
+    assert "swarm independent: 0/2 reached, 2 robot-robot collisions" in text
+
+
+def test_plan_rejects_a_bad_swarm_scene_with_exit_2(tmp_path, capsys) -> None:
+    data = swarm_dict(HEAD_ON)
+    data["robots"][1]["start"] = [6.0, 20.0, 20.0]
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    assert main(["plan", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "robots[1].start" in err[0]
