@@ -127,3 +127,67 @@ def test_plan_rejects_a_bad_swarm_scene_with_exit_2(tmp_path, capsys) -> None:
     assert main(["plan", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "robots[1].start" in err[0]
+
+
+# ------------------------------------------------------------------ prioritized
+
+SWAP = [([10.0, 10.0, 20.0], [30.0, 30.0, 20.0]), ([30.0, 30.0, 20.0], [10.0, 10.0, 20.0]),
+        ([10.0, 30.0, 20.0], [30.0, 10.0, 20.0]), ([30.0, 10.0, 20.0], [10.0, 30.0, 20.0])]
+
+
+def _min_gap(out) -> float:
+    """Smallest centre distance of any two robots at the same physics step while both fly."""
+    best = np.inf
+    for i in range(len(out)):
+        for j in range(i):
+            a, b = out[i].execution.trajectory, out[j].execution.trajectory
+            n = min(len(a), len(b))
+            best = min(best, float(np.linalg.norm(a[:n] - b[:n], axis=1).min()))
+    return best
+
+
+@pytest.mark.parametrize("robots", [HEAD_ON, SWAP], ids=["head-on", "swap"])
+def test_prioritized_never_collides_where_independent_does(robots) -> None:
+    scene = from_dict(swarm_dict(robots))
+    assert swarm_summary(fly_swarm(make_planner("independent"), scene, 0))[
+        "robot_collisions"] > 0
+    for seed in (0, 1):
+        out = fly_swarm(make_planner("prioritized"), scene, seed)
+        s = swarm_summary(out)
+        assert (s["all_reached"], s["robot_collisions"]) == (True, 0)
+        assert _min_gap(out) >= 2 * 0.5
+        assert all(o.plan.info["robot_contact"] is None for o in out)
+
+
+def test_prioritized_clears_a_crowded_generated_swarm() -> None:
+    """32 robots in a 50 mm scene: independent flights touch; prioritized ones reach, untouched."""
+    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.generators import ScenarioSpec
+
+    scene = generate_with(ScenarioSpec(size=50.0, kind="sphere", difficulty="simple",
+                                       seed=1_000_000_000), ConditionsSpec(robots=32))
+    assert swarm_summary(fly_swarm(make_planner("independent"), scene, 0))[
+        "robot_collisions"] > 0
+    s = swarm_summary(fly_swarm(make_planner("prioritized"), scene, 0))
+    assert (s["all_reached"], s["robot_collisions"]) == (True, 0)
+
+
+def test_reservations_follow_the_plan_and_end_after_the_hold() -> None:
+    from nanonav.planners.sipp import TimedPath
+    from nanonav.planners.swarm import reservation_table
+    from nanonav.world.geometry import FAR
+
+    path = TimedPath(np.array([0.0, 10.0]), np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]))
+    pos = reservation_table([path], np.array([2.5, 10.0, 14.0, 16.0]), hold_s=5.0)
+    np.testing.assert_allclose(pos[0, :3], [[2.5, 0, 0], [10, 0, 0], [10, 0, 0]])
+    assert (pos[0, 3] == FAR).all()  # it has left
+
+
+def test_prioritized_on_one_robot_reaches_its_goal(empty_scene) -> None:
+    out = solve(make_planner("prioritized"), empty_scene, seed=0)
+    assert out.execution.success
+
+
+def test_prioritized_settings_are_checked() -> None:
+    with pytest.raises(ValueError, match="slack_mm: must be a finite number >= 0"):
+        make_planner("prioritized", slack_mm=-1.0)

@@ -7,19 +7,42 @@ the robots plan:
 * ``independent``: each robot plans its own A* path on the static map and the path tracker
   flies it; no robot knows about the others. The baseline every coordinated method must beat:
   two robots swapping places on one line meet head-on.
+* ``prioritized``: robots plan in priority order (robot 0 first) by space-time A* (the safe
+  intervals of ``sipp``, :mod:`nanonav.planners.sipp`) in which every earlier robot's current
+  timed plan is a reservation: a grid node is unsafe in a time bin when an earlier robot's
+  planned centre, at the bin's middle, is closer than ``2 * robot_radius`` plus ``slack_mm``
+  (the tracking lag allowed), half a grid diagonal and the planned travel in half a bin. A
+  robot's reservation lasts until its planned arrival plus ``hold_s`` (it may arrive late;
+  after that it has left, as the simulator has it). Each robot tracks its timed plan with the
+  ``sipp`` tracker and plans again only when it is more than ``slack_mm`` off it, again
+  against the earlier robots' plans. Later robots are invisible to earlier ones (that is what
+  priority means): an earlier robot may drive into a later robot that could not get out of the
+  way, and the swarm flight reports that as a contact.
 
 :func:`swarm_summary` condenses a swarm's outcomes into the figures a swarm is judged by.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import replace
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from nanonav.planners.api import Outcome, PlanResult, make_planner, register_planner
+from nanonav.planners.astar import AStarConfig
+from nanonav.planners.sipp import _CHUNK, SippConfig, SippController, SippGrid, TimedPath
+from nanonav.world.geometry import FAR
+from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
+from nanonav.world.simulator import Simulator
+
+FloatArray = NDArray[np.float64]
 
 
 class IndependentNavigator:
@@ -47,6 +70,137 @@ class IndependentNavigator:
 @register_planner("independent")
 def _make_independent(**kwargs: Any) -> IndependentNavigator:
     return IndependentNavigator(**kwargs)
+
+
+# ------------------------------------------------------------------ prioritized
+
+
+@dataclass(frozen=True)
+class PrioritizedConfig:
+    """Settings of ``prioritized`` beyond ``sipp``'s (``SippConfig``: plan speed, bins,
+    horizon, tracker look-ahead).
+
+    Attributes:
+        slack_mm: clearance kept beyond contact (``2 * robot_radius``) round an earlier
+            robot's planned position, and how far off its plan a robot may get before it plans
+            again, mm.
+        hold_s: how long after its planned arrival an earlier robot still reserves its goal,
+            s (it may arrive late).
+    """
+
+    slack_mm: float = 1.5
+    hold_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ("slack_mm", "hold_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: must be a finite number >= 0, got {value}")
+
+
+def reservation_table(paths: Sequence[TimedPath], mid: FloatArray, hold_s: float
+                      ) -> FloatArray:
+    """Planned centres of robots on ``paths`` at times ``mid`` (s), ``(len(paths), len(mid),
+    3)`` mm; far away once a robot's plan has ended ``hold_s`` ago (it left at its goal)."""
+    pos = np.full((len(paths), len(mid), 3), FAR)
+    for k, path in enumerate(paths):
+        live = mid <= path.times[-1] + hold_s
+        for a in range(3):
+            pos[k, live, a] = np.interp(mid[live], path.times, path.points[:, a])
+    return pos
+
+
+class ReservedGrid(SippGrid):
+    """``sipp``'s grid whose unsafe zones are the movers (as ``sipp`` has them) plus the
+    reservations of the robots before this one (``earlier()``: their current timed plans)."""
+
+    def __init__(self, view: View, cfg: AStarConfig, sipp: SippConfig, physics: PhysicsParams,
+                 prio: PrioritizedConfig, earlier: Callable[[], list[TimedPath]]) -> None:
+        super().__init__(view, cfg, sipp, physics)
+        self.prio = prio
+        self.earlier = earlier
+
+    def _mover_table(self, t0: float) -> tuple[FloatArray, ...]:
+        pos, reach2, lo, hi = super()._mover_table(t0)
+        paths = self.earlier()
+        if not paths:
+            return pos, reach2, lo, hi
+        cfg = self.sipp
+        nb = pos.shape[1] if len(pos) else math.ceil(cfg.horizon_s / cfg.bin_s)
+        mid = t0 + (np.arange(nb) + 0.5) * cfg.bin_s
+        robots = reservation_table(paths, mid, self.prio.hold_s)
+        reach = (2.0 * self.robot_radius + self.prio.slack_mm
+                 + 0.5 * math.sqrt(3.0) * self.resolution + 0.5 * self.speed * cfg.bin_s)
+        nch = (nb + _CHUNK - 1) // _CHUNK
+        r_lo = np.full((len(paths), nch, 3), np.inf)
+        r_hi = np.full((len(paths), nch, 3), -np.inf)
+        for ch in range(nch):
+            part = robots[:, ch * _CHUNK:(ch + 1) * _CHUNK]
+            r_lo[:, ch] = part.min(axis=1) - reach
+            r_hi[:, ch] = part.max(axis=1) + reach
+        return (np.concatenate([pos, robots]), np.concatenate([reach2, np.full(len(paths),
+                                                                              reach**2)]),
+                np.concatenate([lo, r_lo]), np.concatenate([hi, r_hi]))
+
+
+class PrioritizedController(SippController):
+    """Robots in priority order (row order: robot 0 first) plan against the earlier robots
+    still flying, then track (module docstring)."""
+
+    def __init__(self, views: Sequence[View], physics: PhysicsParams, config: SippConfig,
+                 astar: AStarConfig, prio: PrioritizedConfig) -> None:
+        grids = [partial(ReservedGrid, v, astar, config, physics, prio, partial(self._earlier, k))
+                 for k, v in enumerate(views)]
+        super().__init__(grids, physics, config)
+        self.prio = prio
+        self._flying: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
+
+    def _earlier(self, k: int) -> list[TimedPath]:
+        """The current plans of the robots before robot ``k`` that are still flying."""
+        return [p for i in self._flying[self._flying < k]
+                if (p := self.paths[int(i)]) is not None]
+
+    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+        self._flying = np.sort(rows)
+        t = sim.steps[rows] * self.physics.dt
+        for n, i in enumerate(rows):  # off its plan: plan again (this decision, in order)
+            path = self.paths[i]
+            if path is not None and (np.linalg.norm(path.at(float(t[n])) - sim.pos[i])
+                                     > self.prio.slack_mm):
+                self.since[i] = self.config.replan_every
+        order = np.argsort(rows, kind="stable")
+        actions = np.empty(len(rows), dtype=np.int64)
+        actions[order] = super().act(sim, rows[order])
+        return actions
+
+
+@dataclass
+class PrioritizedNavigator:
+    """``prioritized`` (module docstring); a closed-loop navigator flown by
+    :func:`~nanonav.planners.flight.fly_swarm` (on a single robot it is ``sipp`` at ``map``
+    or ``full`` knowledge)."""
+
+    config: SippConfig = field(default_factory=lambda: SippConfig(replan_every=1 << 30))
+    astar: AStarConfig = field(default_factory=AStarConfig)
+    prio: PrioritizedConfig = field(default_factory=PrioritizedConfig)
+    name: str = "prioritized"
+    closed_loop: bool = True
+    knowledge: tuple[str, ...] = ("full", "map")
+
+    def controller(self, views: Sequence[View], *, physics: PhysicsParams
+                   ) -> PrioritizedController:
+        return PrioritizedController(views, physics, self.config, self.astar, self.prio)
+
+
+@register_planner("prioritized")
+def _make_prioritized(*, resolution: float = 1.0, slack_mm: float = 1.5, hold_s: float = 5.0,
+                      **kwargs: Any) -> PrioritizedNavigator:
+    """Registry factory: keywords of :class:`PrioritizedConfig`, of ``SippConfig`` (the plan
+    speed, bins, horizon; ``replan_every`` defaults to never, so a robot plans again only when
+    off its plan) and the grid ``resolution`` in mm."""
+    kwargs.setdefault("replan_every", 1 << 30)
+    return PrioritizedNavigator(SippConfig(**kwargs), AStarConfig(resolution=resolution),
+                                PrioritizedConfig(slack_mm, hold_s))
 
 
 def swarm_summary(outcomes: Sequence[Outcome], physics: PhysicsParams | None = None
