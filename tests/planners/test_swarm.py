@@ -110,10 +110,11 @@ def test_plan_prints_one_object_per_robot_and_a_summary(tmp_path, capsys) -> Non
     path.write_text(json.dumps(swarm_dict(HEAD_ON)))
     assert main(["plan", str(path), "--planner", "independent", "--json"]) == 0
     lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
-    assert [r.get("robot") for r in lines] == [0, 1, None]
-    assert [r["reason"] for r in lines[:2]] == ["collision", "collision"]
-    assert lines[0]["robot_contact"] == 1 and lines[0]["steps"] == len(lines[0]["path"]) - 1
-    assert lines[2]["summary"] is True and lines[2]["robot_collisions"] == 2
+    assert [r["robot"] for r in lines] == [0, 1]  # one object per robot, nothing else
+    assert [r["reason"] for r in lines] == ["collision", "collision"]
+    assert [r["robot_contact"] for r in lines] == [1, 0]
+    assert lines[0]["steps"] == len(lines[0]["path"]) - 1
+    assert lines[0]["path"][0] == HEAD_ON[0][0] and lines[1]["path"][0] == HEAD_ON[1][0]
     assert main(["plan", str(path), "--planner", "independent"]) == 0
     text = capsys.readouterr().out
     assert "swarm independent: 0/2 reached, 2 robot-robot collisions" in text

@@ -176,13 +176,12 @@ def _table(rows: list[dict[str, Any]], straight: float) -> str:
 
 def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str, Any]]],
                  as_json: bool) -> None:
-    """A swarm's report: one row (``--json``: one object) per robot and navigator, then each
-    navigator's swarm summary (``--json``: an object with ``"summary": true``)."""
+    """A swarm's report: one row per robot and navigator, then each navigator's swarm summary
+    (:func:`~nanonav.planners.swarm.swarm_summary`). ``--json``: one object per robot and
+    navigator and nothing else (DESIGN.md); the summary follows from them."""
     if as_json:
         for r in rows:
             print(json.dumps(r))
-        for name, summary in summaries:
-            print(json.dumps({"summary": True, "planner": name, **summary}))
         return
     head = (f"{'planner':<12} {'robot':>5} {'success':<7} {'reason':<9} {'touched':>7} "
             f"{'flown mm':>9} {'steps':>6} {'energy':>6}")
