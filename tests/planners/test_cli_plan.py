@@ -113,3 +113,14 @@ def test_plan_with_astar_never_imports_torch(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=300).stdout.split()
     assert out == ["0", "False", "True", "map"]
+
+
+def test_a_refusal_says_why_in_the_table_and_the_json(tmp_path, capsys):
+    scene = tmp_path / "s.json"
+    main(["scene", "generate", "--size", "50", "--seed", "3", "-o", str(scene)])
+    capsys.readouterr()
+    assert main(["plan", str(scene), "--planner", "dstar"]) == 0  # a finished run
+    assert "dstar refused: dstar needs 'local' knowledge, was given 'map'" in capsys.readouterr().out
+    assert main(["plan", str(scene), "--planner", "astar", "--knowledge", "local", "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["reason"] == "no_path" and "local" in obj["refused"]

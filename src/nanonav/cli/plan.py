@@ -106,6 +106,7 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
         "energy_left": float(ex.energy_left),
         "startup_s": float(startup_s),
         "knowledge": knowledge,
+        **({"refused": str(plan.info["refused"])} if "refused" in plan.info else {}),
         "plan": np.asarray(plan.path, dtype=float).tolist(),
         "path": np.asarray(ex.trajectory, dtype=float).tolist(),
     }
@@ -240,6 +241,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"scene {args.scene}: {scene.n_obstacles} obstacles, "
               f"start-goal {scene.straight_distance:.2f} mm")
         print(_table(rows, scene.straight_distance))
+        for o in outcomes:  # a refusal says why (the JSON has it in the same words)
+            if "refused" in o.plan.info:
+                print(f"{o.plan.planner} refused: {o.plan.info['refused']}")
     if args.plot:
         from nanonav.viz.plots import plot_scene, save_figure
 
