@@ -48,10 +48,11 @@ same way (position by L); it carries no goal. ``ObservationConfig.drop`` removes
 Paid once per env step. ``"shaped"`` (default): ``c_p (gamma phi(s') - phi(s))`` with
 ``phi = -distance to goal / l``, ``+R_goal`` at the goal, ``-R_col`` on a collision or leaving
 the workspace, ``-R_energy`` when the energy runs out, ``-c_E`` per unit of energy spent and
-``-c_clear max(0, 1 - d_obs / d_safe)``. ``"paper"``: ``w1 r_dist + w2 r_obs + w3 r_phys +
-w4 r_goal + w5 r_bt`` (progress, obstacle/collision, resistance and infeasible actions, goal,
-energy left). Every coefficient is in ``ShapedRewardConfig`` / ``PaperRewardConfig``; the
-equations are in ``nanonav.env.rewards``.
+``-c_clear max(0, 1 - d_obs / d_safe)``. ``"paper"``: the NP-IDQN paper's eqs. (18)-(25)
+exactly as printed, ``w1 r_dist + w2 r_obs + w3 r_phys + w4 r_goal + w5 r_bt`` (distance to the
+goal against the start's, obstacle distance, resistance against the drive limit, the 0.1 mm
+goal, energy left). Every coefficient is in ``ShapedRewardConfig`` / ``PaperRewardConfig``; the
+equations and the readings they needed are in ``nanonav.env.rewards``.
 
 ## Starting State
 
