@@ -160,13 +160,14 @@ def _build(name: str, kwargs: dict[str, Any], many: bool):
 
 
 def _table(rows: list[dict[str, Any]], straight: float) -> str:
-    head = (f"{'planner':<9} {'success':<7} {'reason':<9} {'plan mm':>8} {'flown mm':>9} "
+    w = max([9, *(len(r["planner"]) + 1 for r in rows)])  # the longest navigator name fits
+    head = (f"{'planner':<{w}} {'success':<7} {'reason':<9} {'plan mm':>8} {'flown mm':>9} "
             f"{'x straight':>10} {'plan s':>8} {'nodes':>7} {'wayp':>5} {'steps':>6} "
             f"{'energy':>6}")
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
-            f"{r['planner']:<9} {('yes' if r['success'] else 'no'):<7} {r['reason']:<9} "
+            f"{r['planner']:<{w}} {('yes' if r['success'] else 'no'):<7} {r['reason']:<9} "
             f"{r['plan_length_mm']:>8.2f} {r['path_length_mm']:>9.2f} "
             f"{r['plan_length_mm'] / straight if straight > 0 else float('nan'):>10.3f} "
             f"{r['planning_time_s']:>8.3f} {r['nodes']:>7d} {r['waypoints']:>5d} "
