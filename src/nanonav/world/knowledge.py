@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from nanonav.world.geometry import box_distance, sphere_distance
 from nanonav.world.scenes import Scene
 
 LEVELS = ("full", "map", "local")
@@ -63,8 +64,6 @@ class View:
         p = np.asarray(position, dtype=np.float64).reshape(3)
         obs = truth.obstacles()
         seen = len(self._seen_spheres) + len(self._seen_boxes)
-        from nanonav.world.geometry import box_distance, sphere_distance
-
         if obs.n_spheres:
             near = np.flatnonzero(sphere_distance(p[None], obs)[0] <= self.sense_range_mm)
             self._seen_spheres.update(int(i) for i in near)
