@@ -229,6 +229,22 @@ class Tracker:
         drift = sim.flow_at(rows) if cfg.compensate_flow else None
         if drift is not None:  # compare ground velocities: command + measured drift
             cand = cand + drift[:, None, :]
+        desired = self.desired(sim, rows, drift)
+        for k in range(len(rows)):
+            cost = _velocity_cost(cand[k], desired[k], cfg.cross_weight)
+            if not cfg.allow_infeasible:
+                cost = np.where(ok[k], cost, np.inf)
+            actions[k] = int(np.argmin(cost))
+        return actions
+
+    def desired(self, sim: Simulator, rows: NDArray[np.int64],
+                drift: FloatArray | None = None) -> FloatArray:
+        """Each robot's desired (ground) velocity, ``(len(rows), 3)`` mm/s: towards its carrot
+        at the braking profile's speed (steps 1-3 of the module docstring; ``drift``: the flow
+        measured at each robot, which a current along the path adds to). Advances each
+        robot's progress along its path."""
+        cfg, params = self.config, self.physics
+        out = np.empty((len(rows), 3))
         for k, i in enumerate(rows):
             ref = self.refs[i]
             assert ref is not None, "a robot without a plan does not fly"
@@ -249,12 +265,8 @@ class Tracker:
             # Do not overshoot the carrot within one step when it is the path's end.
             if s_done + cfg.lookahead_mm >= ref.total:
                 speed = min(speed, dist / params.dt)
-            v_des = to_carrot / dist * speed if dist > 1e-12 else np.zeros(3)
-            cost = _velocity_cost(cand[k], v_des, cfg.cross_weight)
-            if not cfg.allow_infeasible:
-                cost = np.where(ok[k], cost, np.inf)
-            actions[k] = int(np.argmin(cost))
-        return actions
+            out[k] = to_carrot / dist * speed if dist > 1e-12 else np.zeros(3)
+        return out
 
     def info(self, k: int) -> dict[str, Any]:
         return {}
@@ -373,6 +385,9 @@ def _fly(navigator: Any, scenes: list[Scene], seeds: list[int | None], params: P
         starts = np.stack([sc.start_array for sc in scenes]) if scenes else np.zeros((0, 3))
         controller = Tracker([p.path if p.success else None for p in plans], starts, params,
                              getattr(navigator, "tracker", None))  # a planner's own settings
+        steer = getattr(navigator, "steer", None)  # a navigator's own use of the tracker
+        if steer is not None:
+            controller = steer(controller)
     flying = np.array([p is None or p.success for p in plans], dtype=bool)
     entries = [SceneEntry.of(sc) for sc in scenes]
     sim = Simulator(len(scenes), params, interval=controller.decision_interval,
