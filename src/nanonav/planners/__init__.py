@@ -30,7 +30,8 @@ from nanonav.planners.paths import count_waypoints, merge_collinear
 from nanonav.world.geometry import path_length
 
 # Classical navigator modules register themselves on import.
-for _name in ("astar", "rrt_star", "apf", "greedy", "dstar", "replan", "sipp", "swarm"):
+for _name in ("astar", "rrt_star", "apf", "greedy", "dstar", "replan", "sipp", "swarm",
+              "orca"):
     importlib.import_module(f"nanonav.planners.{_name}")
 
 #: Learned navigators: registered by their module when first asked for.

@@ -413,6 +413,10 @@ def _fly(navigator: Any, scenes: list[Scene], seeds: list[int | None], params: P
                 nodes=int(sim.decisions[k]), waypoints=count_waypoints(ex.trajectory),
                 info={**controller.info(k), "decision_interval": controller.decision_interval,
                       "batch_size": len(scenes)})
+        elif controller.timed:  # a geometric plan steered by a deciding controller (orca)
+            think = float(rec.think[k])
+            plan = replace(plan, planning_time_s=plan.planning_time_s + think,
+                           info={**plan.info, **controller.info(k), "decision_time_s": think})
         if swarm is not None:
             hit = int(sim.robot_hit[k])
             plan = replace(plan, info={**plan.info, "robot": k,

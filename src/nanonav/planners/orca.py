@@ -1,0 +1,195 @@
+"""``orca``: each robot's A* path, with optimal reciprocal collision avoidance between robots.
+
+**ORCA** (van den Berg, Guy, Lin and Manocha, "Reciprocal n-body collision avoidance", ISRR
+2009/2011). For robots A and B at relative position ``p = p_B - p_A`` with relative velocity
+``v = v_A - v_B`` and combined radius ``R``, the velocity obstacle for a time horizon ``tau``
+is the cone from the origin round the sphere of radius ``R / tau`` centred at ``p / tau``,
+truncated by that sphere: the relative velocities that bring the centres within ``R`` before
+``tau``. ``u`` is the smallest change of ``v`` that takes it to the obstacle's boundary and
+``n`` the boundary's outward normal there. A takes half the responsibility: its permitted
+velocities are the half-space ``(v' - (v_A + u / 2)) . n >= 0`` (and B's the mirror image).
+The published properties, tested here: the half-spaces of A and B are mirror images
+(``u_B = -u_A``, ``n_B = -n_A``); a pair not on collision course keeps its current velocities;
+and any velocities chosen inside both half-spaces keep the pair at least ``R`` apart for
+``tau``. A pair already closer than ``R`` gets the half-space that separates it within one
+time step ``dt``.
+
+**Here** the robot's velocity can only change by ``dv`` per axis per physics step (27
+actions), so there is no linear program: each decision the robot takes, among its 27 next
+velocities, those inside every half-space of the neighbours within ``sensing_range_mm`` (same
+swarm), the one the path tracker would choose (closest to its desired velocity); when none
+is inside them all, the one with the smallest worst violation. ``R = 2 robot_radius +
+margin_mm``. No library was used: nothing maintained that solves 3D ORCA installs here as a
+Python package (the C++ RVO2-3D has no wheel), and the discrete action set needs no LP.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from nanonav.planners.api import PlanResult, register_planner
+from nanonav.planners.astar import AStarConfig, AStarPlanner
+from nanonav.planners.flight import Tracker, _velocity_cost
+from nanonav.world.physics import PhysicsParams, candidate_velocities
+from nanonav.world.scenes import Scene
+from nanonav.world.simulator import Simulator
+
+FloatArray = NDArray[np.float64]
+
+
+def orca_half_spaces(p_a: ArrayLike, v_a: ArrayLike, p_b: ArrayLike, v_b: ArrayLike,
+                     radius: float, tau: float, dt: float) -> tuple[FloatArray, FloatArray]:
+    """ORCA half-spaces of robots A against robots B (``(..., 3)`` positions in mm and
+    velocities in mm/s; ``radius`` the combined radius R, mm; ``tau`` the horizon and ``dt``
+    the time step, s): ``(point, normal)``, each ``(..., 3)``; A's velocity ``v'`` is permitted
+    when ``(v' - point) . normal >= 0``."""
+    pa, va = np.asarray(p_a, dtype=np.float64), np.asarray(v_a, dtype=np.float64)
+    pb, vb = np.asarray(p_b, dtype=np.float64), np.asarray(v_b, dtype=np.float64)
+    p = pb - pa
+    v = va - vb
+    p, v = np.broadcast_arrays(p, v)
+    dist2 = np.sum(p * p, axis=-1)
+    r2 = radius * radius
+    apart = dist2 > r2
+    # Apart: the obstacle of horizon tau. Closer than R: separate within one time step.
+    t_inv = np.where(apart, 1.0 / tau, 1.0 / dt)
+    w = v - p * t_inv[..., None]
+    w2 = np.sum(w * w, axis=-1)
+    wp = np.sum(w * p, axis=-1)
+    on_cap = ~apart | ((wp < 0.0) & (wp * wp > r2 * w2))
+    w_len = np.sqrt(w2)
+    # Degenerate directions (w or ww zero) fall back on choices odd in p, so that A's and B's
+    # half-spaces stay mirror images: straight away from B, or across the line of centres.
+    away = -p / np.sqrt(np.where(dist2 > 0.0, dist2, 1.0))[..., None]
+    unit_w = np.where((w_len > 0.0)[..., None], w / np.where(w_len > 0.0, w_len, 1.0)[..., None],
+                      away)
+    u_cap = (radius * t_inv - w_len)[..., None] * unit_w
+    # The cone's side: the point of the cone's boundary nearest v is v - t p, t from the
+    # tangency condition (a quadratic in t).
+    pv = np.sum(p * v, axis=-1)
+    cross2 = np.sum(np.cross(p, v) ** 2, axis=-1)
+    c = np.sum(v * v, axis=-1) - cross2 / np.where(apart, dist2 - r2, 1.0)
+    disc = np.maximum(pv * pv - dist2 * c, 0.0)
+    t = (pv + np.sqrt(disc)) / np.where(dist2 > 0.0, dist2, 1.0)
+    ww = v - t[..., None] * p
+    ww_len = np.sqrt(np.sum(ww * ww, axis=-1))
+    axis = np.eye(3)[np.argmin(np.abs(p), axis=-1)]
+    across = np.cross(p, axis)
+    across = across / np.maximum(np.linalg.norm(across, axis=-1), 1e-300)[..., None]
+    unit_ww = np.where((ww_len > 0.0)[..., None],
+                       ww / np.where(ww_len > 0.0, ww_len, 1.0)[..., None], across)
+    u_side = (radius * t - ww_len)[..., None] * unit_ww
+    u = np.where(on_cap[..., None], u_cap, u_side)
+    normal = np.where(on_cap[..., None], unit_w, unit_ww)
+    return va + 0.5 * u, normal
+
+
+@dataclass(frozen=True)
+class OrcaConfig:
+    """Settings of ``orca``.
+
+    Attributes:
+        tau_s: time horizon of the velocity obstacles, s (longer: earlier, gentler turns).
+        margin_mm: clearance kept beyond contact, mm (the combined radius is 2 robot_radius
+            plus this).
+        sensing_range_mm: robots farther than this are not neighbours, mm.
+    """
+
+    tau_s: float = 10.0
+    margin_mm: float = 1.0
+    sensing_range_mm: float = 20.0
+
+    def __post_init__(self) -> None:
+        for name in ("tau_s", "margin_mm", "sensing_range_mm"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: must be a finite number > 0, got {value}")
+
+
+class OrcaController:
+    """The path tracker's choice, restricted to the ORCA-permitted next velocities (module
+    docstring)."""
+
+    timed = True  # the avoidance is the navigator's decision
+    decision_interval = 1
+
+    def __init__(self, tracker: Tracker, config: OrcaConfig) -> None:
+        self.tracker = tracker
+        self.config = config
+        self.physics: PhysicsParams = tracker.physics
+        self.sensing_range_mm = max(tracker.sensing_range_mm, config.sensing_range_mm)
+        n = len(tracker.refs)
+        self.constrained = np.zeros(n, dtype=np.int64)  # decisions with a neighbour near
+        self.violated = np.zeros(n, dtype=np.int64)  # decisions with no permitted velocity
+
+    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+        cfg, params, tcfg = self.config, self.physics, self.tracker.config
+        cand, ok = candidate_velocities(sim.vel[rows], params)
+        drift = sim.flow_at(rows) if tcfg.compensate_flow else None
+        if drift is not None:
+            cand = cand + drift[:, None, :]
+        desired = self.tracker.desired(sim, rows, drift)
+        pos, vel, group = sim.pos[rows], sim.vel[rows], sim.group[rows]
+        radius = 2.0 * sim.slots.robot_radius[sim.slot[rows]] + cfg.margin_mm
+        actions = np.empty(len(rows), dtype=np.int64)
+        for k, i in enumerate(rows):
+            cost = _velocity_cost(cand[k], desired[k], tcfg.cross_weight)
+            cost = np.where(ok[k], cost, np.inf)
+            near = (group == sim.group[i]) & (group >= 0)
+            near[k] = False
+            if near.any():
+                near &= np.linalg.norm(pos - pos[k], axis=1) <= cfg.sensing_range_mm
+            if near.any():
+                self.constrained[i] += 1
+                point, normal = orca_half_spaces(pos[k], vel[k], pos[near], vel[near],
+                                                 float(radius[k]), cfg.tau_s, params.dt)
+                # Worst violation of each candidate over the neighbours' half-spaces.
+                gap = np.einsum("cnk,nk->cn", cand[k][:, None, :] - point[None], normal)
+                worst = np.maximum(-gap.min(axis=1), 0.0)
+                if not np.any((worst <= 1e-12) & ok[k]):
+                    self.violated[i] += 1
+                    cost = np.where(ok[k], worst, np.inf) + 1e-9 * np.minimum(cost, 1e9)
+                else:
+                    cost = np.where(worst <= 1e-12, cost, np.inf)
+            actions[k] = int(np.argmin(cost))
+        return actions
+
+    def info(self, k: int) -> dict[str, Any]:
+        return {"constrained_decisions": int(self.constrained[k]),
+                "violated_decisions": int(self.violated[k]), "tau_s": self.config.tau_s}
+
+
+@dataclass
+class OrcaNavigator:
+    """``orca`` (module docstring): A*'s plan per robot, tracked under ORCA constraints."""
+
+    config: OrcaConfig = field(default_factory=OrcaConfig)
+    astar: AStarConfig = field(default_factory=AStarConfig)
+    name: str = "orca"
+    closed_loop: bool = False
+    knowledge: tuple[str, ...] = ("full", "map")
+
+    def __post_init__(self) -> None:
+        self._planner = AStarPlanner(self.astar)
+
+    def plan(self, scene: Scene, *, seed: int | None = None,
+             budget: float | None = None) -> PlanResult:
+        """A*'s plan of one robot's problem, under this navigator's name."""
+        result = self._planner.plan(scene, seed=seed, budget=budget)
+        return replace(result, planner=self.name)
+
+    def steer(self, tracker: Tracker) -> OrcaController:
+        """The flight loop's tracker, wrapped in the ORCA constraints."""
+        return OrcaController(tracker, self.config)
+
+
+@register_planner("orca")
+def make_orca(*, resolution: float | None = None, **kwargs: Any) -> OrcaNavigator:
+    """Registry factory: keywords of :class:`OrcaConfig` and A*'s grid ``resolution`` (mm)."""
+    astar = AStarConfig() if resolution is None else AStarConfig(resolution=resolution)
+    return OrcaNavigator(OrcaConfig(**kwargs), astar)

@@ -1,0 +1,103 @@
+"""``orca``: the half-spaces keep ORCA's published properties; swarms fly without contact."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from nanonav.planners import fly_swarm, make_planner, solve
+from nanonav.planners.orca import orca_half_spaces
+from nanonav.planners.swarm import swarm_summary
+from nanonav.world.movers import closest_approach
+from nanonav.world.scenes import from_dict
+
+TAU, DT = 10.0, 1.0
+vec = st.tuples(*[st.floats(-1.0, 1.0, allow_nan=False)] * 3).map(np.array)
+pos = st.tuples(*[st.floats(-15.0, 15.0, allow_nan=False)] * 3).map(np.array)
+
+
+@st.composite
+def pairs(draw):
+    pa, pb, va, vb = draw(pos), draw(pos), draw(vec), draw(vec)
+    radius = draw(st.floats(0.5, 4.0))
+    assume(np.linalg.norm(pb - pa) > 1.01 * radius)  # not touching yet
+    return pa, va, pb, vb, radius
+
+
+def _tangent(normal: np.ndarray, draw_vec: np.ndarray) -> np.ndarray:
+    return draw_vec - (draw_vec @ normal) * normal
+
+
+@settings(max_examples=300, deadline=None)
+@given(pairs())
+def test_half_spaces_are_mirror_images(case) -> None:
+    pa, va, pb, vb, radius = case
+    point_a, n_a = orca_half_spaces(pa, va, pb, vb, radius, TAU, DT)
+    point_b, n_b = orca_half_spaces(pb, vb, pa, va, radius, TAU, DT)
+    np.testing.assert_allclose(n_b, -n_a, atol=1e-9)
+    np.testing.assert_allclose(point_a - va, -(point_b - vb), atol=1e-9)  # u/2 and -u/2
+    assert abs(np.linalg.norm(n_a) - 1.0) < 1e-9
+
+
+@settings(max_examples=300, deadline=None)
+@given(pairs())
+def test_a_pair_not_on_collision_course_keeps_its_velocities(case) -> None:
+    pa, va, pb, vb, radius = case
+    assume(closest_approach(pa, pa + va * TAU, pb, pb + vb * TAU) > radius * 1.001)
+    point, normal = orca_half_spaces(pa, va, pb, vb, radius, TAU, DT)
+    assert (va - point) @ normal >= -1e-9
+
+
+@settings(max_examples=400, deadline=None)
+@given(pairs(), st.floats(0.0, 1.0), st.floats(0.0, 1.0), vec, vec)
+def test_velocities_in_both_half_spaces_never_touch_within_tau(case, sa, sb, ta, tb) -> None:
+    pa, va, pb, vb, radius = case
+    point_a, n_a = orca_half_spaces(pa, va, pb, vb, radius, TAU, DT)
+    point_b, n_b = orca_half_spaces(pb, vb, pa, va, radius, TAU, DT)
+    new_a = point_a + sa * n_a + _tangent(n_a, ta)
+    new_b = point_b + sb * n_b + _tangent(n_b, tb)
+    gap = closest_approach(pa, pa + new_a * TAU, pb, pb + new_b * TAU)
+    assert gap >= radius * (1.0 - 1e-6)
+
+
+def test_a_touching_pair_is_pushed_apart_within_one_step() -> None:
+    pa, pb = np.zeros(3), np.array([0.5, 0.0, 0.0])
+    point, normal = orca_half_spaces(pa, np.zeros(3), pb, np.zeros(3), 1.0, TAU, DT)
+    np.testing.assert_allclose(normal, [-1.0, 0.0, 0.0])  # away from B
+    assert (np.zeros(3) - point) @ normal < 0  # standing still is not permitted
+
+
+def swarm_dict(robots, radius: float = 0.5) -> dict:
+    return {"format": "nanonav.scene/2", "size": 40.0, "obstacles": [],
+            "start": robots[0][0], "goal": robots[0][1],
+            "robots": [{"start": s, "goal": g} for s, g in robots], "robot_radius": radius}
+
+
+HEAD_ON = [([5.0, 20.0, 20.0], [35.0, 20.0, 20.0]), ([35.0, 20.0, 20.0], [5.0, 20.0, 20.0])]
+SWAP = [([10.0, 10.0, 20.0], [30.0, 30.0, 20.0]), ([30.0, 30.0, 20.0], [10.0, 10.0, 20.0]),
+        ([10.0, 30.0, 20.0], [30.0, 10.0, 20.0]), ([30.0, 10.0, 20.0], [10.0, 30.0, 20.0])]
+
+
+@pytest.mark.parametrize("robots", [HEAD_ON, SWAP], ids=["head-on", "swap"])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_orca_swarms_never_collide(robots, seed) -> None:
+    out = fly_swarm(make_planner("orca"), from_dict(swarm_dict(robots)), seed)
+    s = swarm_summary(out)
+    assert s["robot_collisions"] == 0 and s["all_reached"]
+    assert all(o.plan.info["constrained_decisions"] > 0 for o in out)  # they did avoid
+    assert all(o.plan.info["decision_time_s"] > 0 for o in out)
+
+
+def test_orca_alone_flies_as_astar(empty_scene) -> None:
+    """Without neighbours the ORCA choice is the tracker's: the same flight as ``astar``."""
+    a = solve(make_planner("astar"), empty_scene, seed=3)
+    o = solve(make_planner("orca"), empty_scene, seed=3)
+    np.testing.assert_array_equal(o.execution.trajectory, a.execution.trajectory)
+    assert o.plan.planner == "orca" and o.plan.info["constrained_decisions"] == 0
+
+
+def test_orca_settings_are_checked() -> None:
+    with pytest.raises(ValueError, match="tau_s: must be a finite number > 0"):
+        make_planner("orca", tau_s=0.0)
