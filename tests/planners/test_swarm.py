@@ -192,3 +192,20 @@ def test_prioritized_on_one_robot_reaches_its_goal(empty_scene) -> None:
 def test_prioritized_settings_are_checked() -> None:
     with pytest.raises(ValueError, match="slack_mm: must be a finite number >= 0"):
         make_planner("prioritized", slack_mm=-1.0)
+
+
+def test_prioritized_retries_a_robot_boxed_in_at_its_start() -> None:
+    """On this 32-robot scene robot 29's first search finds nothing (earlier robots' plans
+    reserve its start); it waits and plans again instead of holding to the step limit."""
+    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.generators import ScenarioSpec
+
+    scene = generate_with(ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
+                                       seed=1_000_000_008), ConditionsSpec(robots=32))
+    out = fly_swarm(make_planner("prioritized"), scene, 0)
+    s = swarm_summary(out)
+    assert (s["all_reached"], s["robot_collisions"]) == (True, 0)
+    retried = [o for o in out if o.plan.info["failed_plans"] > 0]
+    assert retried and all(o.plan.info["plans"] > o.plan.info["failed_plans"] for o in retried)
+    never = fly_swarm(make_planner("prioritized", retry_every=1 << 30), scene, 0)
+    assert not swarm_summary(never)["all_reached"]  # without the retry it waits forever

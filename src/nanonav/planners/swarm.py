@@ -15,7 +15,9 @@ the robots plan:
   robot's reservation lasts until its planned arrival plus ``hold_s`` (it may arrive late;
   after that it has left, as the simulator has it). Each robot tracks its timed plan with the
   ``sipp`` tracker and plans again only when it is more than ``slack_mm`` off it, again
-  against the earlier robots' plans. Later robots are invisible to earlier ones (that is what
+  against the earlier robots' plans; a robot whose search found nothing (its start boxed in
+  by earlier robots, say) waits in place and tries again every ``retry_every`` decisions.
+  Later robots are invisible to earlier ones (that is what
   priority means): an earlier robot may drive into a later robot that could not get out of the
   way, and the swarm flight reports that as a contact.
 
@@ -86,16 +88,21 @@ class PrioritizedConfig:
             again, mm.
         hold_s: how long after its planned arrival an earlier robot still reserves its goal,
             s (it may arrive late).
+        retry_every: decisions a robot whose plan found nothing waits in place before it
+            plans again (earlier robots move on: a start boxed in by them opens up).
     """
 
     slack_mm: float = 1.5
     hold_s: float = 5.0
+    retry_every: int = 10
 
     def __post_init__(self) -> None:
         for name in ("slack_mm", "hold_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name}: must be a finite number >= 0, got {value}")
+        if self.retry_every < 1:
+            raise ValueError(f"retry_every: must be an integer >= 1, got {self.retry_every}")
 
 
 def reservation_table(paths: Sequence[TimedPath], mid: FloatArray, hold_s: float
@@ -163,10 +170,13 @@ class PrioritizedController(SippController):
     def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
         self._flying = np.sort(rows)
         t = sim.steps[rows] * self.physics.dt
-        for n, i in enumerate(rows):  # off its plan: plan again (this decision, in order)
-            path = self.paths[i]
-            if path is not None and (np.linalg.norm(path.at(float(t[n])) - sim.pos[i])
-                                     > self.prio.slack_mm):
+        for n, i in enumerate(rows):  # plan again this decision (in priority order) when
+            path = self.paths[i]     # off the plan, or waiting since a plan found nothing
+            if path is None:
+                continue
+            waiting = len(path.times) == 1 and self.since[i] >= self.prio.retry_every - 1
+            if waiting or (np.linalg.norm(path.at(float(t[n])) - sim.pos[i])
+                           > self.prio.slack_mm):
                 self.since[i] = self.config.replan_every
         order = np.argsort(rows, kind="stable")
         actions = np.empty(len(rows), dtype=np.int64)
@@ -194,13 +204,13 @@ class PrioritizedNavigator:
 
 @register_planner("prioritized")
 def _make_prioritized(*, resolution: float = 1.0, slack_mm: float = 1.5, hold_s: float = 5.0,
-                      **kwargs: Any) -> PrioritizedNavigator:
+                      retry_every: int = 10, **kwargs: Any) -> PrioritizedNavigator:
     """Registry factory: keywords of :class:`PrioritizedConfig`, of ``SippConfig`` (the plan
     speed, bins, horizon; ``replan_every`` defaults to never, so a robot plans again only when
     off its plan) and the grid ``resolution`` in mm."""
     kwargs.setdefault("replan_every", 1 << 30)
     return PrioritizedNavigator(SippConfig(**kwargs), AStarConfig(resolution=resolution),
-                                PrioritizedConfig(slack_mm, hold_s))
+                                PrioritizedConfig(slack_mm, hold_s, retry_every))
 
 
 def swarm_summary(outcomes: Sequence[Outcome], physics: PhysicsParams | None = None
