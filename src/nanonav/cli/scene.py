@@ -16,7 +16,7 @@ from pathlib import Path
 from nanonav.cli import UsageError
 from nanonav.cli.options import GENERATE_SIZE, SEED, finite_number, integer
 from nanonav.world import ScenarioSpec, Scene, families, generate
-from nanonav.world.conditions import FLOWS, ConditionsSpec, apply_conditions
+from nanonav.world.conditions import FLOWS, LAYOUTS, ConditionsSpec, apply_conditions
 from nanonav.world.flows import PROFILES, rms_speed
 from nanonav.world.generators import DIFFICULTIES
 from nanonav.world.physics import PhysicsParams
@@ -72,6 +72,9 @@ def _conditions_options(g: argparse.ArgumentParser) -> None:
     c.add_argument("--robots", type=integer(1, 1000), default=1, help="robots (>1: a swarm)")
     c.add_argument("--robot-radius", type=finite_number(0.0, 100.0, unit="mm"),
                    default=_DEFAULT.robot_radius, help="swarm robot body radius, mm")
+    c.add_argument("--robot-layout", choices=LAYOUTS, default=_DEFAULT.robot_layout,
+                   help="swarm endpoints: random, or swap (pairs exchange places, crossing "
+                   "head-on)")
 
 
 def _conditions(args: argparse.Namespace) -> ConditionsSpec:
@@ -80,7 +83,7 @@ def _conditions(args: argparse.Namespace) -> ConditionsSpec:
         flow_profile=args.flow_profile, movers=args.movers, mover_speed=args.mover_speed,
         mover_radius=args.mover_radius, gates=args.gates, gate_amplitude=args.gate_amplitude,
         gate_period=args.gate_period, disturbance_pe=args.disturbance_pe, robots=args.robots,
-        robot_radius=args.robot_radius)
+        robot_radius=args.robot_radius, robot_layout=args.robot_layout)
 
 
 def _summary(scene: Scene) -> str:

@@ -19,6 +19,9 @@ about 1 mm/s), the way benchmarks quote them:
 - ``disturbance_pe``: the Peclet number Pe = v_max * 1 mm / D of the added diffusion D.
 - ``robots``: a swarm of this many robots (the first at the scene's start and goal); the
   others get free, mutually separated endpoints 0.5 L apart joined by a ``d_safe`` path.
+  ``robot_layout`` ``swap`` pairs them instead: robot 2j + 1 starts at robot 2j's goal and
+  ends at its start (the first pair swaps the scene's start and goal), so every pair must
+  cross head-on (an odd last robot flies alone).
 
 Movers and gates keep ``d_safe`` (beyond contact) from every start and goal at t = 0, as the
 scene format requires; a placement that cannot be met raises
@@ -55,6 +58,8 @@ from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import D_SAFE, Noise, Robot, Scene
 
 FLOWS = ("none", "uniform", "poiseuille", "taylor_green", "abc")
+#: How swarm robots' endpoints are placed (``ConditionsSpec.robot_layout``).
+LAYOUTS = ("random", "swap")
 #: The child stream of a scene seed that conditions draw from (the family draws from the
 #: root stream ``SeedSequence([GENERATOR_VERSION, seed])`` itself).
 CONDITIONS_STREAM = 11
@@ -93,6 +98,8 @@ class ConditionsSpec:
         disturbance_pe: Peclet number of the added disturbance diffusion (None: none).
         robots: robots in the scene (more than 1: a swarm).
         robot_radius: body radius of swarm robots, mm (used when robots > 1).
+        robot_layout: how the robots' endpoints are drawn: random or swap (pairs that
+            exchange places).
     """
 
     flow: str = "none"
@@ -109,8 +116,11 @@ class ConditionsSpec:
     disturbance_pe: float | None = None
     robots: int = 1
     robot_radius: float = 0.5
+    robot_layout: str = "random"
 
     def __post_init__(self) -> None:
+        _check(self.robot_layout in LAYOUTS, "robot_layout", "random or swap",
+               self.robot_layout)
         _check(self.flow in FLOWS, "flow", f"one of {', '.join(FLOWS)}", self.flow)
         _check(self.flow_profile in PROFILES, "flow_profile", "pipe or slit", self.flow_profile)
         for name in ("flow_speed", "mover_speed"):
@@ -232,6 +242,9 @@ def _gates(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list
 def _robots(cond: ConditionsSpec, scene: Scene, spec: ScenarioSpec,
             rng: np.random.Generator) -> tuple[Robot, ...]:
     robots = [Robot(scene.start, scene.goal)]
+    swap = cond.robot_layout == "swap"
+    if swap and cond.robots > 1:  # the scene's own start and goal, exchanged
+        robots.append(Robot(scene.goal, scene.start))
     gap = 2 * cond.robot_radius + D_SAFE + PLACEMENT_MARGIN
     obs = scene.obstacles()
     while len(robots) < cond.robots:
@@ -239,16 +252,25 @@ def _robots(cond: ConditionsSpec, scene: Scene, spec: ScenarioSpec,
             start, goal = sample_endpoints(spec, rng)
             starts = np.array([r.start for r in robots])
             goals = np.array([r.goal for r in robots])
-            if (np.linalg.norm(starts - start, axis=1).min() >= gap
-                    and np.linalg.norm(goals - goal, axis=1).min() >= gap
+            # A swap pair puts both points in the starts and in the goals.
+            new = np.stack([start, goal]) if swap else start[None]
+            new_goals = new if swap else goal[None]
+            if (_apart(starts, new, gap) and _apart(goals, new_goals, gap)
                     and clear_of(np.stack([start, goal]), obs, spec.endpoint_margin)):
                 cand = replace(scene, start=_tuple(start), goal=_tuple(goal))
                 if is_feasible(cand, spec.d_safe, spec.check_resolution):
                     robots.append(Robot(cand.start, cand.goal))
+                    if swap and len(robots) < cond.robots:
+                        robots.append(Robot(cand.goal, cand.start))
                     break
         else:
             raise GenerationError(f"robots: no room for robot {len(robots)} (fewer robots?)")
     return tuple(robots)
+
+
+def _apart(points: np.ndarray, new: np.ndarray, gap: float) -> bool:
+    """Whether every point of ``new`` is at least ``gap`` from every point of ``points``."""
+    return bool(np.linalg.norm(points[:, None] - new[None], axis=-1).min() >= gap)
 
 
 def apply_conditions(scene: Scene, cond: ConditionsSpec, spec: ScenarioSpec) -> Scene:
