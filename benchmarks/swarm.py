@@ -33,6 +33,8 @@ def main() -> None:
     ap.add_argument("--size", type=float, default=100.0)
     ap.add_argument("--difficulty", default="simple")
     ap.add_argument("--navigators", default="independent,prioritized,orca")
+    ap.add_argument("--layout", default="random", choices=("random", "swap"))
+    ap.add_argument("--flow", default="none", help="a ConditionsSpec flow (speed 0.3 v_max)")
     args = ap.parse_args()
     warm_up()
     names = args.navigators.split(",")
@@ -41,7 +43,9 @@ def main() -> None:
     for s in range(args.scenes):
         spec = ScenarioSpec(size=args.size, kind="sphere", difficulty=args.difficulty,
                             seed=EVAL_SEED_OFFSET + s)
-        scene = generate_with(spec, ConditionsSpec(robots=args.robots))
+        scene = generate_with(spec, ConditionsSpec(
+            robots=args.robots, robot_layout=args.layout, flow=args.flow,
+            flow_speed=0.3 if args.flow != "none" else 0.0))
         base = None
         for n in names:
             tic = time.perf_counter()
@@ -57,7 +61,8 @@ def main() -> None:
                             "success": summ["reached"] / summ["robots"],
                             "ratio": summ["flown_mm"] / base,
                             "think_ms": 1e3 * sum(o.plan.planning_time_s for o in out) / steps})
-    print(f"K={args.robots} size={args.size:g} {args.difficulty} scenes={args.scenes}")
+    print(f"K={args.robots} size={args.size:g} {args.difficulty} layout={args.layout} "
+          f"flow={args.flow} scenes={args.scenes}")
     for n in names:
         r = rows[n]
         agg = {
@@ -72,6 +77,10 @@ def main() -> None:
             "wall_s_mean": float(np.mean([x["wall_s"] for x in r])),
         }
         print(json.dumps(agg))
+        print(f"| {args.robots} | {args.layout} | {args.flow} | {n} | {agg['all_reached']:.0%} | "
+              f"{agg['robot_success']:.1%} | {agg['robot_collisions_mean']:.2f} "
+              f"({agg['scenes_with_collision']}/{len(r)}) | {agg['makespan_s_median']:.0f} | "
+              f"{agg['length_ratio_mean']:.3f} | {agg['think_ms_per_robot_step']:.3f} |")
 
 
 if __name__ == "__main__":

@@ -209,3 +209,14 @@ def test_prioritized_retries_a_robot_boxed_in_at_its_start() -> None:
     assert retried and all(o.plan.info["plans"] > o.plan.info["failed_plans"] for o in retried)
     never = fly_swarm(make_planner("prioritized", retry_every=1 << 30), scene, 0)
     assert not swarm_summary(never)["all_reached"]  # without the retry it waits forever
+
+
+def test_plan_all_on_a_swarm_reports_refusals_per_robot(tmp_path, capsys) -> None:
+    """A navigator that refuses the knowledge level still gets one row per robot."""
+    path = tmp_path / "swarm.json"
+    path.write_text(json.dumps(swarm_dict(HEAD_ON)))
+    assert main(["plan", str(path), "--planner", "dstar", "--json"]) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [(r["robot"], r["reason"]) for r in lines] == [(0, "no_path"), (1, "no_path")]
+    assert main(["plan", str(path), "--planner", "dstar"]) == 0
+    assert "swarm dstar: 0/2 reached" in capsys.readouterr().out

@@ -374,7 +374,12 @@ def _fly(navigator: Any, scenes: list[Scene], seeds: list[int | None], params: P
     are the robots' own problems in ``swarm``)."""
     why = refuses(navigator, knowledge)
     if why is not None:
-        return [_refused(navigator.name, sc, why) for sc in scenes]
+        out = [_refused(navigator.name, sc, why) for sc in scenes]
+        if swarm is not None:
+            out = [Outcome(replace(o.plan, info={**o.plan.info, "robot": k,
+                                                 "robot_contact": None}), o.execution)
+                   for k, o in enumerate(out)]
+        return out
     views = [make_view(sc, knowledge, sense_range_mm) for sc in scenes]
     plans: list[PlanResult | None] = [None] * len(scenes)
     if getattr(navigator, "closed_loop", False):
