@@ -101,3 +101,27 @@ def test_orca_alone_flies_as_astar(empty_scene) -> None:
 def test_orca_settings_are_checked() -> None:
     with pytest.raises(ValueError, match="tau_s: must be a finite number > 0"):
         make_planner("orca", tau_s=0.0)
+
+
+def test_side_step_breaks_the_head_on_deadlock() -> None:
+    """A swap pair of a held-out 100 mm scene: plain ORCA brakes both robots to a standstill
+    (they time out untouched); stepping to the right of each other they pass and arrive."""
+    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.generators import ScenarioSpec
+
+    scene = generate_with(ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
+                                       seed=1_000_000_000),
+                          ConditionsSpec(robots=2, robot_layout="swap"))
+    stuck = fly_swarm(make_planner("orca", side_step=0.0), scene, 0)
+    assert [o.execution.reason for o in stuck] == ["timeout", "timeout"]
+    passed = swarm_summary(fly_swarm(make_planner("orca"), scene, 0))
+    assert passed["all_reached"] and passed["robot_collisions"] == 0
+
+
+def test_right_of_is_odd() -> None:
+    from nanonav.planners.orca import _right_of
+
+    for p in (np.array([1.0, 0.0, 0.0]), np.array([0.1, 0.0, 1.0]), np.array([0.3, -2.0, 0.5])):
+        side = _right_of(p)
+        np.testing.assert_allclose(_right_of(-p), -side)
+        assert abs(side @ p) < 1e-12 and abs(np.linalg.norm(side) - 1.0) < 1e-12

@@ -18,9 +18,13 @@ time step ``dt``.
 actions), so there is no linear program: each decision the robot takes, among its 27 next
 velocities, those inside every half-space of the neighbours within ``sensing_range_mm`` (same
 swarm), the one the path tracker would choose (closest to its desired velocity); when none
-is inside them all, the one with the smallest worst violation. ``R = 2 robot_radius +
-margin_mm``. No library was used: nothing maintained that solves 3D ORCA installs here as a
-Python package (the C++ RVO2-3D has no wheel), and the discrete action set needs no LP.
+is inside them all, the one with the smallest worst violation. A desired velocity that is not
+itself permitted is first turned a little to the robot's right of the nearest conflicting
+neighbour (``side_step``): without it a pair meeting exactly head-on brakes to a standstill
+and waits there, ORCA's known symmetric deadlock (two of 20 swap pairs timed out).
+``R = 2 robot_radius + margin_mm``. No library is used: the package index reachable here has
+no ``rvo2``, ``pyrvo2``, ``rvo2-3d`` or ``pyorca`` (looked up), and with 27 actions no linear
+program is needed; the half-space construction is written here from the paper.
 """
 
 from __future__ import annotations
@@ -98,17 +102,36 @@ class OrcaConfig:
         margin_mm: clearance kept beyond contact, mm (the combined radius is 2 robot_radius
             plus this).
         sensing_range_mm: robots farther than this are not neighbours, mm.
+        side_step: when the desired velocity is not permitted, the share of its speed added
+            to it sideways, to the robot's right of the nearest conflicting neighbour (right
+            of ``p x z``, or ``p x x`` for a neighbour nearly above or below): two robots
+            meeting head-on step to opposite sides instead of braking to a standstill, the
+            symmetric deadlock ORCA is known for. 0: off.
     """
 
     tau_s: float = 10.0
     margin_mm: float = 1.0
     sensing_range_mm: float = 20.0
+    side_step: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("tau_s", "margin_mm", "sensing_range_mm"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: must be a finite number > 0, got {value}")
+        if not (math.isfinite(self.side_step) and self.side_step >= 0):
+            raise ValueError(f"side_step: must be a finite number >= 0, got {self.side_step}")
+
+
+def _right_of(p: FloatArray) -> FloatArray:
+    """A unit vector across ``p`` (``p x z``, or ``p x x`` when ``p`` is nearly along z); odd
+    in ``p``, so two robots facing each other get opposite sides."""
+    n = float(np.linalg.norm(p))
+    if n == 0.0:
+        return np.zeros(3)
+    up = np.array([0.0, 0.0, 1.0]) if abs(p[2]) < 0.9 * n else np.array([1.0, 0.0, 0.0])
+    side = np.cross(p, up)
+    return side / np.linalg.norm(side)
 
 
 class OrcaController:
@@ -148,6 +171,14 @@ class OrcaController:
                 self.constrained[i] += 1
                 point, normal = orca_half_spaces(pos[k], vel[k], pos[near], vel[near],
                                                  float(radius[k]), cfg.tau_s, params.dt)
+                blocked = np.einsum("nk,nk->n", desired[k] - point, normal) < 0.0
+                if cfg.side_step > 0 and blocked.any():
+                    rel = pos[near][blocked] - pos[k]
+                    p = rel[np.argmin(np.linalg.norm(rel, axis=1))]
+                    side = _right_of(p)
+                    v_des = desired[k] + cfg.side_step * np.linalg.norm(desired[k]) * side
+                    cost = np.where(ok[k], _velocity_cost(cand[k], v_des, tcfg.cross_weight),
+                                    np.inf)
                 # Worst violation of each candidate over the neighbours' half-spaces.
                 gap = np.einsum("cnk,nk->cn", cand[k][:, None, :] - point[None], normal)
                 worst = np.maximum(-gap.min(axis=1), 0.0)
