@@ -220,3 +220,12 @@ def test_plan_all_on_a_swarm_reports_refusals_per_robot(tmp_path, capsys) -> Non
     assert [(r["robot"], r["reason"]) for r in lines] == [(0, "no_path"), (1, "no_path")]
     assert main(["plan", str(path), "--planner", "dstar"]) == 0
     assert "swarm dstar: 0/2 reached" in capsys.readouterr().out
+
+
+def test_plan_plots_a_swarm(tmp_path, capsys) -> None:
+    path = tmp_path / "swarm.json"
+    path.write_text(json.dumps(swarm_dict(HEAD_ON)))
+    png = tmp_path / "swarm.png"
+    assert main(["plan", str(path), "--planner", "orca", "--plot", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert f"wrote {png}" in capsys.readouterr().out

@@ -200,6 +200,32 @@ def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str
               f"collisions, makespan {s['makespan_s']:g} s, flown {s['flown_mm']:.2f} mm")
 
 
+def _plot(scene: Scene, name: str, outcomes: list[Outcome],
+          swarm_rows: list[tuple[str, dict[str, Any]]], out: str) -> None:
+    """``--plot``: the scene with each plan and flown path (a swarm: the flights alone, the
+    swarm summaries in the title, no legend)."""
+    from nanonav.viz.plots import plot_scene, save_figure
+
+    paths: dict[str, Any] = {}
+    for o in outcomes:
+        label = o.plan.planner + (f" robot {o.plan.info['robot']}"
+                                  if "robot" in o.plan.info else "")
+        if not scene.robots:  # a swarm's figure shows the flights alone
+            paths[f"{label} plan"] = o.plan.path
+        if len(o.execution.trajectory) > 1:
+            paths[f"{label} flown"] = o.execution.trajectory
+    title = f"nanonav plan: {name}"
+    if scene.robots:
+        title += "".join(f"\n{nav}: {s['reached']}/{s['robots']} reached, "
+                         f"{s['robot_collisions']} robot-robot collisions"
+                         for nav, s in swarm_rows)
+    fig = plot_scene(scene, paths, title=title)
+    legend = fig.axes[0].get_legend()
+    if scene.robots and legend is not None:  # one entry per robot says nothing
+        legend.remove()
+    save_figure(fig, out)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.budget is not None and not args.budget > 0:
         raise ValueError(f"--budget: must be > 0 seconds, got {args.budget}")
@@ -246,16 +272,7 @@ def run(args: argparse.Namespace) -> int:
             if "refused" in o.plan.info:
                 print(f"{o.plan.planner} refused: {o.plan.info['refused']}")
     if args.plot:
-        from nanonav.viz.plots import plot_scene, save_figure
-
-        paths: dict[str, Any] = {}
-        for o in outcomes:
-            label = o.plan.planner + (f" robot {o.plan.info['robot']}"
-                                      if "robot" in o.plan.info else "")
-            paths[f"{label} plan"] = o.plan.path
-            if len(o.execution.trajectory) > 1:
-                paths[f"{label} flown"] = o.execution.trajectory
-        save_figure(plot_scene(scene, paths, title=f"nanonav plan: {args.scene}"), args.plot)
+        _plot(scene, args.scene, outcomes, swarm_rows, args.plot)
         if not args.json:
             print(f"wrote {args.plot}")
     return 0
