@@ -490,7 +490,9 @@ class Simulator:
                 interval: int | None = None, record: bool = False) -> Advance:
         """Fly ``rows`` (default: all) through one decision of ``interval`` physics steps
         (default: the simulator's), action ``actions[k]`` for robot ``rows[k]``; a robot stops
-        at the step that ends its episode. ``record`` also returns each step's position."""
+        at the step that ends its episode. ``record`` also returns each step's position.
+        Rows of a swarm (:meth:`start_swarm`) fly in lockstep and are tested against each
+        other after every step; pass all of a swarm's running robots in one call."""
         idx = self._all if rows is None else np.asarray(rows, dtype=np.int64)
         m = len(idx)
         a = self.check_actions(actions, m)
