@@ -66,7 +66,10 @@ def test_all_with_json_prints_one_object_per_planner(scene_file, capsys):
     assert main(["plan", str(scene_file), "--planner", "all", "--budget", "0.05", "--json"]) == 0
     objs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert {"astar", "rrtstar", "apf"} <= {o["planner"] for o in objs}
-    assert all(list(o) == KEYS for o in objs)
+    # A navigator that refused the knowledge level says why, in one more key.
+    assert all([k for k in o if k != "refused"] == KEYS for o in objs)
+    assert all(o["reason"] == "no_path" for o in objs if "refused" in o)
+    assert {"dstar", "sipp"} <= {o["planner"] for o in objs if "refused" in o}
 
 
 @pytest.mark.parametrize(
