@@ -50,7 +50,7 @@ def test_a_pair_not_on_collision_course_keeps_its_velocities(case) -> None:
     assert (va - point) @ normal >= -1e-9
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(pairs(), st.floats(0.0, 1.0), st.floats(0.0, 1.0), vec, vec)
 def test_velocities_in_both_half_spaces_never_touch_within_tau(case, sa, sb, ta, tb) -> None:
     pa, va, pb, vb, radius = case
@@ -125,3 +125,15 @@ def test_right_of_is_odd() -> None:
         side = _right_of(p)
         np.testing.assert_allclose(_right_of(-p), -side)
         assert abs(side @ p) < 1e-12 and abs(np.linalg.norm(side) - 1.0) < 1e-12
+
+
+def test_a_pair_heading_straight_at_each_other_gets_the_cone_normal() -> None:
+    """Relative velocity exactly along the line of centres (the degenerate case hypothesis
+    found): the half-space still keeps velocities on its boundary apart for tau."""
+    pa, pb = np.array([0.0, 1.0, 1.0]), np.zeros(3)
+    va, vb = np.zeros(3), np.array([0.0, 1.0, 1.0])
+    point_a, n_a = orca_half_spaces(pa, va, pb, vb, 1.0, TAU, DT)
+    point_b, n_b = orca_half_spaces(pb, vb, pa, va, 1.0, TAU, DT)
+    np.testing.assert_allclose(n_b, -n_a, atol=1e-12)
+    gap = closest_approach(pa, pa + point_a * TAU, pb, pb + point_b * TAU)
+    assert gap >= 1.0 * (1.0 - 1e-9)

@@ -73,21 +73,22 @@ def orca_half_spaces(p_a: ArrayLike, v_a: ArrayLike, p_b: ArrayLike, v_b: ArrayL
     unit_w = np.where((w_len > 0.0)[..., None], w / np.where(w_len > 0.0, w_len, 1.0)[..., None],
                       away)
     u_cap = (radius * t_inv - w_len)[..., None] * unit_w
-    # The cone's side: the point of the cone's boundary nearest v is v - t p, t from the
-    # tangency condition (a quadratic in t).
-    pv = np.sum(p * v, axis=-1)
-    cross2 = np.sum(np.cross(p, v) ** 2, axis=-1)
-    c = np.sum(v * v, axis=-1) - cross2 / np.where(apart, dist2 - r2, 1.0)
-    disc = np.maximum(pv * pv - dist2 * c, 0.0)
-    t = (pv + np.sqrt(disc)) / np.where(dist2 > 0.0, dist2, 1.0)
-    ww = v - t[..., None] * p
-    ww_len = np.sqrt(np.sum(ww * ww, axis=-1))
+    # The cone's side, in the plane of p and v: the side's outward normal there is
+    # cos(alpha) e_r - sin(alpha) p_hat (e_r: v's direction across the axis, sin(alpha) =
+    # R / |p|), and v's signed distance to the side is v . n. Computed this way, not as
+    # v - t p from the tangency quadratic, which cancels catastrophically near the axis.
+    p_hat = -away
+    across_v = v - np.sum(v * p_hat, axis=-1)[..., None] * p_hat
+    a_len = np.linalg.norm(across_v, axis=-1)
     axis = np.eye(3)[np.argmin(np.abs(p), axis=-1)]
-    across = np.cross(p, axis)
-    across = across / np.maximum(np.linalg.norm(across, axis=-1), 1e-300)[..., None]
-    unit_ww = np.where((ww_len > 0.0)[..., None],
-                       ww / np.where(ww_len > 0.0, ww_len, 1.0)[..., None], across)
-    u_side = (radius * t - ww_len)[..., None] * unit_ww
+    spare = np.cross(p, axis)  # on the axis every side direction is nearest: any one, odd in p
+    spare = spare / np.maximum(np.linalg.norm(spare, axis=-1), 1e-300)[..., None]
+    tiny = a_len <= 1e-12 * np.maximum(np.linalg.norm(v, axis=-1), 1e-300)
+    e_r = np.where(tiny[..., None], spare,
+                   across_v / np.where(tiny, 1.0, a_len)[..., None])
+    sin_a = radius / np.sqrt(np.where(apart, dist2, 1.0))
+    unit_ww = np.sqrt(np.maximum(1.0 - sin_a**2, 0.0))[..., None] * e_r - sin_a[..., None] * p_hat
+    u_side = -np.sum(v * unit_ww, axis=-1)[..., None] * unit_ww
     u = np.where(on_cap[..., None], u_cap, u_side)
     normal = np.where(on_cap[..., None], unit_w, unit_ww)
     return va + 0.5 * u, normal
