@@ -36,6 +36,17 @@ def started(scene, backend: str = "numba", seeds: tuple[int, ...] = ()) -> Simul
     return sim
 
 
+def fly_until_done(n: int, decisions: int, decide) -> None:
+    """Call ``decide(rows)`` (it flies ``rows`` one decision and returns their events) with
+    the robots still flying, at most ``decisions`` times."""
+    running = np.ones(n, dtype=bool)
+    for _ in range(decisions):
+        rows = np.flatnonzero(running)
+        if rows.size == 0:
+            return
+        running[rows[decide(rows) != 0]] = False
+
+
 HEAD_ON = [([5.0, 20.0, 20.0], [35.0, 20.0, 20.0]), ([35.0, 20.0, 20.0], [5.0, 20.0, 20.0])]
 
 
@@ -136,18 +147,17 @@ def test_far_apart_swarm_steps_equal_single_robot_steps(backend: str, interval: 
         one.start(np.arange(1), [SceneEntry.of(robot_scene(scene, k))])
         singles.append(one)
     rng = np.random.default_rng(0)
-    running = np.ones(4, dtype=bool)
-    for _ in range(30):
-        rows = np.flatnonzero(running)
-        if rows.size == 0:
-            break
+
+    def decide(rows):
         acts = rng.integers(0, 27, size=4)
         adv = sim.advance(acts[rows], rows, interval=interval, record=True)
         for n, k in enumerate(rows):
             one = singles[k].advance(acts[k:k + 1], interval=interval, record=True)
             assert adv.event[n] == one.event[0] and adv.taken[n] == one.taken[0]
             assert np.array_equal(adv.trace[n, :adv.taken[n]], one.trace[0, :one.taken[0]])
-        running[rows[adv.event != 0]] = False
+        return adv.event
+
+    fly_until_done(4, 30, decide)
     for k, one in enumerate(singles):
         assert np.array_equal(sim.pos[k], one.pos[0])
         assert sim.energy[k] == one.energy[0] and sim.steps[k] == one.steps[0]
@@ -163,16 +173,15 @@ def test_swarm_backends_agree_with_contacts() -> None:
     scene = swarm_scene(robots, radius=1.0)
     sims = [started(scene, b) for b in ("numba", "numpy")]
     rng = np.random.default_rng(1)
-    running = np.ones(6, dtype=bool)
-    for _ in range(40):
-        rows = np.flatnonzero(running)
-        if rows.size == 0:
-            break
+
+    def decide(rows):
         toward = np.where(rows % 2 == 0, PLUS_X, MINUS_X)  # pairs (0, 1), (2, 3), ... meet
         acts = np.where(rng.random(len(rows)) < 0.3, rng.integers(0, 27, size=len(rows)), toward)
         advs = [s.advance(acts, rows, interval=2) for s in sims]
         assert advs[0].event.tolist() == advs[1].event.tolist()
-        running[rows[advs[0].event != 0]] = False
+        return advs[0].event
+
+    fly_until_done(6, 40, decide)
     assert np.array_equal(sims[0].pos, sims[1].pos)
     assert sims[0].robot_hit.tolist() == sims[1].robot_hit.tolist()
     assert (sims[0].robot_hit >= 0).any()  # the test met contacts
