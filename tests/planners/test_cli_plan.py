@@ -123,7 +123,8 @@ def test_a_refusal_says_why_in_the_table_and_the_json(tmp_path, capsys):
     main(["scene", "generate", "--size", "50", "--seed", "3", "-o", str(scene)])
     capsys.readouterr()
     assert main(["plan", str(scene), "--planner", "dstar"]) == 0  # a finished run
-    assert "dstar refused: dstar needs 'local' knowledge, was given 'map'" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "dstar refused: dstar needs 'local' knowledge, was given 'map'" in out
     assert main(["plan", str(scene), "--planner", "astar", "--knowledge", "local", "--json"]) == 0
     obj = json.loads(capsys.readouterr().out)
     assert obj["reason"] == "no_path" and "local" in obj["refused"]

@@ -38,7 +38,11 @@ SIZE = np.array([100.0, 100.0, 100.0])
 
 # ------------------------------------------------------------------ strategies
 
-coord = st.floats(-20.0, 120.0, allow_nan=False, allow_infinity=False)
+# Coordinates in mm. Magnitudes below 1e-100 mm read as 0: squaring them underflows, so a
+# distance of 1e-210 mm computes as 0 while the exact slab test still says "apart", a
+# disagreement of floating point, not of geometry (hypothesis found it).
+coord = st.floats(-20.0, 120.0, allow_nan=False, allow_infinity=False).map(
+    lambda x: 0.0 if abs(x) < 1e-100 else x)
 point = st.tuples(coord, coord, coord)
 extent = st.one_of(
     st.floats(1e-6, 1e-2),  # thin plates
