@@ -128,3 +128,11 @@ def test_a_refusal_says_why_in_the_table_and_the_json(tmp_path, capsys):
     assert main(["plan", str(scene), "--planner", "astar", "--knowledge", "local", "--json"]) == 0
     obj = json.loads(capsys.readouterr().out)
     assert obj["reason"] == "no_path" and "local" in obj["refused"]
+
+
+def test_planner_takes_a_comma_separated_list(scene_file, capsys):
+    assert main(["plan", str(scene_file), "--planner", "astar,greedy,astar", "--json"]) == 0
+    objs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [o["planner"] for o in objs] == ["astar", "greedy"]  # in order, once each
+    assert main(["plan", str(scene_file), "--planner", "astar,nope"]) == 2
+    assert "--planner: unknown planner 'nope'" in capsys.readouterr().err

@@ -62,7 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan a scene and execute the plan under the physics")
     p.add_argument("scene", help="scene JSON file (nanonav.scene/1)")
     p.add_argument("--planner", default="astar",
-                   help="astar, rrtstar, apf, greedy, dqn, idqn, or 'all' for a comparison")
+                   help="a navigator (astar, rrtstar, apf, greedy, dqn, idqn, replan, dstar, "
+                   "sipp, ...), a comma-separated list, or 'all' for a comparison")
     p.add_argument("--checkpoint", default=None,
                    help="model file for a learned planner (default: the shipped model)")
     p.add_argument("--no-shield", action="store_true",
@@ -113,13 +114,16 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
 
 
 def _names(choice: str) -> list[str]:
+    """The navigators ``--planner`` names: one, a comma-separated list, or ``all``."""
     known = available_planners()
-    if choice != "all":
-        if choice not in known:
-            raise ValueError(f"--planner: unknown planner {choice!r} "
+    if choice == "all":
+        return [n for n in _ORDER if n in known] + sorted(set(known) - set(_ORDER))
+    names = [c.strip() for c in choice.split(",") if c.strip()]
+    for name in names or [choice]:
+        if name not in known:
+            raise ValueError(f"--planner: unknown planner {name!r} "
                              f"(choose from {', '.join(known)}, or all)")
-        return [choice]
-    return [n for n in _ORDER if n in known] + sorted(set(known) - set(_ORDER))
+    return list(dict.fromkeys(names))
 
 
 def _learned_options(args: argparse.Namespace) -> dict[str, Any]:
