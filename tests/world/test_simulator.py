@@ -47,6 +47,22 @@ def _pair(scenes: list[Scene], physics: PhysicsParams, interval: int, seed: int)
     return sims
 
 
+def _decisions(fast: Simulator, ref: Simulator, rng: np.random.Generator, n: int):
+    """Fly both simulators through up to ``n`` random decisions of the robots still flying;
+    yields each decision's rows and the two :class:`Advance` records."""
+    running = np.ones(fast.n, dtype=bool)
+    for _ in range(n):
+        rows = np.flatnonzero(running)
+        if rows.size == 0:
+            return
+        actions = rng.integers(0, N_ACTIONS, rows.size)
+        a = fast.advance(actions, rows, record=True)
+        b = ref.advance(actions, rows, record=True)
+        np.testing.assert_array_equal(a.event, b.event)
+        yield rows, a, b
+        running[rows[a.event != 0]] = False
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=SEEDS, interval=st.integers(1, 5), dv=st.sampled_from([0.2, 0.6]))
 def test_compiled_simulator_equals_the_numpy_reference(seed, interval, dv):
@@ -54,15 +70,7 @@ def test_compiled_simulator_equals_the_numpy_reference(seed, interval, dv):
     scenes = [_random_scene(rng) for _ in range(8)]
     physics = PhysicsParams(disturbance_d=0.05, dv=dv)  # big steps: collisions, walls, goals
     fast, ref = _pair(scenes, physics, interval, seed)
-    running = np.ones(len(scenes), dtype=bool)
-    for _ in range(12):
-        rows = np.flatnonzero(running)
-        if rows.size == 0:
-            break
-        actions = rng.integers(0, N_ACTIONS, rows.size)
-        a = fast.advance(actions, rows, record=True)
-        b = ref.advance(actions, rows, record=True)
-        np.testing.assert_array_equal(a.event, b.event)
+    for rows, a, b in _decisions(fast, ref, rng, 12):
         np.testing.assert_array_equal(a.taken, b.taken)
         np.testing.assert_array_equal(a.infeasible, b.infeasible)
         for k in range(len(rows)):
@@ -71,7 +79,6 @@ def test_compiled_simulator_equals_the_numpy_reference(seed, interval, dv):
             np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
         np.testing.assert_allclose(fast.energy, ref.energy, rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(fast.path_len, ref.path_len, rtol=1e-12)
-        running[rows[a.event != 0]] = False
 
 
 @settings(max_examples=20, deadline=None)
@@ -160,17 +167,11 @@ def test_compiled_simulator_equals_the_reference_with_flow_and_movers(seed, flow
     rng = np.random.default_rng(seed)
     scenes = [_conditioned(rng, flow_type) for _ in range(6)]
     fast, ref = _pair(scenes, PhysicsParams(disturbance_d=0.01, dv=0.6), interval, seed)
-    running = np.ones(len(scenes), dtype=bool)
-    for _ in range(15):
-        rows = np.flatnonzero(running)
-        if rows.size == 0:
-            break
-        actions = rng.integers(0, N_ACTIONS, rows.size)
-        a = fast.advance(actions, rows)
-        b = ref.advance(actions, rows)
-        np.testing.assert_array_equal(a.event, b.event)
+    flown = 0
+    for rows, _, _ in _decisions(fast, ref, rng, 15):
         np.testing.assert_allclose(fast.pos, ref.pos, rtol=0, atol=1e-9)
-        running[rows[a.event != 0]] = False
+        flown += len(rows)
+    assert flown > 0
 
 
 def test_a_robot_without_command_drifts_exactly_u_dt_per_step_in_uniform_flow():
