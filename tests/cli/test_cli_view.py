@@ -107,3 +107,21 @@ def test_a_swarm_scene_shows_every_robots_start_and_goal(tmp_path: Path) -> None
     robots = Scene.load(scene_path).robots
     assert np.allclose(_decode(others["other starts"]["x"]), [r.start[0] for r in robots[1:]],
                        atol=1e-4)
+
+
+def test_a_swarm_scene_flies_and_draws_every_robot(tmp_path: Path, capsys) -> None:
+    from nanonav.planners.flight import fly_swarm
+
+    scene_path, out = tmp_path / "swarm.json", tmp_path / "v.html"
+    assert main(["scene", "generate", "--size", "50", "--kind", "sphere", "--difficulty",
+                 "simple", "--seed", "2", "--robots", "3", "-o", str(scene_path)]) == 0
+    assert main(["view", str(scene_path), "--planner", "independent,orca", "-o", str(out)]) == 0
+    assert "robots reached the goal" in capsys.readouterr().out
+    data = _spec(out)["data"]
+    flown = [t for t in data if t.get("meta", {}).get("role") == "flown"]
+    assert [(t["meta"]["navigator"], t["meta"]["robots"]) for t in flown] == [
+        ("independent", 3), ("orca", 3)]  # one trace per navigator, every robot in it
+    scene = Scene.load(scene_path)
+    ends = [o.execution.trajectory[-1, 0] for o in fly_swarm(make_planner("orca"), scene, 0)]
+    x = _decode(flown[1]["x"])
+    assert all(np.isclose(x, e, atol=1e-4).any() for e in ends)  # each robot's last point

@@ -6,7 +6,8 @@ Each named navigator plans the scene and flies it under the physics
 navigator (click the legend to hide it), its planned polyline on demand, a time slider and
 play button that move the robots, and a hover readout of position, time, speed and clearance.
 A ``/2`` scene's flow is drawn as arrows on a coarse grid and its movers move with the slider.
-Swarm scenes (``robots``) are drawn with the first robot only until swarm flights land.
+Swarm scenes (``robots``) fly the whole swarm (:func:`nanonav.planners.flight.fly_swarm`) and draw
+every robot, one trace per navigator.
 """
 
 from __future__ import annotations
@@ -75,7 +76,8 @@ def _conditions(scene, end_s: float, dt: float):
 
 
 def run(args: argparse.Namespace) -> int:
-    from nanonav.planners import make_planner, solve, warm_up
+    from nanonav.planners import make_planner, warm_up
+    from nanonav.planners.flight import fly_swarm
     from nanonav.viz.html import Flight, ViewConfig, build_view, write_view
     from nanonav.world import PhysicsParams, Scene
 
@@ -96,12 +98,18 @@ def run(args: argparse.Namespace) -> int:
                 raise
             print(f"nanonav view: skipping {name}: {exc}", file=sys.stderr)
             continue
-        o = solve(planner, scene, seed=args.seed, physics=physics, budget=args.budget,
-                  knowledge=args.knowledge)
-        ex = o.execution
-        flights.append(Flight(name, ex.trajectory, plan=o.plan.path, dt=physics.dt,
-                              outcome=ex.reason))
-        print(f"{name:<9} {ex.reason:<9} {ex.steps:>5d} steps {ex.path_length_mm:>8.2f} mm flown")
+        # One outcome per robot (a scene without robots is a swarm of one: as solve flies it).
+        outcomes = fly_swarm(planner, scene, args.seed, physics=physics, budget=args.budget,
+                             knowledge=args.knowledge)
+        for k, o in enumerate(outcomes):
+            ex = o.execution
+            flights.append(Flight(name, ex.trajectory, plan=o.plan.path, dt=physics.dt,
+                                  robot=k, outcome=ex.reason))
+        reached = sum(o.execution.success for o in outcomes)
+        ex = outcomes[0].execution
+        print(f"{name:<9} {ex.reason:<9} {ex.steps:>5d} steps {ex.path_length_mm:>8.2f} mm flown"
+              if len(outcomes) == 1 else
+              f"{name:<9} {reached}/{len(outcomes)} robots reached the goal")
     end = max((f.duration_s for f in flights), default=0.0)
     flow, movers = _conditions(scene, end, physics.dt)
     cfg = ViewConfig(max_frames=args.max_frames, max_points_per_robot=args.max_points,
@@ -109,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
                      f"obstacles, seed {args.seed}, knowledge {args.knowledge}")
     view = build_view(scene, flights, movers=movers, flow=flow, config=cfg)
     path = write_view(view, out)
-    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, {len(flights)} navigators; "
+    n_nav = len({f.navigator for f in flights})
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, {n_nav} navigators; "
           "open it in a browser, nothing is fetched)")
     return 0
