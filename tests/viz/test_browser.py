@@ -135,6 +135,8 @@ def test_view_loads_offline_without_errors_one_trace_per_navigator(view_page, fl
 
 
 def test_slider_and_play_move_the_robot_marker(view_page):
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
     o = view_page
     (before,) = o.js(_ROLE, ["robot", "astar"])
     o.js(f"() => {{ window.animated = 0; document.getElementById('{DIV_ID}')"
@@ -158,9 +160,15 @@ def test_slider_and_play_move_the_robot_marker(view_page):
         target.write_bytes(o.page.screenshot())
     # Play runs on from there; pause stops it.
     active = o.js(f"() => document.getElementById('{DIV_ID}').layout.sliders[0].active")
-    o.page.get_by_text("play", exact=True).click()
-    o.page.wait_for_function(f"() => document.getElementById('{DIV_ID}')"
-                             f".layout.sliders[0].active > {active}", timeout=30_000)
+    advanced = f"() => document.getElementById('{DIV_ID}').layout.sliders[0].active > {active}"
+    for _ in range(3):  # on a loaded machine a click during a redraw can be dropped: click again
+        o.page.get_by_text("play", exact=True).click()
+        try:
+            o.page.wait_for_function(advanced, timeout=10_000)
+            break
+        except PlaywrightTimeout:
+            continue
+    assert o.js(advanced), "play did not advance the slider"
     o.page.get_by_text("pause", exact=True).click()
     assert o.errors == []
 
