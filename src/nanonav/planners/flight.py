@@ -51,7 +51,7 @@ from nanonav.world import kernels
 from nanonav.world.geometry import path_length
 from nanonav.world.knowledge import DEFAULT_SENSE_RANGE
 from nanonav.world.knowledge import view as make_view
-from nanonav.world.physics import PhysicsParams, candidate_velocities
+from nanonav.world.physics import Event, PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.seeds import noise_rng, swarm_seed
 from nanonav.world.simulator import SceneEntry, Simulator
@@ -478,8 +478,6 @@ def _run(sim: Simulator, controller: Controller, flying: NDArray[np.bool_]) -> _
 
 def _execution(sim: Simulator, rec: _Flight, k: int, scene: Scene) -> Execution:
     """Flight ``k``'s :class:`Execution` from the simulator's counters and its trajectory."""
-    from nanonav.world.physics import Event
-
     steps = int(sim.steps[k])
     traj = rec.traj[k, : steps + 1].copy()
     reason = Event(int(rec.event[k])).reason

@@ -54,8 +54,8 @@ from nanonav.world.generators import (
     sample_endpoints,
 )
 from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
-from nanonav.world.physics import PhysicsParams
-from nanonav.world.scenes import D_SAFE, Noise, Robot, Scene
+from nanonav.world.physics import D_SAFE, PhysicsParams
+from nanonav.world.scenes import Noise, Robot, Scene
 
 FLOWS = ("none", "uniform", "poiseuille", "taylor_green", "abc")
 #: How swarm robots' endpoints are placed (``ConditionsSpec.robot_layout``).

@@ -40,15 +40,12 @@ from nanonav.world.flows import (
 )
 from nanonav.world.geometry import Obstacles, obstacle_distance, wall_distance
 from nanonav.world.movers import LinearMotion, Motion, Mover, OscillateMotion, mover_to_dict
-from nanonav.world.physics import PhysicsParams
+from nanonav.world.physics import D_SAFE, PhysicsParams
 
 FORMAT = "nanonav.scene/1"
 FORMAT_V2 = "nanonav.scene/2"
 #: The keys that only a ``/2`` file may carry.
 CONDITION_KEYS = ("flow", "noise", "movers", "robots", "robot_radius", "limits")
-#: Clearance (mm) that movers keep from starts and goals at t = 0 and that separates the
-#: swarm's starts (and goals) beyond contact: the physics' default d_safe.
-D_SAFE = PhysicsParams().d_safe
 #: Largest workspace side a scene file may have, mm. Step limits and grids grow with the size
 #: (a 1e9 mm scene flew toward a step limit of 4e9); the paper's scenes are 50-200 mm.
 MAX_SIZE_MM = 1000.0
