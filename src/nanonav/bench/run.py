@@ -87,9 +87,9 @@ def build_tasks(
     """The tasks still to run (rows already in ``done`` are left out), largest cells first."""
     seeds = tuple(suite.seeds)
     figure = tuple(suite.scene_seeds(min(suite.figure_episodes, suite.episodes)))
-    all_seeds = list(suite.scene_seeds())
     tasks = []
     for cell in sorted(cells, key=lambda c: -c.size):  # long tasks first balance the pool
+        all_seeds = list(suite.scene_seeds(min(suite.episodes, cell.episodes or suite.episodes)))
         for i in range(0, len(all_seeds), suite.chunk):
             chunk = tuple(all_seeds[i:i + suite.chunk])
             todo = frozenset(

@@ -21,6 +21,7 @@ Suites:
     ``hard``: every planner on the issue-6 families (porous, fibre, maze, trap) at 100 mm.
     ``robust``: every navigator under flow, disturbance and moving obstacles, and mazes with
         ``local`` knowledge (issue 11).
+    ``swarm``: the swarm navigators on swarms of 2 to 128 robots (issue 14).
     ``ablation``: Table 1 of the paper: IDQN retrained without one observation group or one of
         its own parts at a time, 3 training seeds each (see :class:`Ablation`).
 """
@@ -106,6 +107,8 @@ class Cell:
             value)`` pairs: the flow, disturbance and movers added to every scene of the cell.
         knowledge: what the navigators may know on this cell (None: the suite's level).
         label: the cell's name in the report (None: the key).
+        episodes: at most this many scenes of this cell (None: the suite's count), for cells
+            too costly to fly as often as the rest (the swarm suite's 128-robot cells).
     """
 
     kind: str
@@ -115,6 +118,7 @@ class Cell:
     conditions: tuple[tuple[str, Any], ...] = ()
     knowledge: str | None = None
     label: str | None = None
+    episodes: int | None = None
 
     @property
     def key(self) -> str:
@@ -489,12 +493,53 @@ def robust_suite() -> Suite:
     )
 
 
+#: The swarm suite's swarm sizes, flows (``(label, ConditionsSpec fields)``) and the scenes of
+#: its 128-robot cells (a 128-robot scene costs about 12 s for the three navigators on one
+#: core, so 100 of each would take over two hours alone).
+SWARM_ROBOTS = (2, 8, 32, 128)
+SWARM_FLOWS: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = (
+    ("calm", ()),
+    ("ABC 0.3", (("flow", "abc"), ("flow_speed", 0.3))),
+)
+SWARM_LARGE_EPISODES = 20
+
+
+def swarm_suite() -> Suite:
+    """Issue 14: ``independent``, ``prioritized`` and ``orca`` on swarms of 2, 8, 32 and 128
+    robots on simple and difficult sphere 100 mm scenes, calm and in ABC flow at 0.3 v_max,
+    with random endpoints, and calm in the ``swap`` layout (pairs exchange places, so every
+    pair must cross). One row per swarm scene (:mod:`nanonav.bench.swarm`)."""
+    cells = []
+    for k in SWARM_ROBOTS:
+        for level in ("simple", "difficult"):
+            for layout, flows in (("random", SWARM_FLOWS), ("swap", SWARM_FLOWS[:1])):
+                for flow, cond in flows:
+                    cells.append(Cell(
+                        "sphere", level, 100.0,
+                        conditions=(("robots", k), ("robot_layout", layout), *cond),
+                        label=f"K={k} {layout}, {level}, {flow}",
+                        episodes=SWARM_LARGE_EPISODES if k >= 128 else None))
+    return Suite(
+        name="swarm",
+        description="Swarms of 2 to 128 robots: all reached, robot-robot collisions, makespan, "
+                    "flown length over the single-robot A* lengths, compute per decision",
+        planners=(PlannerEntry("independent"), PlannerEntry("prioritized"),
+                  PlannerEntry("orca")),
+        cells=tuple(cells),
+        episodes=100,
+        tables=("swarm",),
+        figure_episodes=0,  # a swarm row keeps no trajectories (benchmarks/swarm_figures.py)
+        chunk=10,
+    )
+
+
 SUITES = {
     "paper": paper_suite,
     "quick": quick_suite,
     "hard": hard_suite,
     "ablation": ablation_suite,
     "robust": robust_suite,
+    "swarm": swarm_suite,
 }
 
 

@@ -330,6 +330,103 @@ def robust_tables(res: Results) -> list[Table]:
     return [succ, fail, length]
 
 
+def swarm_tables(res: Results) -> list[Table]:
+    """Issue 14: one line per swarm cell and navigator (one row per swarm scene behind it),
+    then the issue's targets judged on them."""
+    from nanonav.bench.swarm import aggregate_swarm
+
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in res.rows:
+        if "robots" in r or r.get("suite") == "swarm":
+            groups[(r["cell"], r["planner"])].append(r)
+    labels = res.manifest.get("cell_labels", {})
+    cells = [c for c in res.manifest.get("cells", []) if any((c, p) in groups
+                                                              for p in res.planners)]
+    t = Table("swarm", "Swarms: all reached, robot-robot contact, makespan, length, compute", [
+        "Cell", "Navigator", "Scenes", "All reached % [95% CI]", "Robots reached %",
+        "Robots touched / scene (scenes with any)", "Makespan median s",
+        "Length ratio", "ms / decision / robot",
+    ])
+    stats: dict[tuple[str, str], dict[str, Any]] = {}
+    for key in cells:
+        for p in res.planners:
+            if (key, p) not in groups:
+                t.rows.append([labels.get(key, key), label(p), "0"] + ["missing"] * 6)
+                continue
+            a = stats[(key, p)] = aggregate_swarm(groups[(key, p)])
+            t.rows.append([
+                labels.get(key, key), label(p), str(a["n"]),
+                f"{pct(a['all_reached'])} [{pct(a['lo'])}, {pct(a['hi'])}]",
+                pct(a["robot_success"]),
+                f"{num(a['collisions_mean'], 2)} ({a['collision_scenes']})",
+                num(a["makespan_median_s"], 0), num(a["length_ratio"], 3),
+                num(a["ms_per_decision"], 3),
+            ])
+            t.raw.append({"cell": key, "label": labels.get(key, key), "planner": p, **a})
+    t.notes.append(
+        "One row per swarm scene: all reached is the share of scenes in which every robot "
+        "reached its goal; robots touched counts the robots whose flight ended touching "
+        "another robot. Makespan (when the last robot's episode ended) and the length ratio "
+        "(the sum of flown lengths over the sum of the robots' single-robot A* plan lengths, "
+        "mean) are over the scenes where every robot reached: a crashed robot's short flight "
+        "would flatter both (the CSV has the ratio over all scenes too). Compute: the "
+        "navigator's planning and decision time over its robots' decisions (one per physics "
+        "step), wall-clock on the machine that ran the rows; tracking a geometric plan and "
+        "the simulator are not in it.")
+    return [t, _swarm_targets(stats, groups)]
+
+
+def _swarm_targets(stats: dict[tuple[str, str], dict[str, Any]],
+                   groups: dict[tuple[str, str], list[dict[str, Any]]]) -> Table:
+    """The issue's swarm targets, each with what was measured and whether it is met."""
+    t = Table("swarm_targets", "Swarm targets (issue 14)", ["Target", "Measured", "Met"])
+    robots = {key: int(next(iter(rows))["robots"]) for key, rows in groups.items()}
+
+    def verdict(ok: bool | None) -> str:
+        return "no data" if ok is None else ("yes" if ok else "no")
+
+    coordinated = [p for p in ("prioritized", "orca") if any(p == q for _, q in stats)]
+    parts, ok = [], None
+    for p in coordinated:
+        mine = [a for (c, q), a in stats.items() if q == p]
+        touched = sum(a["collisions_total"] for a in mine)
+        scenes = sum(a["collision_scenes"] for a in mine)
+        parts.append(f"{label(p)}: {touched} robots touched in {scenes} of "
+                     f"{sum(a['n'] for a in mine)} scenes")
+        ok = (ok is not False) and touched == 0
+    t.rows.append(["zero robot-robot collisions for prioritized and orca at every K",
+                   "; ".join(parts) or NA, verdict(ok)])
+    at32 = {(c, p): a for (c, p), a in stats.items() if robots[(c, p)] == 32}
+    best = max({p for _, p in at32}, default=None, key=lambda p: (
+        sum(a["all_reached"] * a["n"] for (c, q), a in at32.items() if q == p), p))
+    mine = [(c, a) for (c, p), a in at32.items() if p == best]
+    worst = min(mine, key=lambda ca: ca[1]["all_reached"], default=None)
+    t.rows.append([
+        "all reached >= 95% at K = 32 for the best navigator",
+        f"{label(best)}: {pct(worst[1]['all_reached'])}% in its worst K = 32 cell "
+        f"({worst[0]}), {pct(_pooled(mine, 'all_reached'))}% over all" if worst else NA,
+        verdict(worst[1]["all_reached"] >= 0.95 if worst else None)])
+    ratio = max((a["length_ratio"] for _, a in mine if _ok(a["length_ratio"])), default=math.nan)
+    t.rows.append(["sum-of-lengths ratio <= 1.10 at K = 32",
+                   f"{label(best)}: at most {num(ratio, 3)} (cell means)" if best else NA,
+                   verdict(ratio <= 1.10 if _ok(ratio) else None)])
+    at128 = {(c, p): a for (c, p), a in stats.items() if robots[(c, p)] == 128}
+    worst_ms = {p: max(a["ms_per_decision"] for (c, q), a in at128.items() if q == p)
+                for _, p in at128}
+    t.rows.append(["compute per decision per robot under 1 ms at K = 128",
+                   "; ".join(f"{label(p)}: at most {num(v, 3)} ms" for p, v in
+                             sorted(worst_ms.items())) or NA,
+                   verdict(all(v < 1.0 for v in worst_ms.values()) if worst_ms else None)])
+    t.notes.append("Best navigator: the one with the most all-reached scenes over the K = 32 "
+                   "cells. Compute is a wall-clock figure of the machine that ran the rows.")
+    return t
+
+
+def _pooled(items: list[tuple[str, dict[str, Any]]], key: str) -> float:
+    n = sum(a["n"] for _, a in items)
+    return sum(a[key] * a["n"] for _, a in items) / n if n else math.nan
+
+
 ABLATION_METRICS = (("tar", "success_rate"), ("pfr", "pfr"), ("cr", "cr"),
                     ("col", "collision_rate"))
 
@@ -432,6 +529,7 @@ def _definitions_note() -> str:
 
 TABLES = {
     "robust": robust_tables,
+    "swarm": swarm_tables,
     "kinds": kinds_tables,
     "scales": scales_tables,
     "hard": hard_tables,

@@ -151,8 +151,13 @@ def check_cells(cells: Iterable[Cell], seed: int) -> dict[str, str]:
 
 
 def run_task(task: Task) -> list[dict[str, Any]]:
-    """Run one task and return its rows (executed in a worker)."""
+    """Run one task and return its rows (executed in a worker). A swarm cell's rows are one
+    per swarm scene (:mod:`nanonav.bench.swarm`)."""
     load_registry()
+    from nanonav.bench.swarm import is_swarm_cell, run_swarm_task  # it imports this module
+
+    if is_swarm_cell(task.cell):
+        return run_swarm_task(task)
     scenes = {s: _scene_or_error(task.cell, s) for s in task.scene_seeds}
     rows: list[dict[str, Any]] = []
     for entry in task.planners:
@@ -214,28 +219,9 @@ def _row(
     task: Task, entry: PlannerEntry, planner: Any, scene_seed: int, seed: int,
     scene: Scene | None, outcome: Any,
 ) -> dict[str, Any]:
-    cell = task.cell
-    row: dict[str, Any] = {
-        "suite": task.suite,
-        "cell": cell.key,
-        "kind": cell.kind,
-        "difficulty": cell.difficulty,
-        "size": float(cell.size),
-        "planner": entry.key,
-        "planner_config": entry.config_id(),
-        **dict(entry.tags),
-        "closed_loop": bool(getattr(planner, "closed_loop", False)),
-        "scene_seed": int(scene_seed),
-        "seed": int(seed),
-        "run_seed": run_seed(scene_seed, seed),
-        "scene_id": scene_id(scene) if scene is not None else None,
-        "straight_distance_mm": scene.straight_distance if scene is not None else math.nan,
-        "config_id": task.config_id,
-        "code": dict(task.code),
-        "knowledge": task.knowledge,
-    }
+    row = row_head(task, entry, planner, scene_seed, seed, scene)
     if isinstance(outcome, Exception) or scene is None:
-        row.update(_failed_fields(f"{type(outcome).__name__}: {outcome}"))
+        row.update(failed_fields(f"{type(outcome).__name__}: {outcome}"))
         return row
     plan, ex = outcome.plan, outcome.execution
     info, timing = _info_fields(plan.info)
@@ -266,7 +252,35 @@ def _row(
     return row
 
 
-def _failed_fields(error: str) -> dict[str, Any]:
+def row_head(
+    task: Task, entry: PlannerEntry, planner: Any, scene_seed: int, seed: int,
+    scene: Scene | None,
+) -> dict[str, Any]:
+    """The fields every row starts with: what ran on which scene, under which configuration."""
+    cell = task.cell
+    return {
+        "suite": task.suite,
+        "cell": cell.key,
+        "kind": cell.kind,
+        "difficulty": cell.difficulty,
+        "size": float(cell.size),
+        "planner": entry.key,
+        "planner_config": entry.config_id(),
+        **dict(entry.tags),
+        "closed_loop": bool(getattr(planner, "closed_loop", False)),
+        "scene_seed": int(scene_seed),
+        "seed": int(seed),
+        "run_seed": run_seed(scene_seed, seed),
+        "scene_id": scene_id(scene) if scene is not None else None,
+        "straight_distance_mm": scene.straight_distance if scene is not None else math.nan,
+        "config_id": task.config_id,
+        "code": dict(task.code),
+        "knowledge": task.knowledge,
+    }
+
+
+def failed_fields(error: str) -> dict[str, Any]:
+    """The outcome fields of a row whose scene or flight raised ``error``."""
     return {
         "success": False, "reason": "error", "plan_success": False, "plan_reason": "error",
         "plan_length_mm": math.nan, "plan_clearance_mm": math.nan, "path_length_mm": math.nan,
