@@ -104,16 +104,14 @@ def test_orca_settings_are_checked() -> None:
 
 
 def test_side_step_breaks_the_head_on_deadlock() -> None:
-    """A swap pair of a held-out 100 mm scene: plain ORCA brakes both robots to a standstill
-    (they time out untouched); stepping to the right of each other they pass and arrive."""
-    from nanonav.world.conditions import ConditionsSpec, generate_with
-    from nanonav.world.generators import ScenarioSpec
-
-    scene = generate_with(ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
-                                       seed=1_000_000_000),
-                          ConditionsSpec(robots=2, robot_layout="swap"))
+    """Two robots swapping places on one line: without the side step ORCA brakes both to a
+    standstill (the preferred velocity points straight at the other robot, and its projection
+    into the half-space is zero), so they time out untouched; stepping to the right of each
+    other they pass and arrive."""
+    scene = from_dict(swarm_dict(HEAD_ON))
     stuck = fly_swarm(make_planner("orca", side_step=0.0), scene, 0)
     assert [o.execution.reason for o in stuck] == ["timeout", "timeout"]
+    assert all(o.plan.info["robot_contact"] is None for o in stuck)
     passed = swarm_summary(fly_swarm(make_planner("orca"), scene, 0))
     assert passed["all_reached"] and passed["robot_collisions"] == 0
 
@@ -137,3 +135,42 @@ def test_a_pair_heading_straight_at_each_other_gets_the_cone_normal() -> None:
     np.testing.assert_allclose(n_b, -n_a, atol=1e-12)
     gap = closest_approach(pa, pa + point_a * TAU, pb, pb + point_b * TAU)
     assert gap >= 1.0 * (1.0 - 1e-9)
+
+
+half_space = st.tuples(pos, vec.filter(lambda n: np.linalg.norm(n) > 0.1))
+
+
+@settings(max_examples=300, deadline=None)
+@given(pos, st.lists(half_space, min_size=1, max_size=3))
+def test_project_into_lands_inside_and_moves_least_for_one_half_space(v, spaces) -> None:
+    from nanonav.planners.orca import project_into
+
+    point = np.array([p for p, _ in spaces])
+    normal = np.array([n / np.linalg.norm(n) for _, n in spaces])
+    out = project_into(v, point, normal, passes=50)
+    if len(spaces) == 1:  # exact: the orthogonal projection onto the plane, or v itself
+        gap = float((v - point[0]) @ normal[0])
+        np.testing.assert_allclose(out, v - min(gap, 0.0) * normal[0], atol=1e-9)
+    else:
+        # Cyclic projection converges into the intersection when it is not empty; pairs of
+        # half-spaces always intersect unless they are opposite and apart.
+        assume(len(spaces) == 2 and normal[0] @ normal[1] > -0.99)
+        assert np.all(np.einsum("nk,nk->n", out - point, normal) >= -1e-6)
+
+
+def test_a_pair_stopped_at_contact_distance_moves_on() -> None:
+    """Robots 26 and 27 of a held-out 32-robot swap scene met nearly head-on and stopped
+    2.07 mm apart (R = 2 mm), each desired velocity pointing at the other: every permitted
+    next velocity moved sideways or away, which cost more than standing still, and both timed
+    out untouched. Aiming at the preferred velocity projected into the half-spaces (ORCA's
+    own objective) they slide past each other and every robot arrives."""
+    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.generators import ScenarioSpec
+
+    scene = generate_with(ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
+                                       seed=1_000_000_013),
+                          ConditionsSpec(robots=32, robot_layout="swap"))
+    out = fly_swarm(make_planner("orca"), scene, 0)
+    s = swarm_summary(out)
+    assert s["robot_collisions"] == 0 and s["all_reached"], [
+        (k, o.execution.reason) for k, o in enumerate(out) if not o.execution.success]

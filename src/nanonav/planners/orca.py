@@ -21,7 +21,12 @@ swarm), the one the path tracker would choose (closest to its desired velocity);
 is inside them all, the one with the smallest worst violation. A desired velocity that is not
 itself permitted is first turned a little to the robot's right of the nearest conflicting
 neighbour (``side_step``): without it a pair meeting exactly head-on brakes to a standstill
-and waits there, ORCA's known symmetric deadlock (two of 20 swap pairs timed out).
+and waits there, ORCA's known symmetric deadlock (two of 20 swap pairs timed out). Then, as
+ORCA's linear program does, the robot aims at the permitted velocity nearest that preferred
+one (:func:`project_into`), not at the preferred velocity itself: aiming at it, a pair that
+had stopped at contact distance with its preferred velocities pointing at each other stayed
+stopped, since every permitted next velocity moved sideways or away and standing still was
+closer (one swap pair of a held-out 32-robot scene timed out so).
 ``R = 2 robot_radius + margin_mm``. No library is used: the package index reachable here has
 no ``rvo2``, ``pyrvo2``, ``rvo2-3d`` or ``pyorca`` (looked up), and with 27 actions no linear
 program is needed; the half-space construction is written here from the paper.
@@ -124,6 +129,24 @@ class OrcaConfig:
             raise ValueError(f"side_step: must be a finite number >= 0, got {self.side_step}")
 
 
+def project_into(v: FloatArray, point: FloatArray, normal: FloatArray, passes: int = 4
+                 ) -> FloatArray:
+    """The velocity nearest ``v`` inside the half-spaces ``(v' - point[j]) . normal[j] >= 0``
+    (unit normals), by cyclic projection onto each violated one (exact for one half-space,
+    ``passes`` rounds otherwise: ORCA's linear program without its solver)."""
+    out = np.array(v, dtype=np.float64)
+    for _ in range(passes):
+        moved = False
+        for pt, n in zip(point, normal, strict=True):
+            gap = float((out - pt) @ n)
+            if gap < 0.0:
+                out = out - gap * n
+                moved = True
+        if not moved:
+            break
+    return out
+
+
 def _right_of(p: FloatArray) -> FloatArray:
     """A unit vector across ``p`` (``p x z``, or ``p x x`` when ``p`` is nearly along z); odd
     in ``p``, so two robots facing each other get opposite sides."""
@@ -173,12 +196,18 @@ class OrcaController:
                 point, normal = orca_half_spaces(pos[k], vel[k], pos[near], vel[near],
                                                  float(radius[k]), cfg.tau_s, params.dt)
                 blocked = np.einsum("nk,nk->n", desired[k] - point, normal) < 0.0
-                if cfg.side_step > 0 and blocked.any():
-                    rel = pos[near][blocked] - pos[k]
-                    p = rel[np.argmin(np.linalg.norm(rel, axis=1))]
-                    side = _right_of(p)
-                    v_des = desired[k] + cfg.side_step * np.linalg.norm(desired[k]) * side
-                    cost = np.where(ok[k], _velocity_cost(cand[k], v_des, tcfg.cross_weight),
+                if blocked.any():
+                    v_des = desired[k]
+                    if cfg.side_step > 0:
+                        rel = pos[near][blocked] - pos[k]
+                        p = rel[np.argmin(np.linalg.norm(rel, axis=1))]
+                        v_des = v_des + cfg.side_step * np.linalg.norm(v_des) * _right_of(p)
+                    # ORCA's choice: the permitted velocity nearest the preferred one. Aiming
+                    # at v_des itself, a pair stopped at contact distance with v_des pointing
+                    # at each other stays stopped: every permitted candidate moves sideways
+                    # or away, which costs more than standing still.
+                    target = project_into(v_des, point, normal)
+                    cost = np.where(ok[k], _velocity_cost(cand[k], target, tcfg.cross_weight),
                                     np.inf)
                 # Worst violation of each candidate over the neighbours' half-spaces.
                 gap = np.einsum("cnk,nk->cn", cand[k][:, None, :] - point[None], normal)
