@@ -5,6 +5,11 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from collections import Counter
 from dataclasses import replace
 
@@ -142,3 +147,36 @@ def test_the_swarm_tables_render(tiny_run) -> None:
     assert raw[0]["cell"] == first and raw[0]["planner"] == "independent"
     assert float(raw[0]["all_reached"]) == pytest.approx(sum(
         r["all_reached"] for r in rows if r["cell"] == first and r["planner"] == "independent") / 2)
+
+
+_RUN_TINY = """
+import sys
+from dataclasses import replace
+from nanonav.bench.run import run_suite
+from nanonav.bench.suites import get_suite
+suite = get_suite("swarm").with_options(episodes=2)
+keep = tuple(c for c in suite.cells if c.difficulty == "simple"
+             and dict(c.conditions)["robots"] in (2, 8) and "flow" not in dict(c.conditions))
+run_suite(replace(suite, cells=keep), sys.argv[1], workers=1, progress=False)
+"""
+
+
+def test_a_kill_9_mid_run_then_a_rerun_gives_every_row_once(tiny_run, tmp_path) -> None:
+    """A real SIGKILL of a running swarm suite (after its first task's rows), then a rerun:
+    every row once, and the same rows as the uninterrupted run."""
+    _, _, rows = tiny_run
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-c", _RUN_TINY, str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    path = out / "rows.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (path.exists() and path.stat().st_size > 0):
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = len(RowLog(path).load())
+    assert 0 < before < len(rows)
+    subprocess.run(cmd, check=True, timeout=300)
+    keys = [row_key(json.loads(x)) for x in path.read_text().splitlines()]
+    assert len(keys) == len(set(keys)) == len(rows)
+    assert _sorted(RowLog(path).load()) == _sorted(rows)
