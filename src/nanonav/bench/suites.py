@@ -530,6 +530,7 @@ def swarm_suite() -> Suite:
         tables=("swarm",),
         figure_episodes=0,  # a swarm row keeps no trajectories (benchmarks/swarm_figures.py)
         chunk=10,
+        training_logs=(),  # no learned navigator (yet): no training curves
     )
 
 
