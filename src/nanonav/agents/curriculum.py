@@ -7,6 +7,13 @@ rolling success rate over the current stage's own episodes passes ``threshold``;
 probability ``replay_prob`` a reset draws from an earlier stage instead, so the agent does not
 forget. ``enabled=False`` (the ablation) trains on the final mixture from the start.
 
+Domain randomisation (``conditions_prob`` > 0): each drawn scene gets, with that probability,
+one uncertain-world condition from :data:`CONDITION_MENU` (a flow of one of four kinds and
+three strengths, movers, oscillating gates or a disturbance), drawn from the sub-env's own
+generator, so a policy meets the conditions it will be scored under without being shown the
+evaluation's scenes (scene seeds stay in the training range). The menu is discrete so each
+sub-env's scene bank can reuse scenes per condition.
+
 The env calls :meth:`Curriculum.sampler` at every sub-env reset (``scenario_sampler=``); the
 training loop reports finished episodes with :meth:`Curriculum.record`.
 """
@@ -19,7 +26,22 @@ from typing import Any
 
 import numpy as np
 
-from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpec
+from nanonav.world.conditions import ConditionsSpec, generate_with
+from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpec, generate
+from nanonav.world.scenes import Scene
+
+#: The conditions domain randomisation draws from, uniformly (strengths in units of v_max).
+#: They bracket the robust suite's (uniform 0.5, ABC 0.6, Taylor-Green 0.8, Poiseuille 0.8,
+#: 6 movers at 0.3, 3 gates, Pe 20) from below and above.
+CONDITION_MENU: tuple[ConditionsSpec, ...] = (
+    *(ConditionsSpec(flow=f, flow_speed=v)
+      for f in ("uniform", "abc", "taylor_green", "poiseuille") for v in (0.3, 0.6, 0.9)),
+    ConditionsSpec(movers=3, mover_speed=0.3), ConditionsSpec(movers=6, mover_speed=0.3),
+    ConditionsSpec(movers=8, mover_speed=0.5),
+    ConditionsSpec(gates=1), ConditionsSpec(gates=3),
+    ConditionsSpec(disturbance_pe=10.0), ConditionsSpec(disturbance_pe=20.0),
+    ConditionsSpec(disturbance_pe=50.0),
+)
 
 
 @dataclass(frozen=True)
@@ -54,6 +76,14 @@ class CurriculumConfig:
         window: episodes of the current stage in the rolling rate.
         replay_prob: chance that a reset draws from an earlier stage.
         corridor_fraction: passed to every :class:`ScenarioSpec`.
+        conditions_prob: chance that a drawn scene gets one condition of
+            :data:`CONDITION_MENU` (0: calm scenes only, as before domain randomisation).
+        scene_pool: when > 0, each stage draws its scenes from a fixed pool of this many
+            (drawn once from the curriculum's seed, generated on first use and kept), rather
+            than generating a fresh scene at almost every reset. With many kinds, sizes and
+            conditions the env's per-template banks almost never refill from themselves, and
+            generating a scene (its feasibility check) and flooding its cost field cost far
+            more than the episode; a pool pays for each once.
     """
 
     enabled: bool = True
@@ -66,6 +96,8 @@ class CurriculumConfig:
     window: int = 200
     replay_prob: float = 0.2
     corridor_fraction: float = 0.5
+    conditions_prob: float = 0.0
+    scene_pool: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kinds", tuple(self.kinds))
@@ -80,6 +112,12 @@ class CurriculumConfig:
             raise ValueError("curriculum: kinds, difficulties and sizes must not be empty")
         if not 0.0 <= self.threshold <= 1.0 or not 0.0 <= self.replay_prob <= 1.0:
             raise ValueError("curriculum.threshold and replay_prob: must be in [0, 1]")
+        if not (isinstance(self.scene_pool, int) and self.scene_pool >= 0):
+            raise ValueError(f"curriculum.scene_pool: must be an integer >= 0, "
+                             f"got {self.scene_pool!r}")
+        if not 0.0 <= self.conditions_prob <= 1.0:
+            raise ValueError(f"curriculum.conditions_prob: must be in [0, 1], "
+                             f"got {self.conditions_prob!r}")
         if self.window < 1:
             raise ValueError(f"curriculum.window: must be >= 1, got {self.window}")
 
@@ -106,10 +144,13 @@ class Curriculum:
     config: CurriculumConfig = field(default_factory=CurriculumConfig)
     stage: int = 0
     episodes_in_stage: int = 0
+    seed: int = 0  # the scene pools' seed (``scene_pool``)
 
     def __post_init__(self) -> None:
         self._stages = self.config.stages()
         self._window: deque[bool] = deque(maxlen=self.config.window)
+        self._pools: dict[int, list[ScenarioSpec | tuple[ScenarioSpec, ConditionsSpec]]] = {}
+        self._scenes: dict[tuple[int, int], Scene] = {}
 
     @property
     def stages(self) -> list[Stage]:
@@ -124,19 +165,44 @@ class Curriculum:
         """Rolling success rate of the current stage's own episodes (nan before any)."""
         return float(np.mean(self._window)) if self._window else float("nan")
 
-    def sampler(self, rng: np.random.Generator) -> ScenarioSpec:
-        """Draw the next scene spec (seed in the training range ``[0, EVAL_SEED_OFFSET)``)."""
+    def sampler(self, rng: np.random.Generator
+                ) -> ScenarioSpec | tuple[ScenarioSpec, ConditionsSpec] | Scene:
+        """Draw the next scene spec (seed in the training range ``[0, EVAL_SEED_OFFSET)``),
+        with a condition of :data:`CONDITION_MENU` when domain randomisation draws one; with
+        a ``scene_pool``, one scene of the stage's pool."""
         index = self.stage
         if self.stage > 0 and rng.random() < self.config.replay_prob:
             index = int(rng.integers(0, self.stage))
+        n = self.config.scene_pool
+        if n == 0:
+            return self._draw(index, rng)
+        pool = self._pools.get(index)
+        if pool is None:  # the stage's pool, the same for every run with this seed
+            draw = np.random.default_rng([self.seed, index])
+            pool = self._pools[index] = [self._draw(index, draw) for _ in range(n)]
+        k = int(rng.integers(n))
+        scene = self._scenes.get((index, k))
+        if scene is None:
+            item = pool[k]
+            spec, cond = item if isinstance(item, tuple) else (item, None)
+            scene = generate(spec) if cond is None else generate_with(spec, cond)
+            self._scenes[(index, k)] = scene
+        return scene
+
+    def _draw(self, index: int, rng: np.random.Generator
+              ) -> ScenarioSpec | tuple[ScenarioSpec, ConditionsSpec]:
         st = self._stages[index]
-        return ScenarioSpec(
+        spec = ScenarioSpec(
             size=float(st.sizes[rng.integers(len(st.sizes))]),
             kind=st.kinds[rng.integers(len(st.kinds))],
             difficulty=st.difficulties[rng.integers(len(st.difficulties))],
             seed=int(rng.integers(0, EVAL_SEED_OFFSET)),
             corridor_fraction=self.config.corridor_fraction,
         )
+        p = self.config.conditions_prob
+        if p > 0.0 and rng.random() < p:
+            return spec, CONDITION_MENU[int(rng.integers(len(CONDITION_MENU)))]
+        return spec
 
     def record(self, kind: str, difficulty: str, success: bool) -> bool:
         """Count a finished episode; returns True when this advanced the stage."""

@@ -166,6 +166,22 @@ def real_next_obs(next_obs: NDArray, terminated: NDArray, truncated: NDArray,
     return out
 
 
+DEVICES = ("auto", "cpu", "cuda")
+
+
+def resolve_device(spec: str) -> torch.device:
+    """``auto``: CUDA when torch sees a GPU, else the CPU; ``cpu``; ``cuda`` (an error when
+    there is none)."""
+    if spec not in DEVICES:
+        raise ValueError(f"device: unknown {spec!r} (choose from {', '.join(DEVICES)})")
+    if spec == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device: cuda asked for, but torch sees no CUDA device "
+                         "(use --device auto or cpu)")
+    if spec == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(spec)
+
+
 class DQNLearner:
     """Double DQN with soft target updates, Huber loss, clipping and (prioritized) replay.
 
@@ -178,9 +194,10 @@ class DQNLearner:
     """
 
     def __init__(self, q_net: nn.Module, config: DQNConfig, obs_dim: int, n_envs: int,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, device: torch.device | str = "cpu") -> None:
         self.config = config
-        self.q = q_net
+        self.device = torch.device(device)
+        self.q = q_net.to(self.device)
         self.target = copy.deepcopy(q_net).requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.q.parameters(), lr=config.lr)
         buf_rng, self.explore_rng = rng.spawn(2)
@@ -211,7 +228,8 @@ class DQNLearner:
     @torch.no_grad()
     def q_values(self, obs: NDArray) -> NDArray[np.float32]:
         """Online Q-values ``(B, n_actions)`` for a batch of observations."""
-        return self.q(torch.as_tensor(np.asarray(obs, dtype=np.float32))).numpy()
+        x = torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device)
+        return self.q(x).cpu().numpy()
 
     def act(self, obs: NDArray, epsilon: float | None = None) -> NDArray[np.int64]:
         """Epsilon-greedy actions (``epsilon`` defaults to the schedule's current value)."""
@@ -251,11 +269,14 @@ class DQNLearner:
                 stats.append(self.update())
         return next_obs, rewards, terminated, truncated, infos, stats
 
+    def _tensor(self, values: Any, dtype: torch.dtype | None = None) -> torch.Tensor:
+        return torch.as_tensor(values, dtype=dtype, device=self.device)
+
     # ------------------------------------------------------------------ learning
     def td_target(self, batch: Batch) -> torch.Tensor:
         """``R + discount (1 - terminated) Q_target(s', a*)`` (a* from the online net if
         Double DQN)."""
-        nxt = torch.as_tensor(batch.next_obs)
+        nxt = self._tensor(batch.next_obs)
         with torch.no_grad():
             q_next_target = self.target(nxt)
             if self.config.double:
@@ -263,25 +284,25 @@ class DQNLearner:
                 q_next = q_next_target.gather(1, a_star).squeeze(1)
             else:
                 q_next = q_next_target.max(dim=1).values
-            keep = torch.as_tensor(batch.discounts) * (1.0 - torch.as_tensor(
+            keep = self._tensor(batch.discounts) * (1.0 - self._tensor(
                 batch.terminated, dtype=torch.float32))
-            return torch.as_tensor(batch.rewards) + keep * q_next
+            return self._tensor(batch.rewards) + keep * q_next
 
     def update(self) -> dict[str, float]:
         """One gradient step on a sampled batch; returns loss, mean Q and mean |TD|."""
         c = self.config
         batch = self.buffer.sample(c.batch_size, beta=self.beta)
         target = self.td_target(batch)
-        q_all = self.q(torch.as_tensor(batch.obs))
-        q_sa = q_all.gather(1, torch.as_tensor(batch.actions)[:, None]).squeeze(1)
+        q_all = self.q(self._tensor(batch.obs))
+        q_sa = q_all.gather(1, self._tensor(batch.actions)[:, None]).squeeze(1)
         td = q_sa - target
         loss_each = nn.functional.huber_loss(q_sa, target, reduction="none", delta=c.huber_delta)
-        loss = (torch.as_tensor(batch.weights) * loss_each).mean()
+        loss = (self._tensor(batch.weights) * loss_each).mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         grad_norm = nn.utils.clip_grad_norm_(self.q.parameters(), c.max_grad_norm)
         self.optimizer.step()
-        td_abs = td.detach().abs().numpy()
+        td_abs = td.detach().abs().cpu().numpy()
         self.buffer.update_priorities(batch.indices, td_abs)
         self.soft_update()
         self.updates += 1

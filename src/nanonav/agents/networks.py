@@ -19,10 +19,12 @@ head.
 
 Applied to one state vector, attention over a single token is only a linear map (the softmax
 of one score is 1). So by default (``tokens="grouped"``) the observation is cut into tokens by
-the env's ``observation_layout``: one token for the robot/goal state (every group that is not
-a ray) and one token per group of ``rays_per_token`` sensing rays, each with a learned position
-embedding; (1)-(14) run per token and attention mixes them, and the state token's output feeds
-(15)-(17). ``tokens="single"`` is the paper's literal one-token network, kept for comparison.
+the env's ``observation_layout``: one token for the robot/goal state, one per group of
+``rays_per_token`` sensing rays (with their closing speeds when observed), one for the
+cost-to-go guidance and one per sensed mover (a set of variable size: absent movers are masked),
+each with a learned position embedding; (1)-(14) run per token and attention mixes them, and
+the state token's output feeds (15)-(17). ``tokens="single"`` is the paper's literal one-token
+network, kept for comparison.
 
 Ablation switches (idqn only, all on by default; the paper's Table 1 removes one at a time):
 ``attention=False`` removes the Transformer block (6)-(14) and reads out the *mean* of the
@@ -43,6 +45,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from nanonav.env.observations import MOVER_TOKEN
 from nanonav.world.physics import N_ACTIONS
 
 ARCHS = ("dqn", "idqn")
@@ -231,10 +234,13 @@ class TransformerBlock(nn.Module):
         self.ff = nn.Sequential(nn.Linear(width, ff), nn.ReLU(), nn.Linear(ff, width))
         self.ln2 = _norm(width, layer_norm)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:  # x: (B, T, width)
+    def forward(self, x: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """``x``: ``(B, T, width)`` tokens; ``mask``: ``(B, T)``, False for tokens no token
+        may attend to (absent movers)."""
         b, t, w = x.shape
         qkv = self.qkv(x).view(b, t, 3, self.heads, w // self.heads).permute(2, 0, 3, 1, 4)
-        att = nn.functional.scaled_dot_product_attention(qkv[0], qkv[1], qkv[2])
+        keys = None if mask is None else mask[:, None, None, :]
+        att = nn.functional.scaled_dot_product_attention(qkv[0], qkv[1], qkv[2], attn_mask=keys)
         att = att.transpose(1, 2).reshape(b, t, w)
         a = self.ln1(x + self.out(att))
         return self.ln2(a + self.ff(a))
@@ -246,9 +252,12 @@ class IDQNNet(nn.Module):
     Args:
         obs_dim: length of the flat observation.
         layout: named slices of the observation (``env.observation_layout``); the group
-            ``"rays"`` becomes ray tokens, every other group the state token; columns no
-            group names are not read. Without a layout, or with ``tokens="single"``, the
-            whole (read) observation is one token.
+            ``"rays"`` becomes ray tokens (each also reading its rays' ``ray_speed`` when the
+            layout has it), ``"guidance"`` one guidance token, ``"movers"`` one token per
+            mover (masked out of attention and pooling when its ``present`` value is 0),
+            every other group the state token; columns no group names are not read.
+            Without a layout, or with ``tokens="single"``, the whole (read) observation is
+            one token.
         config: the network shape and the ablation switches (``attention``, ``residual``,
             ``layer_norm``).
     """
@@ -258,35 +267,60 @@ class IDQNNet(nn.Module):
         super().__init__()
         idx = torch.arange(obs_dim)
         read = _read_columns(obs_dim, layout)
-        rays = layout.get("rays") if (layout and config.tokens == "grouped") else None
+        grouped = bool(layout) and config.tokens == "grouped"
+        state_mask = read.clone()
+        rays = layout.get("rays") if grouped else None
+        n_tok = 1
         if rays is not None and len(idx[rays]) > 0:
             ray_idx = idx[rays]
-            state_mask = read.clone()
             state_mask[ray_idx] = False
             g = config.rays_per_token
-            n_tok = math.ceil(len(ray_idx) / g)
-            pad = n_tok * g - len(ray_idx)
+            n_rt = math.ceil(len(ray_idx) / g)
+            pad = n_rt * g - len(ray_idx)
             # Pad the last group by repeating its last ray (an input, not a new feature).
             ray_idx = torch.cat([ray_idx, ray_idx[-1:].repeat(pad)])
-            self.register_buffer("state_idx", idx[state_mask], persistent=False)
-            self.register_buffer("ray_idx", ray_idx.view(n_tok, g), persistent=False)
-            self.ray_embed = nn.Linear(g, config.d_model)
-            self.pos = nn.Parameter(torch.zeros(n_tok + 1, config.d_model))
-            nn.init.normal_(self.pos, std=0.02)
+            cols = [ray_idx.view(n_rt, g)]
+            speed = layout.get("ray_speed")
+            if speed is not None:  # each ray token also reads its rays' closing speeds
+                speed_idx = idx[speed]
+                state_mask[speed_idx] = False
+                cols.append(torch.cat([speed_idx, speed_idx[-1:].repeat(pad)]).view(n_rt, g))
+            self.register_buffer("ray_idx", torch.cat(cols, dim=1), persistent=False)
+            self.ray_embed = nn.Linear(self.ray_idx.shape[1], config.d_model)
+            n_tok += n_rt
         else:
-            self.register_buffer("state_idx", idx[read], persistent=False)
             self.ray_idx = None
             self.ray_embed = None
-            self.pos = None
-        width = config.d_model if self.ray_idx is not None else max(config.d_model, config.hidden)
+        guide = layout.get("guidance") if grouped else None
+        self.guide_embed = None
+        if guide is not None:  # the guidance token: cost-to-go direction, progress, detour
+            state_mask[idx[guide]] = False
+            self.register_buffer("guide_idx", idx[guide], persistent=False)
+            self.guide_embed = nn.Linear(len(self.guide_idx), config.d_model)
+            n_tok += 1
+        movers = layout.get("movers") if grouped else None
+        self.mover_embed = None
+        if movers is not None:  # one token per sensed mover, masked when absent
+            m_idx = idx[movers]
+            state_mask[m_idx] = False
+            self.register_buffer("mover_idx", m_idx.view(-1, MOVER_TOKEN), persistent=False)
+            self.mover_embed = nn.Linear(MOVER_TOKEN, config.d_model)
+            n_tok += len(self.mover_idx)
+        self.register_buffer("state_idx", idx[state_mask], persistent=False)
+        set_mode = n_tok > 1
+        self.pos = None
+        if set_mode:
+            self.pos = nn.Parameter(torch.zeros(n_tok, config.d_model))
+            nn.init.normal_(self.pos, std=0.02)
+        width = config.d_model if set_mode else max(config.d_model, config.hidden)
         self.features = _goal_features(layout, config)
-        # State-token columns: the non-ray groups plus the appended goal direction.
+        # State-token columns: the non-token groups plus the appended goal direction.
         extra = torch.arange(obs_dim, obs_dim + self.features.extra)
         self.register_buffer("state_cols", torch.cat([self.state_idx, extra]), persistent=False)
         self.state_embed = nn.Linear(len(self.state_cols), width)  # W0 (state token)
         self.ln0 = _norm(width, config.layer_norm)
         self.res = ResidualBlock(width, config.layer_norm) if config.residual else None
-        ff = config.ff if self.ray_idx is not None else max(config.ff, 2 * width)
+        ff = config.ff if set_mode else max(config.ff, 2 * width)
         self.attn = (TransformerBlock(width, config.heads, ff, config.layer_norm)
                      if config.attention else None)
         self.head = nn.Linear(width, n_actions)  # W5
@@ -294,16 +328,29 @@ class IDQNNet(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         tok = self.state_embed(self.features(obs)[:, self.state_cols]).unsqueeze(1)  # (B, 1, W)
-        if self.ray_idx is not None:
-            rays = self.ray_embed(obs[:, self.ray_idx])  # (B, n_tok, W)
-            tok = torch.cat([tok, rays], dim=1) + self.pos
+        parts, mask = [tok], None
+        if self.ray_embed is not None:
+            parts.append(self.ray_embed(obs[:, self.ray_idx]))  # (B, n_rays_tok, W)
+        if self.guide_embed is not None:
+            parts.append(self.guide_embed(obs[:, self.guide_idx]).unsqueeze(1))
+        if self.mover_embed is not None:
+            m = obs[:, self.mover_idx]  # (B, M, 8); the last value says present
+            parts.append(self.mover_embed(m))
+            fixed = torch.ones(obs.shape[0], sum(p.shape[1] for p in parts[:-1]),
+                               dtype=torch.bool, device=obs.device)
+            mask = torch.cat([fixed, m[..., -1] > 0.5], dim=1)  # (B, T): tokens that count
+        if self.pos is not None:
+            tok = torch.cat(parts, dim=1) + self.pos
         h = torch.relu(self.ln0(tok))  # (1)
         if self.res is not None:
             h = self.res(h)  # (2)-(5)
         if self.attn is not None:
-            s = self.attn(h)[:, 0]  # (6)-(14); read out the state token
-        else:
+            s = self.attn(h, mask)[:, 0]  # (6)-(14); read out the state token
+        elif mask is None:
             s = h.mean(dim=1)  # w/o attention: pool the tokens so the rays still count
+        else:
+            w = mask.unsqueeze(-1).to(h.dtype)
+            s = (h * w).sum(dim=1) / w.sum(dim=1)
         q = self.head(torch.relu(s))  # (15)-(16)
         return self.out_norm(q) if self.out_norm is not None else q  # (17)
 

@@ -31,10 +31,11 @@ from nanonav.agents.checkpoints import CheckpointError, load_checkpoint
 from nanonav.agents.networks import NetworkConfig, build_network
 from nanonav.agents.settings import EnvSettings, layout_from_json
 from nanonav.env.core import Observer
+from nanonav.env.observations import guidance_values
 from nanonav.planners.api import register_planner
+from nanonav.world.costfield import RowFields
 from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
-from nanonav.world.scenes import Scene
 from nanonav.world.simulator import Simulator
 
 SHIPPED = ("dqn", "idqn")
@@ -42,20 +43,27 @@ SHIPPED = ("dqn", "idqn")
 #: flown as the paper flies its agents: the greedy policy alone (no shield, no goal tie-break;
 #: both read the goal, which the paper's state does not carry).
 PAPER_MODELS = ("dqn-paper", "idqn-paper")
+#: The guided navigators (issue 13, the ``guided`` preset): IDQN and DQN networks that read the
+#: cost to go over what they know (``guidance``) and were trained across conditions. Flown
+#: with the shield but without the goal tie-break, whose straight-line preference is what the
+#: guidance replaces (``make_planner("gidqn", shield=False)`` gives the bare network).
+GUIDED = {"gidqn": "idqn", "gdqn": "dqn"}
 
 
 def shipped_model(name: str) -> Path:
-    """Path of a model shipped in ``nanonav/models`` (``dqn`` or ``idqn``)."""
+    """Path of a model shipped in ``nanonav/models`` (``dqn``, ``idqn``, ``gidqn`` ...)."""
     return Path(str(resources.files("nanonav").joinpath("models", f"{name}.pt")))
 
 
 def resolve_checkpoint(spec: str | os.PathLike[str]) -> Path:
     """A checkpoint path, or the shipped model of that name (``dqn``, ``idqn``, ``dqn-paper``,
-    ``idqn-paper``)."""
-    if str(spec) in SHIPPED + PAPER_MODELS and not Path(spec).exists():
+    ``idqn-paper``, ``gidqn``, ``gdqn``)."""
+    if str(spec) in (*SHIPPED, *PAPER_MODELS, *GUIDED) and not Path(spec).exists():
         path = shipped_model(str(spec))
         if not path.is_file():
             algo, _, preset = str(spec).partition("-")
+            if str(spec) in GUIDED:
+                algo, preset = GUIDED[str(spec)], "guided"
             how = f"--algo {algo}" + (f" --preset {preset}" if preset else "")
             raise CheckpointError(f"checkpoint: no shipped {spec!r} model in this install "
                                   f"(train one with `nanonav train {how}`)")
@@ -131,18 +139,24 @@ class LearnedPlanner:
         simulator is built with this model's sensing range and decision interval). The
         policy reads its range sensors; the shield reads the view's map within its look-ahead
         (about 9 mm, inside the sensing range)."""
-        return LearnedController(self, [v.scene for v in views], physics)
+        return LearnedController(self, views, physics)
 
 
 class LearnedController:
     """A trained policy deciding for a batch of robots: observe (the env's observation, from
     the simulator), evaluate the Q-network once for the batch, then the goal tie-break and the
-    shield when they are on."""
+    shield when they are on.
+
+    A guided policy (``guidance`` in its observation) reads the cost to go over what its
+    view knows: the obstacle map at ``full`` and ``map``; at ``local``, the obstacles sensed so
+    far, its field rebuilt whenever the sensed scene grows (the rebuild is timed with the
+    decision, as the rest of the observation is)."""
 
     timed = True
 
-    def __init__(self, navigator: LearnedPlanner, scenes: Sequence[Scene],
+    def __init__(self, navigator: LearnedPlanner, views: Sequence[View],
                  physics: PhysicsParams) -> None:
+        scenes = [v.scene for v in views]
         settings = navigator.env_settings
         self.navigator = navigator
         self.physics = physics
@@ -155,10 +169,30 @@ class LearnedController:
         self.shield = (Shield(scenes, physics, self.decision_interval, self.sensing_range_mm)
                        if navigator.shield else None)
         self.vetoed = np.zeros(len(scenes), dtype=np.int64)  # per flight
+        self.views = list(views)
+        self.fields = None
+        if "guidance" in layout:
+            self.fields = RowFields(len(scenes))
+            self.fields.assign(np.arange(len(scenes)), scenes,
+                               np.stack([sc.start_array for sc in scenes]))
+            self._known = scenes
+
+    def _guidance(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.float64] | None:
+        """The rows' ``guidance`` group over what each view knows now."""
+        if self.fields is None:
+            return None
+        pos, goal = sim.pos[rows], sim.goal[rows]
+        for k, r in enumerate(rows.tolist()):
+            seen = self.views[r].sense(pos[k])
+            if seen is not self._known[r]:  # the sensed scene grew (local knowledge)
+                self._known[r] = seen
+                self.fields.assign(np.array([r]), [seen])
+        cost, direction = self.fields.read(rows, pos)
+        return guidance_values(cost, direction, self.fields.start_cost[rows], pos, goal)
 
     def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
         nav = self.navigator
-        obs = self.observer(sim, rows)
+        obs = self.observer(sim, rows, self._guidance(sim, rows))
         with torch.inference_mode(), _threads(nav.threads):
             q = nav.network(torch.as_tensor(obs)).numpy()
         pos, vel = sim.pos[rows], sim.vel[rows]
@@ -211,3 +245,5 @@ register_planner("dqn")(_factory("dqn"))
 register_planner("idqn")(_factory("idqn"))
 for _name in PAPER_MODELS:
     register_planner(_name)(_factory(_name, shield_default=False, tolerance_default=0.0))
+for _name in GUIDED:
+    register_planner(_name)(_factory(_name, tolerance_default=0.0))

@@ -42,6 +42,9 @@ class EnvSettings:
             where its goal bonus is paid. Planning and evaluation use their own physics.
         flow_obs: the ``sensor`` observation carries the flow at the robot (``flow`` group).
         closing_speed_obs: ... and each ray's closing speed (``ray_speed`` group).
+        guidance_obs: ... and the cost-to-go guidance (``guidance`` group; the guided
+            navigators, issue 13).
+        mover_tokens: ... and up to this many sensed movers as tokens (``movers`` group).
     """
 
     n_envs: int = 64
@@ -56,6 +59,8 @@ class EnvSettings:
     goal_radius_mm: float | None = None
     flow_obs: bool = False
     closing_speed_obs: bool = False
+    guidance_obs: bool = False
+    mover_tokens: int = 0
 
     def __post_init__(self) -> None:
         from nanonav.env.observations import PAPER_GROUPS, SENSOR_GROUPS
@@ -94,7 +99,8 @@ class EnvSettings:
         reward_cfg = dataclasses.replace(reward_cfg, **overrides)
         obs_cfg = ObservationConfig(n_rays=self.n_rays, ray_set=self.ray_set,
                                     sensing_range_mm=self.sensing_range_mm, flow=self.flow_obs,
-                                    closing_speed=self.closing_speed_obs)
+                                    closing_speed=self.closing_speed_obs,
+                                    guidance=self.guidance_obs, mover_tokens=self.mover_tokens)
         if physics is None:
             physics = (PhysicsParams() if self.goal_radius_mm is None
                        else PhysicsParams(goal_radius=self.goal_radius_mm))

@@ -35,7 +35,7 @@ import torch
 
 from nanonav.agents.checkpoints import Checkpoint, load_checkpoint, save_checkpoint
 from nanonav.agents.curriculum import Curriculum, CurriculumConfig
-from nanonav.agents.dqn import DQNConfig, DQNLearner
+from nanonav.agents.dqn import DEVICES, DQNConfig, DQNLearner, resolve_device
 from nanonav.agents.fields import check_values
 from nanonav.agents.networks import NetworkConfig, build_network
 from nanonav.agents.settings import (  # noqa: F401  (re-exported: the training API)
@@ -62,6 +62,9 @@ class TrainConfig:
         checkpoint_every_s: seconds between resumable checkpoints.
         log_every_s: seconds between update-window records.
         save_replay: keep the replay buffer with each checkpoint (needed for an exact resume).
+        device: where the network learns: ``auto`` (CUDA when torch sees one, else the CPU),
+            ``cpu`` or ``cuda``. The env steps on the CPU either way; models are saved with
+            CPU tensors, so a model trained on a GPU plans anywhere.
     """
 
     algo: str = "idqn"
@@ -74,8 +77,12 @@ class TrainConfig:
     checkpoint_every_s: float = 180.0
     log_every_s: float = 10.0
     save_replay: bool = True
+    device: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.device not in DEVICES:
+            raise ValueError(f"config.device: unknown {self.device!r} "
+                             f"(choose from {', '.join(DEVICES)})")
         if self.algo not in ALGOS:
             raise ValueError(f"algo: unknown {self.algo!r} (choose from {', '.join(ALGOS)})")
         top = ("seed", "torch_threads", "checkpoint_every_s", "log_every_s", "save_replay")
@@ -281,7 +288,7 @@ METRICS, REPLAY, REPLAY_NEXT = "metrics.jsonl", "replay.npz", "replay.next.npz"
 #: Seconds to the first periodic checkpoint (then every ``checkpoint_every_s``).
 FIRST_CHECKPOINT_S = 30.0
 #: Settings a resumed run may change: they decide when files are written, not what is learned.
-RESUMABLE_CHANGES = ("checkpoint_every_s", "log_every_s")
+RESUMABLE_CHANGES = ("checkpoint_every_s", "log_every_s", "device")
 _FAULTS: dict[str, int] = {}
 
 
@@ -413,15 +420,16 @@ class _Run:
 
         # Seeds: one child each for the env, the learner and the network init.
         env_ss, learner_ss, net_ss = np.random.SeedSequence(config.seed).spawn(3)
-        self.curriculum = Curriculum(config.curriculum)
+        self.curriculum = Curriculum(config.curriculum, seed=config.seed)
         self.env = make_vector_env(config.env, config.dqn.gamma,
                                    scenario_sampler=self.curriculum.sampler)
         self.layout = dict(self.env.observation_layout)
         self.obs_dim = int(self.env.single_observation_space.shape[0])
         self.net = make_network(config, self.obs_dim, self.layout,
                                 int(net_ss.generate_state(1)[0]))
+        self.device = resolve_device(config.device)
         self.learner = DQNLearner(self.net, config.dqn, self.obs_dim, self.env.num_envs,
-                                  np.random.default_rng(learner_ss))
+                                  np.random.default_rng(learner_ss), self.device)
         self.elapsed_before, self.episodes = 0.0, 0
         keep_bytes = 0  # a fresh run starts an empty log
         if prior is not None:
@@ -572,7 +580,7 @@ class _Run:
             arrays = {**learner.buffer.state_arrays(), "checkpoint_seq": np.array(self.seq)}
             atomic_save(self.out / REPLAY_NEXT, lambda fh: np.savez(fh, **arrays))
             _fault("after_replay")
-        save_checkpoint(self.ckpt_path, Checkpoint(cfg, self.net.state_dict(), st,
+        save_checkpoint(self.ckpt_path, Checkpoint(cfg, _on_cpu(self.net.state_dict()), st,
                                                    learner.tensors()))
         _fault("after_checkpoint")
         if self.config.save_replay:
@@ -581,14 +589,18 @@ class _Run:
         if final:
             summary = {"transitions": learner.transitions, "elapsed_s": self.elapsed(),
                        "episodes": self.episodes, "success_rate": self.success_rate(),
-                       "stage": self.curriculum.stage}
-            save_checkpoint(self.out / "model.pt", Checkpoint(cfg, self.net.state_dict(),
-                                                              summary))
+                       "stage": self.curriculum.stage, "device": str(self.device)}
+            weights = _on_cpu(self.net.state_dict())
+            save_checkpoint(self.out / "model.pt", Checkpoint(cfg, weights, summary))
 
     def close(self) -> None:
         self.log.close()
         self.env.close()
         self.lock.release()
+
+
+def _on_cpu(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    return {k: v.detach().cpu() for k, v in state.items()}
 
 
 def _show(bar: Any, rec: dict[str, Any], recent: deque[bool], learner: DQNLearner) -> None:

@@ -28,6 +28,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="continue the run in --out from its last checkpoint")
     p.add_argument("--n-envs", type=N_ENVS, default=None, help="override env.n_envs")
     p.add_argument("--threads", type=THREADS, default=None, help="override torch_threads")
+    p.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None,
+                   help="where the network learns: auto (CUDA when present, else CPU; the "
+                   "default), cpu or cuda; the env always steps on the CPU")
     p.add_argument("--checkpoint-every", type=CHECKPOINT_EVERY_S, default=None,
                    help="seconds between checkpoints (override)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -59,6 +62,8 @@ def _train(args: argparse.Namespace) -> int:
         config = dataclasses.replace(config, torch_threads=args.threads)
     if args.checkpoint_every is not None:
         config = dataclasses.replace(config, checkpoint_every_s=args.checkpoint_every)
+    if args.device is not None:
+        config = dataclasses.replace(config, device=args.device)
     if args.print_config:
         print(json.dumps({"preset": args.preset, **config.to_dict()}, indent=2))
         return 0

@@ -20,6 +20,7 @@ from nanonav.env import rewards as rew_mod
 from nanonav.env.config import EnvConfig
 from nanonav.env.scenes import EnvConfigError, SceneEntry, SceneSource
 from nanonav.world import kernels
+from nanonav.world.costfield import RowFields
 from nanonav.world.geometry import obstacle_distance, wall_distance
 from nanonav.world.physics import Event
 from nanonav.world.simulator import Simulator, SimulatorError
@@ -54,11 +55,16 @@ class Observer:
         self._dirs, self._inv_dirs = kernels.ray_tables(config.directions())
         self._range = float(config.sensing_range_mm)
 
-    def __call__(self, sim: Simulator, rows: NDArray[np.integer] | None = None
-                 ) -> NDArray[np.float32]:
+    def __call__(self, sim: Simulator, rows: NDArray[np.integer] | None = None,
+                 guidance: NDArray[np.float64] | None = None) -> NDArray[np.float32]:
         """Observations of ``rows`` (all by default); refreshes the robots' sensed clearance
-        (``d_obs``, ``obs_dist``, ``min_clear``) and broad phase."""
+        (``d_obs``, ``obs_dist``, ``min_clear``) and broad phase. ``guidance``: the rows'
+        ``guidance`` group (:func:`~nanonav.env.observations.guidance_values`), required when
+        the observation has one (its owner knows the field; the simulator does not)."""
         idx = sim._all if rows is None else np.asarray(rows, dtype=np.int64)
+        if "guidance" in self.layout and guidance is None:
+            raise SimulatorError("guidance: this observation has a guidance group; pass its "
+                                 "values (the owner of the cost field computes them)")
         if sim.range != self._range:
             raise SimulatorError("sensing_range_mm: the simulator's and the observation's differ")
         if sim.backend == "numba":
@@ -72,6 +78,13 @@ class Observer:
                 self._dirs, self._inv_dirs, self._columns, sim.consts,
                 self.low, self.high, sim.obs_dist, sim.d_obs, sim.min_clear, out,
             )
+            for g in obs_mod.EXTRA_GROUPS:  # computed outside the kernel, as the reference does
+                if g in self.layout:
+                    sl = self.layout[g]
+                    values = (guidance if g == "guidance" else obs_mod.mover_tokens(
+                        sim.pos[idx], sim.vel[idx], sim.sensed_movers(idx),
+                        self.config.mover_tokens, self._range, sim.physics.v_max))
+                    out[:, sl] = np.clip(values, self.low[sl], self.high[sl])
             return out
         o = sim.obstacles(idx)
         p = sim.pos[idx]
@@ -86,7 +99,7 @@ class Observer:
             goal=sim.goal[idx], size=sim.size[idx], energy=sim.energy[idx],
             steps=sim.steps[idx], step_limit=sim.limit[idx], obstacles=o,
             physics=sim.physics, flow=sim.flow_at(idx) if "flow" in self.layout else None,
-            movers=movers,
+            movers=movers, guidance=guidance,
         )
 
 
@@ -117,6 +130,11 @@ class RobotBatch(Simulator):
         self.obs_dim = self.observer.dim
         self.d_goal = np.zeros(n)
         self.d_goal_start = np.zeros(n)
+        # The cost to go around obstacles (world.costfield), for the guidance group and the
+        # geodesic reward: each robot reads its scene's field (the obstacle map).
+        self.geodesic = bool(getattr(self.reward_config, "geodesic", 0.0))
+        self.fields = RowFields(n) if ("guidance" in self.layout or self.geodesic) else None
+        self.cost = np.zeros(n)  # cost to go at the last observation, mm
 
     def seed(self, rngs: list[np.random.Generator], rows: list[int] | None = None) -> None:
         """Give robots new generators (all, or ``rows``); drops their noise and scene banks."""
@@ -131,6 +149,8 @@ class RobotBatch(Simulator):
         self.start(rows, entries)
         self.d_goal[rows] = np.linalg.norm(self.goal[rows] - self.pos[rows], axis=1)
         self.d_goal_start[rows] = self.d_goal[rows]
+        if self.fields is not None:
+            self.fields.assign(rows, [e.scene for e in entries], self.pos[rows])
 
     def check_actions(self, actions: Any, n: int | None = None) -> NDArray[np.int64]:
         try:
@@ -139,13 +159,23 @@ class RobotBatch(Simulator):
             raise EnvConfigError(str(exc)) from None
 
     def observe(self, rows: NDArray[np.integer] | None = None) -> NDArray[np.float32]:
-        """Observations of ``rows`` (all by default)."""
-        return self.observer(self, rows)
+        """Observations of ``rows`` (all by default); with a cost field, also the rows' cost
+        to go (``self.cost``, mm; the straight distance where the field has no value)."""
+        if self.fields is None:
+            return self.observer(self, rows)
+        idx = self._all if rows is None else np.asarray(rows, dtype=np.int64)
+        pos, goal = self.pos[idx], self.goal[idx]
+        cost, direction = self.fields.read(idx, pos)
+        straight = np.linalg.norm(goal - pos, axis=1)
+        self.cost[idx] = np.where(np.isfinite(cost), cost, straight)
+        guidance = (obs_mod.guidance_values(cost, direction, self.fields.start_cost[idx], pos,
+                                            goal) if "guidance" in self.layout else None)
+        return self.observer(self, idx, guidance)
 
     def step(self, actions: Any, autoreset: bool = True) -> DecisionResult:
         """One decision for all robots; ended ones restart in the same step when ``autoreset``
         (their last observation is then in ``final_obs``)."""
-        d_prev, e_prev = self.d_goal.copy(), self.energy.copy()
+        d_prev, e_prev, c_prev = self.d_goal.copy(), self.energy.copy(), self.cost.copy()
         event, infeasible, taken, _ = self.advance(actions)  # checks the actions
         diff = self.goal - self.pos
         self.d_goal = np.sqrt(np.einsum("ij,ij->i", diff, diff))
@@ -155,6 +185,8 @@ class RobotBatch(Simulator):
             resistance=self.physics.k_d * np.sqrt(np.einsum("ij,ij->i", self.vel, self.vel)),
             energy_prev=e_prev, energy=self.energy.copy(), infeasible=infeasible, taken=taken,
             event=event, d_goal_start=self.d_goal_start.copy(),
+            cost_prev=c_prev if self.geodesic else None,
+            cost=self.cost.copy() if self.geodesic else None,
         )
         reward = rew_mod.compute_reward(self.reward, inputs, self.reward_config, self.physics)
         terminated = (event != _NONE) & (event != _STEP_LIMIT)
@@ -210,4 +242,4 @@ class RobotBatch(Simulator):
 def _empty_inputs() -> rew_mod.RewardInputs:
     z = np.zeros(1)
     i = np.zeros(1, dtype=np.int64)
-    return rew_mod.RewardInputs(z, z, z, z, z, z, i, i + 1, i, z + 1.0)
+    return rew_mod.RewardInputs(z, z, z, z, z, z, i, i + 1, i, z + 1.0, z, z)

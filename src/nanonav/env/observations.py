@@ -19,6 +19,11 @@ rays            n_rays  first-hit distance along each ray / R        [0, 1]
 flow            3       u / v_max, the flow at the robot  (option)   [-2, 2]
 ray_speed       n_rays  closing speed along each ray / (2 v_max)     [-1, 1]
                         (option)
+guidance        5       cost-to-go descent direction (3),            [-1, 1],
+                        C / C_start, 1 - abs(g - p) / C   (option)   [0, 2], [0, 1]
+movers          8 M     per sensed mover, nearest first: (c - p) /   [-2, 2],
+                        R, (v_m - v) / (2 v_max), radius / R,        [-1, 1],
+                        present   (option, ``mover_tokens = M``)     [0, 1]
 ==============  ======  ===========================================  ============
 
 ``R`` is the sensing range (``sensing_range_mm``); ``clearance`` is the distance to the nearest
@@ -31,7 +36,12 @@ The sensor observation carries the goal and local range sensing only (no global 
 must generalise to scenes it never saw.
 
 This module holds the NumPy reference (:func:`observe`); ``nanonav.world.kernels`` computes the
-same values with numba for the environment's fast path (tested equal).
+same values with numba for the environment's fast path (tested equal). The two optional groups
+after ``ray_speed`` are computed outside the sensing kernel by both paths, with the same
+functions: ``guidance`` reads the cost-to-go field of what the robot knows
+(:mod:`nanonav.world.costfield`; its owner, the env or a learned navigator, passes the values
+in, see :func:`guidance_values`), and ``movers`` lists the movers within sensing range as
+tokens (:func:`mover_tokens`) for a network that attends over a set.
 """
 
 from __future__ import annotations
@@ -54,10 +64,15 @@ SENSOR_GROUPS: tuple[str, ...] = (
 )
 OBSERVATIONS: tuple[str, ...] = ("sensor", "paper")
 #: Every group name the sensing kernel knows (the fields of ``SenseColumns``).
-ALL_GROUPS: tuple[str, ...] = SenseColumns._fields
+KERNEL_GROUPS: tuple[str, ...] = SenseColumns._fields
+#: Groups computed outside the sensing kernel (after it, in this order).
+EXTRA_GROUPS: tuple[str, ...] = ("guidance", "movers")
+ALL_GROUPS: tuple[str, ...] = KERNEL_GROUPS + EXTRA_GROUPS
+#: Values per mover token.
+MOVER_TOKEN = 8
 _FIXED_SIZES = {
     "position": 3, "goal": 3, "goal_distance": 1, "velocity": 3, "resistance": 1, "d_obs": 1,
-    "step": 1, "energy": 1, "flow": 3,
+    "step": 1, "energy": 1, "flow": 3, "guidance": 5,
 }
 #: Lower bounds (the others: 0).
 _LOWER = {"goal": -1.0, "velocity": -1.0, "flow": -2.0, "ray_speed": -1.0}
@@ -99,6 +114,8 @@ class ObservationConfig:
     drop: tuple[str, ...] = ()
     flow: bool = False
     closing_speed: bool = False
+    guidance: bool = False
+    mover_tokens: int = 0
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_rays, int) or isinstance(self.n_rays, bool) or self.n_rays < 1:
@@ -119,6 +136,11 @@ class ObservationConfig:
         if not isinstance(self.closing_speed, bool):
             raise ObservationError(
                 f"closing_speed: must be True or False, got {self.closing_speed!r}")
+        if not isinstance(self.guidance, bool):
+            raise ObservationError(f"guidance: must be True or False, got {self.guidance!r}")
+        m = self.mover_tokens
+        if not isinstance(m, int) or isinstance(m, bool) or not 0 <= m <= 32:
+            raise ObservationError(f"mover_tokens: must be an integer in [0, 32], got {m!r}")
         unknown = [g for g in self.drop if g not in ALL_GROUPS]
         if unknown:
             raise ObservationError(
@@ -153,6 +175,10 @@ def groups(kind: str, config: ObservationConfig) -> tuple[str, ...]:
         base = (*base, "flow")
     if config.closing_speed and kind == "sensor":
         base = (*base, "ray_speed")
+    if config.guidance and kind == "sensor":
+        base = (*base, "guidance")
+    if config.mover_tokens and kind == "sensor":
+        base = (*base, "movers")
     kept = tuple(g for g in base if g not in config.drop)
     if not kept:
         raise ObservationError(f"drop: removes every group of the {kind!r} observation")
@@ -160,7 +186,20 @@ def groups(kind: str, config: ObservationConfig) -> tuple[str, ...]:
 
 
 def group_size(group: str, config: ObservationConfig) -> int:
+    if group == "movers":
+        return MOVER_TOKEN * config.mover_tokens
     return config.n_rays if group in ("rays", "ray_speed") else _FIXED_SIZES[group]
+
+
+def _group_bounds(group: str, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per-column bounds of one group of ``n`` columns."""
+    if group == "guidance":
+        return np.array([-1.0, -1.0, -1.0, 0.0, 0.0]), np.array([1.0, 1.0, 1.0, 2.0, 1.0])
+    if group == "movers":
+        lo = np.tile([-2.0, -2.0, -2.0, -1.0, -1.0, -1.0, 0.0, 0.0], n // MOVER_TOKEN)
+        hi = np.tile([2.0, 2.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0], n // MOVER_TOKEN)
+        return lo, hi
+    return np.full(n, _LOWER.get(group, 0.0)), np.full(n, _UPPER.get(group, 1.0))
 
 
 def observation_layout(kind: str, config: ObservationConfig) -> dict[str, slice]:
@@ -183,15 +222,14 @@ def observation_bounds(
     low = np.zeros(size, dtype=np.float32)
     high = np.ones(size, dtype=np.float32)
     for g, sl in layout.items():
-        low[sl] = _LOWER.get(g, 0.0)
-        high[sl] = _UPPER.get(g, 1.0)
+        low[sl], high[sl] = _group_bounds(g, sl.stop - sl.start)
     return low, high
 
 
 def group_offsets(kind: str, config: ObservationConfig) -> SenseColumns:
-    """Start column of each group (-1 when absent), by name, for the sensing kernel."""
+    """Start column of each group the sensing kernel writes (-1 when absent), by name."""
     layout = observation_layout(kind, config)
-    return SenseColumns(**{g: sl.start for g, sl in layout.items()})
+    return SenseColumns(**{g: sl.start for g, sl in layout.items() if g in KERNEL_GROUPS})
 
 
 def observe(
@@ -209,6 +247,7 @@ def observe(
     physics: PhysicsParams,
     flow: NDArray[np.float64] | None = None,
     movers: SensedMovers | None = None,
+    guidance: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float32]:
     """Observations of N robots, ``(N, D)`` float32 (NumPy reference implementation).
 
@@ -225,7 +264,9 @@ def observe(
         movers: the movers each robot senses now, with their velocities
             (:meth:`nanonav.world.simulator.Simulator.sensed_movers`; None: none). ``d_obs``
             and the rays see them after the static obstacles; ``ray_speed`` reads their
-            velocity.
+            velocity; ``movers`` lists them.
+        guidance: ``(N, 5)`` values of the ``guidance`` group (:func:`guidance_values`);
+            required when the observation has it.
     """
     p = np.asarray(position, dtype=np.float64)
     n = len(p)
@@ -256,6 +297,9 @@ def observe(
         "flow": lambda: (np.zeros((n, 3)) if flow is None else np.asarray(flow)) / physics.v_max,
         "ray_speed": lambda: closing_speeds(p, velocity, config.directions(), static, movers,
                                             s, r) / (2.0 * physics.v_max),
+        "guidance": lambda: _required(guidance, "guidance"),
+        "movers": lambda: mover_tokens(p, velocity, movers, config.mover_tokens, r,
+                                       physics.v_max),
     }
     for g, sl in layout.items():
         out[:, sl] = values[g]()
@@ -295,3 +339,58 @@ def closing_speeds(
             t = np.minimum(t, tk)
     rel = np.asarray(velocity, dtype=np.float64)[:, None, :] - hit_v
     return np.where(t < max_range, np.einsum("nrk,rk->nr", rel, u), 0.0)
+
+
+def _required(values: NDArray[np.float64] | None, group: str) -> NDArray[np.float64]:
+    if values is None:
+        raise ObservationError(f"{group}: this observation has the {group!r} group, so its "
+                               "values must be given")
+    return values
+
+
+def guidance_values(cost: NDArray[np.float64], direction: NDArray[np.float64],
+                    start_cost: NDArray[np.float64], position: NDArray[np.float64],
+                    goal: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The ``guidance`` group of N robots from their field readings: ``cost`` ``(N,)`` mm
+    and ``direction`` ``(N, 3)`` (:meth:`nanonav.world.costfield.CostField.read`), each
+    one's ``start_cost`` ``(N,)`` mm, positions and goals ``(N, 3)`` mm. Where the field has
+    no value (cut off, or inside an obstacle's inflation) the group reads direction 0,
+    progress 1 and detour 0: no guidance rather than a made-up one."""
+    cost = np.asarray(cost, dtype=np.float64)
+    start = np.asarray(start_cost, dtype=np.float64)
+    ok = np.isfinite(cost) & np.isfinite(start) & (start > 0)
+    out = np.zeros((len(cost), 5))
+    out[:, 3] = 1.0
+    if ok.any():
+        straight = np.linalg.norm(np.asarray(goal)[ok] - np.asarray(position)[ok], axis=1)
+        out[ok, :3] = direction[ok]
+        out[ok, 3] = np.minimum(cost[ok] / start[ok], 2.0)
+        out[ok, 4] = np.clip(1.0 - straight / np.maximum(cost[ok], 1e-9), 0.0, 1.0)
+    return out
+
+
+def mover_tokens(position: NDArray[np.float64], velocity: NDArray[np.float64],
+                 movers: SensedMovers | None, count: int, sensing_range: float,
+                 v_max: float) -> NDArray[np.float64]:
+    """The ``movers`` group, ``(N, 8 count)``: per robot, the ``count`` movers nearest by
+    surface distance among those within ``sensing_range`` (mm), nearest first, each
+    ``((c - p) / R, (v_m - v) / (2 v_max), radius / R, 1)``; absent tokens are zeros."""
+    p = np.asarray(position, dtype=np.float64)
+    out = np.zeros((len(p), count, MOVER_TOKEN))
+    if movers is None or movers.radii.shape[1] == 0 or count == 0:
+        return out.reshape(len(p), -1)
+    rel = movers.centers - p[:, None, :]
+    surface = np.linalg.norm(rel, axis=2) - movers.radii
+    seen = (surface < sensing_range) & (movers.radii > 0)
+    order = np.argsort(np.where(seen, surface, np.inf), axis=1, kind="stable")[:, :count]
+    rows = np.arange(len(p))[:, None]
+    take = seen[rows, order]
+    tok = np.concatenate([
+        rel[rows, order] / sensing_range,
+        (movers.velocity[rows, order] - np.asarray(velocity)[:, None, :]) / (2.0 * v_max),
+        movers.radii[rows, order][..., None] / sensing_range,
+        np.ones((*order.shape, 1)),
+    ], axis=2)
+    k = order.shape[1]
+    out[:, :k] = np.where(take[..., None], tok, 0.0)
+    return out.reshape(len(p), -1)

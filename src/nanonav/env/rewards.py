@@ -62,9 +62,16 @@ with it, and ``shaped`` covers what it tried to do.
 **Shaped reward** (potential-based progress, Ng et al. 1999)::
 
     r = c_p (gamma phi(s') - phi(s))        phi(s) = -d_goal(s) / l
+        + c_g (gamma psi(s') - psi(s))      psi(s) = -C(s) / l   (geodesic, optional)
         + R_goal [goal] - R_col [collision] - R_energy [energy exhausted]
         - c_E (b - b')                      energy spent in the decision
         - c_clear max(0, 1 - d_obs / d_safe)
+
+``C(s)`` is the cost to go to the goal around the obstacles (mm, the field of
+:mod:`nanonav.world.costfield`), so ``psi`` pays for progress along the route and not for
+flying at the goal through a wall: the Euclidean potential cannot tell the short way round an
+obstacle from the long one, the geodesic one can. Both are potentials of the state, so neither
+changes which policy is optimal (Ng et al. 1999); they change how fast it is found.
 
 ``phi`` is not zeroed at terminal states (zeroing it would pay ``d/l`` for crashing far from
 the goal). ``gamma`` defaults to 1 (see :class:`ShapedRewardConfig` for why).
@@ -166,6 +173,8 @@ class ShapedRewardConfig:
         energy_cost: c_E per unit of budget spent (the whole budget costs ``energy_cost``).
         clearance_penalty: c_clear, scale of the penalty for ending closer than d_safe to an
             obstacle or wall (0 disables it).
+        geodesic: c_g, scale of the geodesic potential difference (0: off; the env then
+            computes no cost-to-go field for the reward).
     """
 
     progress: float = 1.0
@@ -176,6 +185,7 @@ class ShapedRewardConfig:
     energy_penalty: float = 10.0
     energy_cost: float = 10.0
     clearance_penalty: float = 0.1
+    geodesic: float = 0.0
 
     def __post_init__(self) -> None:
         _check_fields(self)
@@ -198,6 +208,8 @@ class RewardInputs(NamedTuple):
     taken: NDArray[np.integer]  # physics steps taken (>= 1)
     event: NDArray[np.integer]  # Event code that ended the decision (NONE if running)
     d_goal_start: FloatArray | None = None  # |p_0 - g|, the episode start's distance, mm
+    cost_prev: FloatArray | None = None  # cost to go around obstacles before, mm (geodesic)
+    cost: FloatArray | None = None  # ... after it
 
 
 def check_kind(kind: str) -> str:
@@ -260,8 +272,15 @@ def shaped_terms(
     phi = -x.d_goal / config.distance_scale_mm
     d_safe = physics.d_safe
     near = np.maximum(0.0, 1.0 - x.d_obs / d_safe) if d_safe > 0 else np.zeros_like(x.d_obs)
+    geodesic = np.zeros_like(phi)
+    if config.geodesic:
+        if x.cost is None or x.cost_prev is None:
+            raise RewardError("RewardInputs.cost: the geodesic term needs the cost to go (mm)")
+        scale = config.distance_scale_mm
+        geodesic = config.geodesic * (x.cost_prev - config.gamma * x.cost) / scale
     return {
         "progress": config.progress * (config.gamma * phi - phi_prev),
+        "geodesic": geodesic,
         "goal": np.where(x.event == _GOAL, config.goal_bonus, 0.0),
         "collision": np.where(_collided(x.event), -config.collision_penalty, 0.0),
         "energy_out": np.where(x.event == _ENERGY, -config.energy_penalty, 0.0),

@@ -11,7 +11,10 @@ env's sub-environment ``i`` and a scalar env seeded alike see the same scenes. A
 shared by the sub-environments avoids regenerating a seed seen before (e.g. after re-seeding).
 
 With ``conditions`` (a :class:`~nanonav.world.conditions.ConditionsSpec`), every generated
-scene gets that flow, disturbance and movers, drawn from the scene seed's own child stream.
+scene gets that flow, disturbance and movers, drawn from the scene seed's own child stream. A
+sampler may instead return ``(spec, conditions)`` per draw (the curriculum's domain
+randomisation); banks and the cache are then kept per condition. A sampler may also return a
+``Scene`` it holds (a fixed training pool): that scene is flown as it is, no bank involved.
 
 With fixed ``scenes``, episode ``k`` of sub-environment ``i`` (of ``n``) uses
 ``scenes[(i + k n) % len(scenes)]``: ``n`` sub-environments over ``n`` scenes each keep one,
@@ -33,7 +36,9 @@ from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpe
 from nanonav.world.scenes import Scene
 from nanonav.world.simulator import SceneEntry
 
-ScenarioSampler = Callable[[np.random.Generator], ScenarioSpec]
+#: Draws the next scenario: a spec, a spec with the conditions its scene gets, or a scene.
+ScenarioSampler = Callable[[np.random.Generator],
+                           "ScenarioSpec | tuple[ScenarioSpec, ConditionsSpec] | Scene"]
 
 
 class EnvConfigError(ValueError):
@@ -108,14 +113,16 @@ class SceneSource:
         self.bank_size = bank_size
         self.fresh_scene_prob = float(fresh_scene_prob)
         self.seed_offset = int(seed_offset)
-        self._cache: OrderedDict[ScenarioSpec, SceneEntry] = OrderedDict()
+        self._cache: OrderedDict[tuple[ScenarioSpec, ConditionsSpec | None], SceneEntry] = (
+            OrderedDict())
         self._cache_size = cache_size
+        self._held: dict[int, SceneEntry] = {}
         self.restart()
 
     def restart(self, rows: Sequence[int] | None = None) -> None:
         """Forget the banks and episode counters (on re-seeding), for ``rows`` or all."""
         if rows is None:
-            self._banks: list[dict[ScenarioSpec, list[SceneEntry]]] = [{} for _ in range(self.n)]
+            self._banks: list[dict[tuple, list[SceneEntry]]] = [{} for _ in range(self.n)]
             self._episodes = [0] * self.n
             return
         for r in rows:
@@ -145,34 +152,44 @@ class SceneSource:
             k = self._episodes[row]
             self._episodes[row] += 1
             return self.fixed[(row + k * self.n) % len(self.fixed)]
-        spec = self.spec
+        spec, cond = self.spec, self.conditions
         if self.sampler is not None:
             spec = self.sampler(rng)
+            if isinstance(spec, Scene):
+                return self._entry_of(spec)
+            if isinstance(spec, tuple) and len(spec) == 2 and isinstance(spec[1], ConditionsSpec):
+                spec, cond = spec
             if not isinstance(spec, ScenarioSpec):
-                raise EnvConfigError(
-                    f"scenario_sampler: must return a ScenarioSpec, got {type(spec).__name__}"
-                )
+                raise EnvConfigError("scenario_sampler: must return a ScenarioSpec or "
+                                     f"(ScenarioSpec, ConditionsSpec), got {type(spec).__name__}")
         template = replace(spec, seed=0)
-        bank = self._banks[row].setdefault(template, [])
+        bank = self._banks[row].setdefault((template, cond), [])
         u = rng.random()
         if bank and u >= self.fresh_scene_prob:
             return bank[int(rng.integers(len(bank)))]
         seed = self.seed_offset + int(rng.integers(EVAL_SEED_OFFSET))
-        entry = self._generate(template.with_seed(seed))
+        entry = self._generate(template.with_seed(seed), cond)
         if len(bank) < self.bank_size:
             bank.append(entry)
         else:
             bank[int(rng.integers(self.bank_size))] = entry
         return entry
 
-    def _generate(self, spec: ScenarioSpec) -> SceneEntry:
-        entry = self._cache.get(spec)
+    def _entry_of(self, scene: Scene) -> SceneEntry:
+        """The entry of a scene a sampler holds (kept, so its arrays are built once)."""
+        hit = self._held.get(id(scene))
+        if hit is None or hit.scene is not scene:
+            hit = self._held[id(scene)] = SceneEntry.of(scene)
+        return hit
+
+    def _generate(self, spec: ScenarioSpec, cond: ConditionsSpec | None) -> SceneEntry:
+        key = (spec, cond)
+        entry = self._cache.get(key)
         if entry is not None:
-            self._cache.move_to_end(spec)
+            self._cache.move_to_end(key)
             return entry
-        cond = self.conditions
         entry = SceneEntry.of(generate(spec) if cond is None else generate_with(spec, cond))
-        self._cache[spec] = entry
+        self._cache[key] = entry
         if len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)
         return entry

@@ -35,7 +35,8 @@ for _name in ("astar", "rrt_star", "apf", "greedy", "dstar", "replan", "sipp", "
     importlib.import_module(f"nanonav.planners.{_name}")
 
 #: Learned navigators: registered by their module when first asked for.
-LEARNED = {name: "nanonav.agents.planner" for name in ("dqn", "idqn", "dqn-paper", "idqn-paper")}
+LEARNED = {name: "nanonav.agents.planner"
+           for name in ("dqn", "idqn", "dqn-paper", "idqn-paper", "gidqn", "gdqn")}
 for _name, _module in LEARNED.items():
     register_lazy(_name, _module)
 

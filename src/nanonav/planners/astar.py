@@ -40,6 +40,8 @@ from numpy.typing import NDArray
 
 from nanonav.planners.api import PlanResult, register_planner
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, smooth_path
+from nanonav.world.costfield import W_SCALE as _W_SCALE
+from nanonav.world.costfield import fill_field as _fill_field
 from nanonav.world.geometry import OccupancyGrid, occupancy_grid, path_length
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
@@ -305,122 +307,6 @@ def _search(free, start, goal, res, field, limit):  # noqa: C901  (one tight loo
         if t > 0:
             v -= offs[parent[v]]
     return True, expanded, use_field, path
-
-
-#: Integer edge weights of the goal-side lower-bound flood, in 1/1000 of a grid step: each is
-#: at most 1000 x the true cost (1, sqrt 2, sqrt 3), rounded down, and the axis move one less,
-#: so the bound stays below the true cost with room for floating-point rounding.
-_W_SCALE = 1000.0
-_W_STEPS = (999, 1414, 1732)
-
-
-@numba.njit(cache=True)
-def _dial(free, goal, cap, dist, stop):  # noqa: C901  (one tight loop in one piece)
-    """:func:`_goal_field` into ``dist`` with at most ``cap`` bucket entries alive at once;
-    False if that was too few (the arrays are not grown inside the loop: rebinding them there makes
-    numba's loop about 10x slower)."""
-    _, ny, nz = free.shape
-    flat = free.ravel()
-    sy = nz
-    sx = ny * nz
-    offs = np.empty(26, np.int64)
-    w = np.empty(26, np.int64)
-    steps = np.array(_W_STEPS, np.int64)
-    m = 0
-    for di in range(-1, 2):
-        for dj in range(-1, 2):
-            for dk in range(-1, 2):
-                if di != 0 or dj != 0 or dk != 0:
-                    offs[m] = di * sx + dj * sy + dk
-                    w[m] = steps[abs(di) + abs(dj) + abs(dk) - 1]
-                    m += 1
-    nb = w.max() + 1  # live entries lie within [cur, cur + max weight]
-    dist[:] = -1
-    head = np.full(nb, -1, np.int64)  # bucket lists, first in first out (memory locality)
-    tail = np.full(nb, -1, np.int64)
-    enode = np.empty(cap, np.int64)
-    enext = np.empty(cap, np.int64)  # next entry in a bucket, or in the free list
-    spare = -1  # free list of recycled entries
-    enode[0], enext[0] = goal, -1
-    head[0] = tail[0] = 0
-    used = 1
-    live = 1
-    dist[goal] = 0
-    cur = 0
-    while live > 0:
-        if stop >= 0 and 0 <= dist[stop] < cur:  # every node nearer than ``cur`` is settled
-            for t in range(len(dist)):
-                if dist[t] < 0 or dist[t] > cur:
-                    dist[t] = cur  # unsettled: its cost to go is at least ``cur``
-            return True
-        b0 = cur % nb
-        e = head[b0]
-        head[b0] = tail[b0] = -1
-        while e >= 0:
-            u = enode[e]
-            nxt = enext[e]
-            enext[e] = spare
-            spare = e
-            e = nxt
-            live -= 1
-            if dist[u] != cur:
-                continue  # stale: settled earlier at a smaller cost
-            for q in range(26):
-                v = u + offs[q]
-                if not flat[v]:
-                    continue
-                nd = cur + w[q]
-                dv = dist[v]
-                if dv < 0 or nd < dv:
-                    dist[v] = nd
-                    if spare >= 0:
-                        t = spare
-                        spare = enext[t]
-                    elif used < cap:
-                        t = used
-                        used += 1
-                    else:
-                        return False
-                    b = nd % nb
-                    enode[t], enext[t] = v, -1
-                    if tail[b] < 0:
-                        head[b] = t
-                    else:
-                        enext[tail[b]] = t
-                    tail[b] = t
-                    live += 1
-        cur += 1
-    return True
-
-
-def _goal_field(free: NDArray[np.bool_], goal: int, stop: int = -1) -> NDArray[np.int64]:
-    """Cost to go from every free node to ``goal`` under the integer edge weights
-    :data:`_W_STEPS` (a grid with a blocked outer layer; -1: not connected), flat.
-
-    With ``stop`` >= 0 (the start's flat index) the flood stops once that node is settled at
-    cost ``c``, and every node not settled by then reads the level ``R > c`` reached (a lower
-    bound of its cost, as Dial settles nodes in order of cost). That is ``min(field, R)``,
-    still admissible and consistent, and it floods only the nodes nearer the goal than the
-    start; A* barely needs more, as a node with ``h >= R`` already has ``f`` at the optimum.
-
-    Dial's algorithm: the weights are small integers, so a circular array of bucket lists
-    replaces the heap (no sift; about 60 ns per node against about 750 for the A* heap). As
-    every weight is at most 1000 x the true edge cost, the result is a shortest-path distance
-    in a graph with cheaper edges: ``res * field / 1000`` never exceeds the true cost to go
-    and changes across an edge by at most that edge's cost, so it is an admissible and
-    consistent A* heuristic that, unlike the octile distance, knows about walls.
-    """
-    dist = np.empty(free.size, np.int64)
-    _fill_field(free, goal, dist, stop)
-    return dist
-
-
-@numba.njit(cache=True)
-def _fill_field(free, goal, dist, stop):
-    """:func:`_goal_field` into ``dist``, retrying with more bucket entries if needed."""
-    cap = free.size // 8 + 4096  # live entries: about the flood front (recycled)
-    while not _dial(free, goal, cap, dist, stop):
-        cap *= 2
 
 
 def _run(free: NDArray[np.bool_], start: int, goal: int, res: float, switch_after: int

@@ -44,8 +44,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import MOVES, AStarConfig, _fill_field, _less, _sift_down, _sift_up
+from nanonav.planners.astar import MOVES, AStarConfig, _less, _sift_down, _sift_up
 from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
+from nanonav.world.costfield import fill_field as _fill_field
 from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
 
