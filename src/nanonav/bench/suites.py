@@ -332,6 +332,14 @@ def _learned() -> tuple[PlannerEntry, ...]:
     return (PlannerEntry("dqn"), PlannerEntry("idqn"))
 
 
+def _guided() -> tuple[PlannerEntry, ...]:
+    """The guided navigators (issue 13) as registered (shield on) and as bare networks (no
+    shield: their collisions are the network's own)."""
+    return (PlannerEntry("gidqn"), PlannerEntry("gdqn"),
+            *(PlannerEntry(n, kwargs=(("shield", False),), alias=f"{n}-bare")
+              for n in ("gidqn", "gdqn")))
+
+
 def _faithful() -> tuple[PlannerEntry, ...]:
     """The ``paper`` training preset's models (issue 16), flown bare as the paper flies its
     agents (their registered defaults: no shield, no goal tie-break)."""
@@ -355,7 +363,7 @@ def paper_suite() -> Suite:
         name="paper",
         description="NP-IDQN paper, Tables 3-6: the paper's planners, ours and the paper "
                     "preset's models, on the paper's scene families",
-        planners=(astar, rrt, dqn, idqn, *_faithful(), apf),
+        planners=(astar, rrt, dqn, idqn, *_faithful(), apf, *_guided()),
         cells=cells,
         episodes=100,
         tables=("kinds", "scales"),
@@ -398,7 +406,7 @@ def hard_suite() -> Suite:
     return Suite(
         name="hard",
         description="issue 6: porous, fibre, maze and trap scenes that separate planners",
-        planners=(astar, rrt, apf, PlannerEntry("greedy"), dqn, idqn, *_argmax()),
+        planners=(astar, rrt, apf, PlannerEntry("greedy"), dqn, idqn, *_argmax(), *_guided()),
         cells=tuple(Cell(family, "difficult", 100.0) for family in HARD_FAMILIES),
         episodes=50,
         tables=("hard",),
@@ -450,6 +458,42 @@ def ablation_suite() -> Suite:
     )
 
 
+#: What the guided ablation changes in the ``guided`` preset (issue 13): where the cost to go
+#: reaches the learner. The paper names the two options (its reward or its state).
+_EUCLIDEAN = {"gamma": 1.0, "clearance_penalty": 1.0, "progress": 1.0, "geodesic": 0.0}
+GUIDANCE_PARTS = (
+    ("obs_only", "guidance in the observation only", (("env.reward_overrides", _EUCLIDEAN),)),
+    ("reward_only", "guidance in the reward only", (("env.guidance_obs", False),)),
+    ("neither", "no guidance (Euclidean progress)", (("env.reward_overrides", _EUCLIDEAN),
+                                                     ("env.guidance_obs", False))),
+)
+
+
+def guided_ablation_suite() -> Suite:
+    """Issue 13: the guided recipe with the cost to go in the observation only, in the reward
+    only, in both and in neither, 3 training seeds each, on the scenes where it should matter
+    (mazes, traps) and two uncertain conditions. The DQN network (``gdqn``), which trains about
+    three times as many transitions per minute here as IDQN's, so the study fits its budget."""
+    variants = [AblationVariant("full", "guidance in both (gdqn)", "full")]
+    variants += [AblationVariant(k, lab, "guidance", overrides=o) for k, lab, o in GUIDANCE_PARTS]
+    conditions = dict(ROBUST_CONDITIONS)
+    return Suite(
+        name="guided-ablation",
+        description="issue 13: where the cost to go reaches the learner, 3 seeds each",
+        planners=(PlannerEntry("gdqn"),),
+        cells=(Cell("maze", "difficult", 100.0), Cell("trap", "difficult", 100.0),
+               Cell("mixed", "difficult", 100.0, conditions=conditions["3 gates"],
+                    label="3 gates"),
+               Cell("mixed", "difficult", 100.0, conditions=conditions["Taylor-Green 0.8"],
+                    label="Taylor-Green 0.8")),
+        episodes=50,
+        tables=("guided_ablation",),
+        chunk=25,
+        ablation=Ablation(algo="dqn", preset="guided", variants=tuple(variants),
+                          train_steps=400_000),
+    )
+
+
 #: The robust suite's conditions (issue 11), each ``(label, ConditionsSpec fields)``. Flow
 #: strengths are in units of v_max; uniform and Poiseuille flow run across the start-goal line.
 ROBUST_CONDITIONS: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = (
@@ -485,7 +529,7 @@ def robust_suite() -> Suite:
                     "mixed 100 mm scenes, and mazes with local knowledge",
         planners=(*_classical(), PlannerEntry("astar-ff"), PlannerEntry("replan"),
                   PlannerEntry("dstar"), PlannerEntry("sipp"), PlannerEntry("greedy"),
-                  *_learned()),
+                  *_learned(), *_guided()),
         cells=(*cells, *known, maze),
         episodes=100,
         tables=("robust",),
@@ -540,6 +584,7 @@ SUITES = {
     "hard": hard_suite,
     "ablation": ablation_suite,
     "robust": robust_suite,
+    "guided-ablation": guided_ablation_suite,
     "swarm": swarm_suite,
 }
 

@@ -527,7 +527,37 @@ def _definitions_note() -> str:
     )
 
 
+def guided_ablation_tables(res: Results) -> list[Table]:
+    """Issue 13: success (and collisions) per variant and cell, mean ± sd over the training
+    seeds: where the cost to go reaches the learner."""
+    present = {r["cell"] for r in res.rows}
+    cells = [c for c in res.manifest.get("cells", []) if c in present]
+    cell_labels = res.manifest.get("cell_labels", {})
+    names = [cell_labels.get(c, c) for c in cells]
+    t = Table("guided_ablation", "Guidance ablation: success % (collisions %), mean ± sd over "
+              "training seeds, bare networks", ["Variant", "Seeds", *names])
+    by_variant: dict[str, set[str]] = defaultdict(set)
+    for r in res.rows:
+        if r.get("variant"):
+            by_variant[r["variant"]].add(r["planner"])
+    labels = dict(res.manifest.get("variant_labels", {}))
+    for v in list(res.manifest.get("variants", [])) or sorted(by_variant):
+        models = sorted(by_variant.get(v, ()))
+        row = [labels.get(v, v), str(len(models))]
+        for c in cells:
+            per_seed = [res.stats[(c, p)] for p in models if (c, p) in res.stats]
+            if not per_seed:
+                row.append(NA)
+                continue
+            sm, ss = metrics.mean_spread([s.success_rate for s in per_seed])
+            cm, _ = metrics.mean_spread([s.collision_rate for s in per_seed])
+            row.append(f"{pct(sm)} ± {pct(ss)} ({pct(cm)})")
+        t.rows.append(row)
+    return [t]
+
+
 TABLES = {
+    "guided_ablation": guided_ablation_tables,
     "robust": robust_tables,
     "swarm": swarm_tables,
     "kinds": kinds_tables,

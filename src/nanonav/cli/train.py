@@ -17,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--algo", choices=("dqn", "idqn"), default=None,
                    help="which agent (default idqn; with --resume: the run's own)")
     p.add_argument("--preset", default=None,
-                   help="settings: a shipped preset (default, paper) or a YAML file "
+                   help="settings: a shipped preset (default, paper, guided) or a YAML file "
                    "(default: default; with --resume: the run's own settings)")
     p.add_argument("--steps", type=STEPS, default=None, help="budget in env transitions")
     p.add_argument("--minutes", type=MINUTES, default=None, help="budget in wall-clock minutes")
