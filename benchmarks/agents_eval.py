@@ -49,6 +49,7 @@ def evaluate(planner, scenes: list, seed: int, batch: int) -> dict:
         rows += [{"success": o.execution.success, "reason": o.execution.reason,
                   "path_length_mm": o.execution.path_length_mm,
                   "straight_distance_mm": sc.straight_distance,
+                  "decisions": -(-o.execution.steps // planner.env_settings.decision_interval),
                   "timing": {"planning_time_s": o.plan.planning_time_s}}
                  for sc, o in zip(chunk, outs, strict=True)]
     return {**eval_summary(planner.name, rows, batch=batch, setting={}), "rows": rows}
@@ -91,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
                 for m in args.modes]
     names = [f"{Path(a).stem}:{m}" for a in args.agents for m in args.modes]
     print(f"{'setting':24} {'agent':12} {'succ%':>6} {'ci95':>11} {'col%':>5} {'tout%':>5} "
-          f"{'en%':>4} {'path/A*':>8} {'path/L2':>8} {'ms alone':>9} {'ms batch':>9}")
+          f"{'en%':>4} {'path/A*':>8} {'path/L2':>8} {'ms alone':>9} {'ms batch':>9} "
+          f"{'ms/dec':>8}")
     for setting in args.settings:
         size, kind, diff = setting.split(":")
         t = time.perf_counter()
@@ -106,17 +108,23 @@ def main(argv: list[str] | None = None) -> int:
             ratios = [r["path_length_mm"] / a for r, a in zip(rep["rows"], ref, strict=True)
                       if r["success"] and a is not None]
             ratio = statistics.fmean(ratios) if ratios else float("nan")
+            # The batch's decision time per robot and decision (each path's share over its
+            # decisions): what one more robot in a batch costs.
+            per_decision = statistics.fmean(r["timing"]["planning_time_s"] / max(r["decisions"], 1)
+                                            for r in rep["rows"])
             lo, hi = rep["success_ci95"]
             print(f"{setting:24} {name:12} {100 * rep['success']:6.1f} "
                   f"{100 * lo:5.1f}-{100 * hi:5.1f} {100 * rep['collision']:5.1f} "
                   f"{100 * rep['timeout']:5.1f} {100 * rep['energy']:4.1f} {ratio:8.3f} "
                   f"{rep['mean_path_ratio'] or float('nan'):8.3f} {1e3 * alone:9.2f} "
-                  f"{1e3 * rep['planning_time_per_path_s']:9.3f}", flush=True)
+                  f"{1e3 * rep['planning_time_per_path_s']:9.3f} "
+                  f"{1e3 * per_decision:8.3f}", flush=True)
             if args.jsonl:
                 with open(args.jsonl, "a", encoding="utf-8") as fh:
                     rep.pop("rows")
                     row = {**rep, "agent": name, "setting": setting,
                            "path_vs_astar": ratio, "median_alone_s": alone,
+                           "decision_s_per_robot": per_decision,
                            "astar_success": float(np.mean([a is not None for a in ref])),
                            "scene_generation_s": gen_s}
                     fh.write(json.dumps(row) + "\n")

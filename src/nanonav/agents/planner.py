@@ -149,8 +149,8 @@ class LearnedController:
 
     A guided policy (``guidance`` in its observation) reads the cost to go over what its
     view knows: the obstacle map at ``full`` and ``map``; at ``local``, the obstacles sensed so
-    far, its field rebuilt whenever the sensed scene grows (the rebuild is timed with the
-    decision, as the rest of the observation is)."""
+    far, its field rebuilt whenever the sensed scene grows. Every flood is timed with the
+    decisions, as the rest of the observation is (the first at the first decision)."""
 
     timed = True
 
@@ -170,17 +170,19 @@ class LearnedController:
                        if navigator.shield else None)
         self.vetoed = np.zeros(len(scenes), dtype=np.int64)  # per flight
         self.views = list(views)
-        self.fields = None
-        if "guidance" in layout:
-            self.fields = RowFields(len(scenes))
-            self.fields.assign(np.arange(len(scenes)), scenes,
-                               np.stack([sc.start_array for sc in scenes]))
-            self._known = scenes
+        self.guided = "guidance" in layout
+        self.fields: RowFields | None = None  # flooded at the first decision, inside the timing
+        self._known = scenes
 
     def _guidance(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.float64] | None:
         """The rows' ``guidance`` group over what each view knows now."""
-        if self.fields is None:
+        if not self.guided:
             return None
+        if self.fields is None:
+            self.fields = RowFields(len(self.views))
+            every = np.arange(len(self.views))
+            self.fields.assign(every, self._known, np.stack([sc.start_array
+                                                             for sc in self._known]))
         pos, goal = sim.pos[rows], sim.goal[rows]
         for k, r in enumerate(rows.tolist()):
             seen = self.views[r].sense(pos[k])
