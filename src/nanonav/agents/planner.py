@@ -170,9 +170,30 @@ class LearnedController:
                        if navigator.shield else None)
         self.vetoed = np.zeros(len(scenes), dtype=np.int64)  # per flight
         self.views = list(views)
+        self.local = any(v.level == "local" for v in self.views)
         self.guided = "guidance" in layout
         self.fields: RowFields | None = None  # flooded at the first decision, inside the timing
-        self._known = scenes
+        self._known = list(scenes)
+
+    def _sense(self, sim: Simulator, rows: NDArray[np.int64]) -> None:
+        """At ``local``: take in what each robot's sensors see now; where a robot's known
+        scene grew, its cost field is flooded again and the shield reads the new obstacles
+        (its look-ahead lies inside the sensing range, so that is all it needs)."""
+        if not self.local:
+            return
+        grown = []
+        for k, r in enumerate(rows.tolist()):
+            seen = self.views[r].sense(sim.pos[rows[k]])
+            if seen is not self._known[r]:
+                self._known[r] = seen
+                grown.append(r)
+        if not grown:
+            return
+        if self.fields is not None:
+            self.fields.assign(np.array(grown), [self._known[r] for r in grown])
+        if self.shield is not None:
+            self.shield = Shield(self._known, self.physics, self.decision_interval,
+                                 self.sensing_range_mm)
 
     def _guidance(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.float64] | None:
         """The rows' ``guidance`` group over what each view knows now."""
@@ -181,19 +202,15 @@ class LearnedController:
         if self.fields is None:
             self.fields = RowFields(len(self.views))
             every = np.arange(len(self.views))
-            self.fields.assign(every, self._known, np.stack([sc.start_array
-                                                             for sc in self._known]))
+            self.fields.assign(every, self._known, np.stack([v.scene.start_array
+                                                             for v in self.views]))
         pos, goal = sim.pos[rows], sim.goal[rows]
-        for k, r in enumerate(rows.tolist()):
-            seen = self.views[r].sense(pos[k])
-            if seen is not self._known[r]:  # the sensed scene grew (local knowledge)
-                self._known[r] = seen
-                self.fields.assign(np.array([r]), [seen])
         cost, direction = self.fields.read(rows, pos)
         return guidance_values(cost, direction, self.fields.start_cost[rows], pos, goal)
 
     def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
         nav = self.navigator
+        self._sense(sim, rows)
         obs = self.observer(sim, rows, self._guidance(sim, rows))
         with torch.inference_mode(), _threads(nav.threads):
             q = nav.network(torch.as_tensor(obs)).numpy()
