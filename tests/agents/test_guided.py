@@ -152,3 +152,22 @@ def test_a_guided_training_run_writes_a_model_that_flies_at_every_knowledge_leve
         for level in ("full", "map", "local"):
             out = fly(nav, scenes, seeds=[0, 1], knowledge=level)
             assert len(out) == 2 and all(o.execution.trajectory.shape[1] == 3 for o in out)
+
+
+def test_at_local_the_shield_reads_what_the_sensors_saw():
+    """A learned controller at ``local`` starts knowing nothing of a plate 3 mm away from
+    where the robot will be; once its sensors see it, the shield tests against it."""
+    from types import SimpleNamespace
+
+    from nanonav.planners import make_planner
+    from nanonav.world import knowledge
+    from nanonav.world.physics import PhysicsParams
+    from nanonav.world.scenes import Box
+
+    wall = Scene((40.0,) * 3, (), (Box((18.0, 0.0, 0.0), (22.0, 30.0, 40.0)),),
+                 (8.0, 10.0, 20.0), (32.0, 10.0, 20.0))
+    view = knowledge.view(wall, "local", sense_range_mm=5.0)
+    ctl = make_planner("idqn").controller([view], physics=PhysicsParams())
+    assert ctl.shield is not None and ctl.shield.box_min.shape[1] == 0  # nothing seen yet
+    ctl._sense(SimpleNamespace(pos=np.array([[15.0, 10.0, 20.0]])), np.array([0]))
+    assert ctl.shield.box_min.shape[1] == 1 and len(ctl._known[0].boxes) == 1
