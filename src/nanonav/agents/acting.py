@@ -37,6 +37,13 @@ from nanonav.world.scenes import Scene
 #: 1.14 x A*'s on simple rect 100 mm and 1.28 / 1.19 / 1.12 / 1.14 on difficult mixed 100 mm;
 #: success was 100% at all but 0.5 (99%).
 TOLERANCE_DEFAULT = 0.2
+#: Q tolerance of the guided navigators' route tie-break (:func:`prefer_route`). On 40
+#: validation scenes per setting (shield on) 0 / 0.1 / 0.2 / 0.5 gave flown paths of
+#: 1.18 / 1.08 / 1.06 / 1.04 x A*'s (gdqn, difficult mixed 100 mm) and 1.50 / 1.07 / 1.04 /
+#: 1.03 (gidqn), 1.39 / 1.19 / 1.14 / 1.07 and 1.59 / 1.18 / 1.09 / 1.04 at 50 mm, mazes and
+#: traps alike, all at 100% success. Under three gates it cost gdqn 63 -> 40% (30 validation
+#: scenes), hence the rule that it applies only while no mover is in sensing range (67%).
+ROUTE_TOLERANCE = 0.5
 #: The registered planners fly with the shield on.
 SHIELD_DEFAULT = True
 
@@ -44,18 +51,38 @@ FloatArray = NDArray[np.float64]
 
 
 # --------------------------------------------------------------- goal tie-break
+def displacement_after(vel: FloatArray, params: PhysicsParams, interval: int) -> FloatArray:
+    """``(M, 27, 3)``: where each action takes a robot (mm, relative to where it is) when
+    repeated for ``interval`` physics steps, noise-free, from velocities ``vel`` ``(M, 3)``
+    (mm/s)."""
+    v = np.repeat(np.asarray(vel, np.float64)[:, None, :], N_ACTIONS, axis=1)
+    moved = np.zeros_like(v)
+    deltas = params.action_deltas()[None]
+    for _ in range(interval):
+        v, _ = clamp_velocity(v + deltas, params.v_max)
+        moved = moved + v * params.dt
+    return moved
+
+
 def goal_distance_after(rel: FloatArray, vel: FloatArray, params: PhysicsParams,
                         interval: int) -> FloatArray:
     """``(M, 27)``: distance to the goal (mm) after repeating each action for ``interval``
     physics steps, noise-free, from goal offsets ``rel = g - p`` and velocities ``vel``
     (``(M, 3)``, mm and mm/s). NumPy reference of the compiled :func:`prefer_goal`."""
-    v = np.repeat(np.asarray(vel, np.float64)[:, None, :], N_ACTIONS, axis=1)
-    d = np.repeat(np.asarray(rel, np.float64)[:, None, :], N_ACTIONS, axis=1)
-    deltas = params.action_deltas()[None]
-    for _ in range(interval):
-        v, _ = clamp_velocity(v + deltas, params.v_max)
-        d = d - v * params.dt
+    d = np.asarray(rel, np.float64)[:, None, :] - displacement_after(vel, params, interval)
     return np.linalg.norm(d, axis=-1)
+
+
+def prefer_route(q: NDArray[np.floating], cost_after: FloatArray,
+                 tolerance: float) -> FloatArray:
+    """The guided navigators' tie-break: like :func:`prefer_goal`, but the candidates within
+    ``tolerance`` of the best Q rank by the cost to go around obstacles where each decision
+    ends (``cost_after`` ``(M, 27)`` mm, inf where the field has no value), lowest first, so
+    the tie-break follows the route, not the straight line into a wall."""
+    q = np.asarray(q, np.float64)
+    top = q.max(axis=1, keepdims=True)
+    rank = top + 1.0 + 1.0 / (1.0 + np.asarray(cost_after, np.float64))  # inf ranks last
+    return np.where(q >= top - tolerance, rank, q)
 
 
 @njit(cache=True)

@@ -26,12 +26,20 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from nanonav.agents.acting import SHIELD_DEFAULT, TOLERANCE_DEFAULT, Shield, prefer_goal
+from nanonav.agents.acting import (
+    ROUTE_TOLERANCE,
+    SHIELD_DEFAULT,
+    TOLERANCE_DEFAULT,
+    Shield,
+    displacement_after,
+    prefer_goal,
+    prefer_route,
+)
 from nanonav.agents.checkpoints import CheckpointError, load_checkpoint
 from nanonav.agents.networks import NetworkConfig, build_network
 from nanonav.agents.settings import EnvSettings, layout_from_json
 from nanonav.env.core import Observer
-from nanonav.env.observations import guidance_values
+from nanonav.env.observations import MOVER_TOKEN, guidance_values
 from nanonav.planners.api import register_planner
 from nanonav.world.costfield import RowFields
 from nanonav.world.knowledge import View
@@ -45,8 +53,9 @@ SHIPPED = ("dqn", "idqn")
 PAPER_MODELS = ("dqn-paper", "idqn-paper")
 #: The guided navigators (issue 13, the ``guided`` preset): IDQN and DQN networks that read the
 #: cost to go over what they know (``guidance``) and were trained across conditions. Flown
-#: with the shield but without the goal tie-break, whose straight-line preference is what the
-#: guidance replaces (``make_planner("gidqn", shield=False)`` gives the bare network).
+#: with the shield and the route tie-break (:func:`~nanonav.agents.acting.prefer_route`:
+#: among near-greedy actions the one ending lowest on the cost to go, while no mover is in
+#: sensing range); ``make_planner("gidqn", shield=False, tolerance=0)`` is the bare network.
 GUIDED = {"gidqn": "idqn", "gdqn": "dqn"}
 
 
@@ -86,8 +95,9 @@ class LearnedPlanner:
         shield: veto actions after which the robot could not avoid a collision (see
             :class:`~nanonav.agents.acting.Shield`); the policy's own choice among the
             remaining ones.
-        tolerance: near-greedy goal tie-break (reward units; 0: plain argmax): among the
+        tolerance: near-greedy tie-break (reward units; 0: plain argmax): among the
             actions within ``tolerance`` of the best Q-value, the one ending its decision
+            lowest on the cost to go (a guided policy, while no mover is sensed), else
             nearest the goal (see :mod:`nanonav.agents.acting`).
     """
 
@@ -208,6 +218,13 @@ class LearnedController:
         cost, direction = self.fields.read(rows, pos)
         return guidance_values(cost, direction, self.fields.start_cost[rows], pos, goal)
 
+    def _mover_seen(self, obs: NDArray[np.float32]) -> NDArray[np.bool_]:
+        """Per robot: whether a mover token of its observation is present."""
+        sl = self.observer.layout.get("movers")
+        if sl is None:
+            return np.zeros(len(obs), dtype=bool)
+        return (obs[:, sl][:, MOVER_TOKEN - 1::MOVER_TOKEN] > 0.5).any(axis=1)
+
     def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
         nav = self.navigator
         self._sense(sim, rows)
@@ -215,7 +232,15 @@ class LearnedController:
         with torch.inference_mode(), _threads(nav.threads):
             q = nav.network(torch.as_tensor(obs)).numpy()
         pos, vel = sim.pos[rows], sim.vel[rows]
-        if nav.tolerance > 0.0:
+        if nav.tolerance > 0.0 and self.fields is not None:  # guided: along the route
+            ends = pos[:, None, :] + displacement_after(vel, self.physics, self.decision_interval)
+            cost, _ = self.fields.read(np.repeat(rows, ends.shape[1]), ends.reshape(-1, 3))
+            routed = prefer_route(q, cost.reshape(len(rows), -1), nav.tolerance)
+            # With a mover in sensing range the network's own choice stands: the route is
+            # the static map's, and a gate or mover is what the Q-values are for.
+            calm = ~self._mover_seen(obs)
+            q = np.where(calm[:, None], routed, q)
+        elif nav.tolerance > 0.0:
             q = prefer_goal(q, sim.goal[rows] - pos, vel, self.physics, self.decision_interval,
                             nav.tolerance)
         if self.shield is None:
@@ -265,4 +290,4 @@ register_planner("idqn")(_factory("idqn"))
 for _name in PAPER_MODELS:
     register_planner(_name)(_factory(_name, shield_default=False, tolerance_default=0.0))
 for _name in GUIDED:
-    register_planner(_name)(_factory(_name, tolerance_default=0.0))
+    register_planner(_name)(_factory(_name, tolerance_default=ROUTE_TOLERANCE))

@@ -16,9 +16,10 @@ wall are blocked) and reads it at any point ``p`` as
 (mm): the cost to walk straight to a nearby node and follow the grid from there. It is
 continuous inside a cell, within a grid step of the true cost to go, defined next to obstacles
 (where the nearest node is blocked; inside an obstacle's inflation the 8 x 8 x 8 block is
-searched) and infinite only where no node of the block reaches the goal. The *direction of steepest descent* is minus its central differences over half a grid
-step, normalised: along the shortest route, around obstacles rather than into them, which a
-straight line to the goal is not.
+searched) and infinite only where no node of the block reaches the goal. The *direction of
+steepest descent* is minus its central differences over half a grid step, normalised: along
+the shortest route, around obstacles rather than into them, which a straight line to the goal
+is not.
 
 The grid is the finest of ``resolution_mm`` and the resolution that keeps it within
 ``max_nodes`` nodes, so a field costs about the same at every workspace size.
