@@ -10,7 +10,7 @@ def test_the_paper_hard_and_robust_suites_fly_the_guided_navigators_and_their_ba
     for name in ("paper", "hard", "robust"):
         keys = {p.key: p for p in get_suite(name).planners}
         assert {"gidqn", "gdqn", "gidqn-bare", "gdqn-bare"} <= set(keys)
-        assert dict(keys["gidqn-bare"].kwargs) == {"shield": False}
+        assert dict(keys["gidqn-bare"].kwargs) == {"shield": False, "tolerance": 0.0}
         assert keys["gidqn"].kwargs == ()  # as registered: shield on
 
 

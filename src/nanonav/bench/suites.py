@@ -333,10 +333,10 @@ def _learned() -> tuple[PlannerEntry, ...]:
 
 
 def _guided() -> tuple[PlannerEntry, ...]:
-    """The guided navigators (issue 13) as registered (shield on) and as bare networks (no
-    shield: their collisions are the network's own)."""
+    """The guided navigators (issue 13) as registered (shield and route tie-break on) and as
+    bare networks (neither: the greedy policy alone, its collisions its own)."""
     return (PlannerEntry("gidqn"), PlannerEntry("gdqn"),
-            *(PlannerEntry(n, kwargs=(("shield", False),), alias=f"{n}-bare")
+            *(PlannerEntry(n, kwargs=(("shield", False), ("tolerance", 0.0)), alias=f"{n}-bare")
               for n in ("gidqn", "gdqn")))
 
 
