@@ -174,3 +174,24 @@ def test_a_pair_stopped_at_contact_distance_moves_on() -> None:
     s = swarm_summary(out)
     assert s["robot_collisions"] == 0 and s["all_reached"], [
         (k, o.execution.reason) for k, o in enumerate(out) if not o.execution.success]
+
+
+def test_turning_away_from_a_robot_does_not_turn_into_an_obstacle() -> None:
+    """Robot 0 of a held-out 32-robot swap scene, avoiding robots 1 and 14, was steered into a
+    sphere (the half-spaces know only robots, and at 0.7 mm/s the drive cannot stop within a
+    step): candidates that end a step nearer an obstacle than the margin plus the distance
+    needed to stop are no longer permitted while another is."""
+    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.generators import ScenarioSpec
+    from nanonav.world.seeds import run_seed
+
+    seed = 1_000_000_072
+    scene = generate_with(ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
+                                       seed=seed),
+                          ConditionsSpec(robots=32, robot_layout="swap"))
+    out = fly_swarm(make_planner("orca"), scene, run_seed(seed, 0))
+    assert all(o.execution.success for o in out), [
+        (k, o.execution.reason) for k, o in enumerate(out) if not o.execution.success]
+    assert min(o.execution.min_clearance_mm for o in out) > 0.0
+    with pytest.raises(ValueError, match="obstacle_margin_mm: must be a finite number > 0"):
+        make_planner("orca", obstacle_margin_mm=-1.0)

@@ -26,7 +26,11 @@ ORCA's linear program does, the robot aims at the permitted velocity nearest tha
 one (:func:`project_into`), not at the preferred velocity itself: aiming at it, a pair that
 had stopped at contact distance with its preferred velocities pointing at each other stayed
 stopped, since every permitted next velocity moved sideways or away and standing still was
-closer (one swap pair of a held-out 32-robot scene timed out so).
+closer (one swap pair of a held-out 32-robot scene timed out so). The half-spaces know the
+robots only, so while a robot avoids others, a next velocity that would end the step nearer an
+obstacle or wall than ``obstacle_margin_mm`` plus the distance it needs to stop is not
+permitted while another is (turning away from a robot had steered 4 of 1920 suite robots
+into spheres).
 ``R = 2 robot_radius + margin_mm``. No library is used: the package index reachable here has
 no ``rvo2``, ``pyrvo2``, ``rvo2-3d`` or ``pyorca`` (looked up), and with 27 actions no linear
 program is needed; the half-space construction is written here from the paper.
@@ -44,6 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from nanonav.planners.api import PlanResult, register_planner
 from nanonav.planners.astar import AStarConfig, AStarPlanner
 from nanonav.planners.flight import Tracker, _velocity_cost
+from nanonav.world.geometry import Obstacles, clearance
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.simulator import Simulator
@@ -113,15 +118,21 @@ class OrcaConfig:
             of ``p x z``, or ``p x x`` for a neighbour nearly above or below): two robots
             meeting head-on step to opposite sides instead of braking to a standstill, the
             symmetric deadlock ORCA is known for. 0: off.
+        obstacle_margin_mm: while avoiding a robot, a next velocity whose one-step end point
+            comes closer than this to an obstacle or wall (or closer than the robot is now,
+            when it is nearer already) is not permitted while another is: the half-spaces
+            know the robots only, and turning away from one must not turn into an obstacle,
+            mm.
     """
 
     tau_s: float = 10.0
     margin_mm: float = 1.0
     sensing_range_mm: float = 20.0
     side_step: float = 0.5
+    obstacle_margin_mm: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("tau_s", "margin_mm", "sensing_range_mm"):
+        for name in ("tau_s", "margin_mm", "sensing_range_mm", "obstacle_margin_mm"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: must be a finite number > 0, got {value}")
@@ -193,6 +204,9 @@ class OrcaController:
                 near &= np.linalg.norm(pos - pos[k], axis=1) <= cfg.sensing_range_mm
             if near.any():
                 self.constrained[i] += 1
+                ok_k = ok[k] & self._clear_of_obstacles(sim, int(i), cand[k], params.dt)
+                ok_k = ok_k if ok_k.any() else ok[k]
+                cost = np.where(ok_k, cost, np.inf)
                 point, normal = orca_half_spaces(pos[k], vel[k], pos[near], vel[near],
                                                  float(radius[k]), cfg.tau_s, params.dt)
                 blocked = np.einsum("nk,nk->n", desired[k] - point, normal) < 0.0
@@ -207,18 +221,34 @@ class OrcaController:
                     # at each other stays stopped: every permitted candidate moves sideways
                     # or away, which costs more than standing still.
                     target = project_into(v_des, point, normal)
-                    cost = np.where(ok[k], _velocity_cost(cand[k], target, tcfg.cross_weight),
+                    cost = np.where(ok_k, _velocity_cost(cand[k], target, tcfg.cross_weight),
                                     np.inf)
                 # Worst violation of each candidate over the neighbours' half-spaces.
                 gap = np.einsum("cnk,nk->cn", cand[k][:, None, :] - point[None], normal)
                 worst = np.maximum(-gap.min(axis=1), 0.0)
-                if not np.any((worst <= 1e-12) & ok[k]):
+                if not np.any((worst <= 1e-12) & ok_k):
                     self.violated[i] += 1
-                    cost = np.where(ok[k], worst, np.inf) + 1e-9 * np.minimum(cost, 1e9)
+                    cost = np.where(ok_k, worst, np.inf) + 1e-9 * np.minimum(cost, 1e9)
                 else:
                     cost = np.where(worst <= 1e-12, cost, np.inf)
             actions[k] = int(np.argmin(cost))
         return actions
+
+    def _clear_of_obstacles(self, sim: Simulator, i: int, cand: FloatArray, dt: float
+                            ) -> NDArray[np.bool_]:
+        """Which candidate velocities of robot ``i`` end one step on at least
+        ``obstacle_margin_mm`` from every obstacle and wall (or no nearer than the robot is
+        now, when it is nearer already)."""
+        obs = sim.obstacles(np.array([i]))
+        one = Obstacles(obs.centers[0], obs.radii[0], obs.box_min[0], obs.box_max[0])
+        size = sim.size[i]
+        now = float(clearance(sim.pos[i][None], one, size)[0])
+        ahead = clearance(sim.pos[i] + cand * dt, one, size)
+        # The drive changes each velocity component by dv per step: a robot closing on an
+        # obstacle at speed c needs about c^2 / (2 dv / dt) to stop.
+        closing = np.maximum(now - ahead, 0.0) / dt
+        stop = closing**2 * dt / (2.0 * self.physics.dv)
+        return ahead - stop >= min(self.config.obstacle_margin_mm, now)
 
     def info(self, k: int) -> dict[str, Any]:
         return {"constrained_decisions": int(self.constrained[k]),
