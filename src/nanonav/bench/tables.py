@@ -373,11 +373,12 @@ def swarm_tables(res: Results) -> list[Table]:
         "navigator's planning and decision time over its robots' decisions (one per physics "
         "step), wall-clock on the machine that ran the rows; tracking a geometric plan and "
         "the simulator are not in it.")
-    return [t, _swarm_targets(stats, groups)]
+    return [t, _swarm_targets(stats, groups, labels)]
 
 
 def _swarm_targets(stats: dict[tuple[str, str], dict[str, Any]],
-                   groups: dict[tuple[str, str], list[dict[str, Any]]]) -> Table:
+                   groups: dict[tuple[str, str], list[dict[str, Any]]],
+                   labels: dict[str, str]) -> Table:
     """The issue's swarm targets, each with what was measured and whether it is met."""
     t = Table("swarm_targets", "Swarm targets (issue 14)", ["Target", "Measured", "Met"])
     robots = {key: int(next(iter(rows))["robots"]) for key, rows in groups.items()}
@@ -404,7 +405,8 @@ def _swarm_targets(stats: dict[tuple[str, str], dict[str, Any]],
     t.rows.append([
         "all reached >= 95% at K = 32 for the best navigator",
         f"{label(best)}: {pct(worst[1]['all_reached'])}% in its worst K = 32 cell "
-        f"({worst[0]}), {pct(_pooled(mine, 'all_reached'))}% over all" if worst else NA,
+        f"({labels.get(worst[0], worst[0])}), {pct(_pooled(mine, 'all_reached'))}% over all"
+        if worst else NA,
         verdict(worst[1]["all_reached"] >= 0.95 if worst else None)])
     ratio = max((a["length_ratio"] for _, a in mine if _ok(a["length_ratio"])), default=math.nan)
     t.rows.append(["sum-of-lengths ratio <= 1.10 at K = 32",
