@@ -8,6 +8,7 @@ import pytest
 from nanonav.agents.acting import Shield, goal_distance_after, prefer_goal
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.physics import ACTION_DIRECTIONS, NOOP_ACTION, PhysicsParams
+from nanonav.world.scenes import Scene
 
 PH = PhysicsParams()
 
@@ -66,6 +67,23 @@ def test_compiled_shield_slack_equals_the_numpy_reference() -> None:
     ref = shield.slack_reference(idx, pos, vel, acts)
     np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
     assert (fast > 0).any() and (fast <= 0).any()  # the sample has both safe and unsafe ones
+    drift = rng.normal(0.0, PH.v_max, (25, 3))  # in a flow: the same, every step carried along
+    fast = shield.slack(idx, pos, vel, acts, drift)
+    np.testing.assert_allclose(fast, shield.slack_reference(idx, pos, vel, acts, drift), rtol=0,
+                               atol=1e-9)
+
+
+def test_the_shield_counts_the_drift_that_carries_a_robot_into_a_wall() -> None:
+    """At rest 1 mm from a wall with a flow of v_max towards it, waiting is unsafe; in still
+    water it is safe."""
+    scene = Scene((20.0,) * 3, (), (), (1.0 + PH.d_safe, 10.0, 10.0), (15.0, 10.0, 10.0))
+    shield = Shield([scene], PH, interval=4, sensing_range_mm=20.0)
+    pos = np.array([[1.0, 10.0, 10.0]])
+    keep = np.array([[NOOP_ACTION]])
+    still = shield.slack(np.array([0]), pos, np.zeros((1, 3)), keep)[0, 0]
+    pushed = shield.slack(np.array([0]), pos, np.zeros((1, 3)), keep,
+                          np.array([[-PH.v_max, 0.0, 0.0]]))[0, 0]
+    assert still > 0.0 > pushed
 
 
 def test_registered_planners_use_the_tie_break_and_reject_a_negative_tolerance() -> None:

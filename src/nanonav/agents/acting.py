@@ -151,12 +151,15 @@ class Shield:
         self.deltas = np.ascontiguousarray(physics.action_deltas())
 
     def choose(self, rows: np.ndarray, pos: FloatArray, vel: FloatArray, prefs: np.ndarray,
-               sensed: FloatArray | None = None) -> tuple[np.ndarray, int]:
+               sensed: FloatArray | None = None, drift: FloatArray | None = None
+               ) -> tuple[np.ndarray, int]:
         """Actions for the robots of scenes ``rows`` at ``pos`` (mm) with velocity ``vel``
         (mm/s), given their preferences ``prefs`` ``(M, 27)`` (Q-values or
         :func:`prefer_goal`'s), and how many preferred choices were replaced. ``sensed`` is
         each robot's sensed clearance (mm): robots beyond the look-ahead's reach are not
-        checked (None: check all)."""
+        checked (None: check all). ``drift`` ``(M, 3)`` mm/s: the flow each robot measures
+        where it is, added to every predicted step (None: still water)."""
+        drift = np.zeros_like(np.asarray(pos, np.float64)) if drift is None else drift
         actions = prefs.argmax(axis=1)
         self.replaced = rows[:0]  # the scenes (of ``rows``) whose choice was replaced
         near = (np.arange(len(rows)) if sensed is None
@@ -164,13 +167,14 @@ class Shield:
         if len(near) == 0:
             return actions, 0
         idx = rows[near]
-        ok = self.slack(idx, pos[near], vel[near], actions[near][:, None])[:, 0] > 0.0
+        ok = self.slack(idx, pos[near], vel[near], actions[near][:, None],
+                        drift[near])[:, 0] > 0.0
         bad = np.flatnonzero(~ok)
         if len(bad) == 0:
             return actions, 0
         b = near[bad]  # preferred action unsafe: look at all 27
         all_a = np.broadcast_to(np.arange(N_ACTIONS), (len(b), N_ACTIONS))
-        slack = self.slack(rows[b], pos[b], vel[b], all_a)
+        slack = self.slack(rows[b], pos[b], vel[b], all_a, drift[b])
         safe = slack > 0.0
         # The best safe action by preference; with none safe, the one farthest from harm.
         pick = np.where(safe.any(axis=1), np.where(safe, prefs[b], -np.inf).argmax(axis=1),
@@ -180,20 +184,24 @@ class Shield:
         return actions, len(b)
 
     def slack(self, idx: np.ndarray, pos: np.ndarray, vel: np.ndarray,
-              acts: np.ndarray) -> FloatArray:
+              acts: np.ndarray, drift: np.ndarray | None = None) -> FloatArray:
         """``(M, A)``: the smallest clearance to spare (mm) along each action's look-ahead
-        (> 0: safe), for robots of scenes ``idx`` at ``pos`` with velocity ``vel``."""
+        (> 0: safe), for robots of scenes ``idx`` at ``pos`` with velocity ``vel`` in a
+        constant ``drift`` (mm/s; None: none)."""
         ph = self.physics
+        drift = np.zeros((len(pos), 3)) if drift is None else drift
         return _slack(np.asarray(idx, np.int64), np.ascontiguousarray(pos, np.float64),
                       np.ascontiguousarray(vel, np.float64), np.ascontiguousarray(acts, np.int64),
+                      np.ascontiguousarray(drift, np.float64),
                       self.centers, self.radii, self.box_min, self.box_max, self.size,
                       self.deltas, self.interval, self.brake, float(ph.v_max), float(ph.dv),
                       float(ph.dt), float(self.margin))
 
     def slack_reference(self, idx: np.ndarray, pos: np.ndarray, vel: np.ndarray,
-                        acts: np.ndarray) -> FloatArray:
+                        acts: np.ndarray, drift: np.ndarray | None = None) -> FloatArray:
         """NumPy reference of :meth:`slack` (same values; kept for the tests)."""
         ph = self.physics
+        u = np.zeros((len(pos), 1, 3)) if drift is None else np.asarray(drift)[:, None, :]
         v = np.repeat(vel[:, None, :], acts.shape[1], axis=1)
         p = np.repeat(pos[:, None, :], acts.shape[1], axis=1)
         delta = self.deltas[acts]
@@ -204,7 +212,7 @@ class Shield:
         for k in range(self.interval + self.brake):
             dv = delta if k < self.interval else -np.sign(v) * np.minimum(np.abs(v), ph.dv)
             v, _ = clamp_velocity(v + dv, ph.v_max)
-            p = p + v * ph.dt
+            p = p + (v + u) * ph.dt
             need = 0.5 * np.linalg.norm(v, axis=-1) * ph.dt + self.margin
             pp = p[:, :, None, :]  # (M, A, 1, 3) against (M, 1, S, 3)
             d = np.linalg.norm(pp - c, axis=-1) - r
@@ -217,8 +225,8 @@ class Shield:
 
 
 @njit(cache=True)
-def _slack(idx, pos, vel, acts, centers, radii, bmin, bmax, size, deltas, interval, brake,
-           v_max, dv, dt, margin):  # pragma: no cover  (compiled; tested against the reference)
+def _slack(idx, pos, vel, acts, drift, centers, radii, bmin, bmax, size, deltas, interval,
+           brake, v_max, dv, dt, margin):  # pragma: no cover  (compiled; tested vs the reference)
     m, a = acts.shape
     n_s, n_b = centers.shape[1], bmin.shape[1]
     out = np.full((m, a), np.inf)
@@ -240,7 +248,7 @@ def _slack(idx, pos, vel, acts, centers, radii, bmin, bmax, size, deltas, interv
                         v[ax] -= math.copysign(min(abs(v[ax]), dv), v[ax]) if v[ax] != 0.0 else 0.0
                 v[0], v[1], v[2], _ = clamp_command(v[0], v[1], v[2], v_max)
                 for ax in range(3):
-                    p[ax] += v[ax] * dt
+                    p[ax] += (v[ax] + drift[i, ax]) * dt
                 need = 0.5 * math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * dt + margin
                 d = np.inf
                 for j in range(n_s):
