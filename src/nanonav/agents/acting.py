@@ -31,6 +31,7 @@ from nanonav.world.geometry import pack_obstacles
 from nanonav.world.kernels import clamp_command
 from nanonav.world.physics import N_ACTIONS, PhysicsParams, clamp_velocity
 from nanonav.world.scenes import Scene
+from nanonav.world.simulator import SensedMovers
 
 #: Q tolerance of the registered planners (reward units). On 100 validation scenes per setting
 #: (shipped IDQN, shield on) 0 / 0.05 / 0.2 / 0.5 gave executed paths of 1.23 / 1.16 / 1.09 /
@@ -122,6 +123,14 @@ def prefer_goal(q: NDArray[np.floating], rel: FloatArray, vel: FloatArray,
 
 
 # --------------------------------------------------------------------- shield
+def _no_movers(n: int) -> SensedMovers:
+    return SensedMovers(np.zeros((n, 0, 3)), np.zeros((n, 0)), np.zeros((n, 0, 3)))
+
+
+def _take(movers: SensedMovers, rows: np.ndarray) -> SensedMovers:
+    return SensedMovers(movers.centers[rows], movers.radii[rows], movers.velocity[rows])
+
+
 class Shield:
     """One-decision look-ahead that keeps the robot able to stop before any obstacle.
 
@@ -151,15 +160,18 @@ class Shield:
         self.deltas = np.ascontiguousarray(physics.action_deltas())
 
     def choose(self, rows: np.ndarray, pos: FloatArray, vel: FloatArray, prefs: np.ndarray,
-               sensed: FloatArray | None = None, drift: FloatArray | None = None
-               ) -> tuple[np.ndarray, int]:
+               sensed: FloatArray | None = None, drift: FloatArray | None = None,
+               movers: SensedMovers | None = None) -> tuple[np.ndarray, int]:
         """Actions for the robots of scenes ``rows`` at ``pos`` (mm) with velocity ``vel``
         (mm/s), given their preferences ``prefs`` ``(M, 27)`` (Q-values or
         :func:`prefer_goal`'s), and how many preferred choices were replaced. ``sensed`` is
         each robot's sensed clearance (mm): robots beyond the look-ahead's reach are not
         checked (None: check all). ``drift`` ``(M, 3)`` mm/s: the flow each robot measures
-        where it is, added to every predicted step (None: still water)."""
+        where it is, added to every predicted step (None: still water). ``movers``: the movers
+        each robot senses, predicted to keep their sensed velocity over the look-ahead
+        (None: static obstacles only)."""
         drift = np.zeros_like(np.asarray(pos, np.float64)) if drift is None else drift
+        movers = movers if movers is not None else _no_movers(len(pos))
         actions = prefs.argmax(axis=1)
         self.replaced = rows[:0]  # the scenes (of ``rows``) whose choice was replaced
         near = (np.arange(len(rows)) if sensed is None
@@ -168,13 +180,13 @@ class Shield:
             return actions, 0
         idx = rows[near]
         ok = self.slack(idx, pos[near], vel[near], actions[near][:, None],
-                        drift[near])[:, 0] > 0.0
+                        drift[near], _take(movers, near))[:, 0] > 0.0
         bad = np.flatnonzero(~ok)
         if len(bad) == 0:
             return actions, 0
         b = near[bad]  # preferred action unsafe: look at all 27
         all_a = np.broadcast_to(np.arange(N_ACTIONS), (len(b), N_ACTIONS))
-        slack = self.slack(rows[b], pos[b], vel[b], all_a, drift[b])
+        slack = self.slack(rows[b], pos[b], vel[b], all_a, drift[b], _take(movers, b))
         safe = slack > 0.0
         # The best safe action by preference; with none safe, the one farthest from harm.
         pick = np.where(safe.any(axis=1), np.where(safe, prefs[b], -np.inf).argmax(axis=1),
@@ -184,24 +196,32 @@ class Shield:
         return actions, len(b)
 
     def slack(self, idx: np.ndarray, pos: np.ndarray, vel: np.ndarray,
-              acts: np.ndarray, drift: np.ndarray | None = None) -> FloatArray:
+              acts: np.ndarray, drift: np.ndarray | None = None,
+              movers: SensedMovers | None = None) -> FloatArray:
         """``(M, A)``: the smallest clearance to spare (mm) along each action's look-ahead
         (> 0: safe), for robots of scenes ``idx`` at ``pos`` with velocity ``vel`` in a
-        constant ``drift`` (mm/s; None: none)."""
+        constant ``drift`` (mm/s; None: none), among static obstacles and ``movers`` going on
+        at their sensed velocity (None: none)."""
         ph = self.physics
         drift = np.zeros((len(pos), 3)) if drift is None else drift
+        movers = movers if movers is not None else _no_movers(len(pos))
         return _slack(np.asarray(idx, np.int64), np.ascontiguousarray(pos, np.float64),
                       np.ascontiguousarray(vel, np.float64), np.ascontiguousarray(acts, np.int64),
                       np.ascontiguousarray(drift, np.float64),
+                      np.ascontiguousarray(movers.centers, np.float64),
+                      np.ascontiguousarray(movers.radii, np.float64),
+                      np.ascontiguousarray(movers.velocity, np.float64),
                       self.centers, self.radii, self.box_min, self.box_max, self.size,
                       self.deltas, self.interval, self.brake, float(ph.v_max), float(ph.dv),
                       float(ph.dt), float(self.margin))
 
     def slack_reference(self, idx: np.ndarray, pos: np.ndarray, vel: np.ndarray,
-                        acts: np.ndarray, drift: np.ndarray | None = None) -> FloatArray:
+                        acts: np.ndarray, drift: np.ndarray | None = None,
+                        movers: SensedMovers | None = None) -> FloatArray:
         """NumPy reference of :meth:`slack` (same values; kept for the tests)."""
         ph = self.physics
         u = np.zeros((len(pos), 1, 3)) if drift is None else np.asarray(drift)[:, None, :]
+        movers = movers if movers is not None else _no_movers(len(pos))
         v = np.repeat(vel[:, None, :], acts.shape[1], axis=1)
         p = np.repeat(pos[:, None, :], acts.shape[1], axis=1)
         delta = self.deltas[acts]
@@ -219,14 +239,18 @@ class Shield:
             gap = np.maximum(np.maximum(lo - pp, pp - hi), 0.0)
             d = np.minimum(d.min(axis=-1, initial=np.inf),
                            np.linalg.norm(gap, axis=-1).min(axis=-1, initial=np.inf))
+            mc = movers.centers + movers.velocity * ((k + 1) * ph.dt)  # (M, K, 3)
+            dm = np.linalg.norm(pp - mc[:, None], axis=-1) - movers.radii[:, None]
+            d = np.minimum(d, dm.min(axis=-1, initial=np.inf))
             wall = np.minimum(p, size - p).min(axis=-1)
             slack = np.minimum(slack, np.minimum(d, wall) - need)
         return slack
 
 
 @njit(cache=True)
-def _slack(idx, pos, vel, acts, drift, centers, radii, bmin, bmax, size, deltas, interval,
-           brake, v_max, dv, dt, margin):  # pragma: no cover  (compiled; tested vs the reference)
+def _slack(idx, pos, vel, acts, drift, m_centers, m_radii, m_vel, centers, radii, bmin, bmax,
+           size, deltas, interval, brake, v_max, dv, dt,
+           margin):  # pragma: no cover  (compiled; tested against the reference)
     m, a = acts.shape
     n_s, n_b = centers.shape[1], bmin.shape[1]
     out = np.full((m, a), np.inf)
@@ -264,6 +288,12 @@ def _slack(idx, pos, vel, acts, drift, centers, radii, bmin, bmax, size, deltas,
                     d = min(d, math.sqrt(g2))
                 for ax in range(3):
                     d = min(d, p[ax], size[si, ax] - p[ax])
+                t = (step + 1) * dt
+                for j in range(m_radii.shape[1]):
+                    e0 = p[0] - m_centers[i, j, 0] - m_vel[i, j, 0] * t
+                    e1 = p[1] - m_centers[i, j, 1] - m_vel[i, j, 1] * t
+                    e2 = p[2] - m_centers[i, j, 2] - m_vel[i, j, 2] * t
+                    d = min(d, math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - m_radii[i, j])
                 best = min(best, d - need)
             out[i, k] = best
     return out

@@ -55,9 +55,9 @@ PAPER_MODELS = ("dqn-paper", "idqn-paper")
 #: cost to go over what they know (``guidance``) and were trained across conditions. Flown
 #: with the shield and the route tie-break (:func:`~nanonav.agents.acting.prefer_route`:
 #: among near-greedy actions the one ending lowest on the cost to go, while no mover is in
-#: sensing range), both predicting the robot's motion with the drift it measures
-#: (``compensate_flow``); ``make_planner("gidqn", shield=False, tolerance=0)`` is the bare
-#: network.
+#: sensing range), both predicting the robot's motion with the drift it measures and the
+#: shield the sensed movers' (``anticipate``); ``make_planner("gidqn", shield=False,
+#: tolerance=0)`` is the bare network.
 GUIDED = {"gidqn": "idqn", "gdqn": "dqn"}
 
 
@@ -97,8 +97,9 @@ class LearnedPlanner:
         shield: veto actions after which the robot could not avoid a collision (see
             :class:`~nanonav.agents.acting.Shield`); the policy's own choice among the
             remaining ones.
-        compensate_flow: the tie-break's and the shield's predictions add the flow the robot
-            measures where it is (``Simulator.flow_at``: a drift it can feel).
+        anticipate: the tie-break's and the shield's predictions add the flow the robot
+            measures where it is (``Simulator.flow_at``: a drift it can feel), and the shield
+            moves the movers the robot senses on at their sensed velocity.
         tolerance: near-greedy tie-break (reward units; 0: plain argmax): among the
             actions within ``tolerance`` of the best Q-value, the one ending its decision
             lowest on the cost to go (a guided policy, while no mover is sensed), else
@@ -113,12 +114,12 @@ class LearnedPlanner:
     def __init__(self, name: str, network: torch.nn.Module, env: EnvSettings, *,
                  physics: PhysicsParams | None = None, max_batch: int = 256,
                  gamma: float = 0.99, threads: int | None = 1, shield: bool = False,
-                 tolerance: float = 0.0, compensate_flow: bool = False) -> None:
+                 tolerance: float = 0.0, anticipate: bool = False) -> None:
         if not (math.isfinite(tolerance) and tolerance >= 0.0):
             raise ValueError(f"tolerance: must be a finite number >= 0 (Q units), got {tolerance}")
         self.name = name
         self.tolerance = float(tolerance)
-        self.compensate_flow = compensate_flow
+        self.anticipate = anticipate
         self.threads = threads
         self.shield = shield
         self.network = network.eval()
@@ -131,7 +132,7 @@ class LearnedPlanner:
     def from_checkpoint(spec: str | os.PathLike[str], *, name: str | None = None,
                         physics: PhysicsParams | None = None,
                         shield: bool = False, tolerance: float = 0.0,
-                        compensate_flow: bool = False) -> LearnedPlanner:
+                        anticipate: bool = False) -> LearnedPlanner:
         """Load a model (``model.pt`` or a training ``checkpoint.pt``) or a shipped name."""
         path = resolve_checkpoint(spec)
         ck = load_checkpoint(path, algo=name if name in SHIPPED else None)  # label = network
@@ -149,7 +150,7 @@ class LearnedPlanner:
         return LearnedPlanner(name or str(cfg.get("algo", "agent")), network, env,
                               physics=physics, gamma=float(cfg.get("gamma", 0.99)),
                               shield=shield, tolerance=tolerance,
-                              compensate_flow=compensate_flow)
+                              anticipate=anticipate)
 
     def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> LearnedController:
         """The policy deciding for a batch of flights under ``physics`` (the flight loop's
@@ -188,7 +189,7 @@ class LearnedController:
         self.vetoed = np.zeros(len(scenes), dtype=np.int64)  # per flight
         self.views = list(views)
         self.local = any(v.level == "local" for v in self.views)
-        self.compensate_flow = navigator.compensate_flow
+        self.anticipate = navigator.anticipate
         self.guided = "guidance" in layout
         self.fields: RowFields | None = None  # flooded at the first decision, inside the timing
         self._known = list(scenes)
@@ -242,7 +243,7 @@ class LearnedController:
         pos, vel = sim.pos[rows], sim.vel[rows]
         if nav.tolerance > 0.0 and self.fields is not None:  # guided: along the route
             ends = pos[:, None, :] + displacement_after(vel, self.physics, self.decision_interval)
-            if self.compensate_flow:  # the drift it measures carries every candidate alike
+            if self.anticipate:  # the drift it measures carries every candidate alike
                 drift = sim.flow_at(rows) * (self.physics.dt * self.decision_interval)
                 ends = ends + drift[:, None, :]
             cost, _ = self.fields.read(np.repeat(rows, ends.shape[1]), ends.reshape(-1, 3))
@@ -258,8 +259,9 @@ class LearnedController:
             return q.argmax(axis=1).astype(np.int64)
         sensed = (obs[:, self._d_obs].astype(np.float64) * self.sensing_range_mm
                   if self._d_obs is not None else None)
-        drift = sim.flow_at(rows) if self.compensate_flow else None
-        actions, _ = self.shield.choose(rows, pos, vel, q, sensed, drift)
+        drift = sim.flow_at(rows) if self.anticipate else None
+        movers = sim.sensed_movers(rows) if self.anticipate else None
+        actions, _ = self.shield.choose(rows, pos, vel, q, sensed, drift, movers)
         self.vetoed[self.shield.replaced] += 1
         return actions.astype(np.int64)
 
@@ -287,12 +289,12 @@ def _factory(name: str, shield_default: bool = SHIELD_DEFAULT,
              tolerance_default: float = TOLERANCE_DEFAULT, flow_default: bool = False) -> Any:
     def make(checkpoint: str | os.PathLike[str] | None = None, *,
              shield: bool = shield_default, tolerance: float = tolerance_default,
-             compensate_flow: bool = flow_default, **kw: Any) -> LearnedPlanner:
+             anticipate: bool = flow_default, **kw: Any) -> LearnedPlanner:
         """The ``name`` planner: a checkpoint (default: the shipped model), flown with the
         shield and the tie-break of :mod:`nanonav.agents.acting` (their defaults)."""
         return LearnedPlanner.from_checkpoint(checkpoint or name, name=name, shield=shield,
                                               tolerance=tolerance,
-                                              compensate_flow=compensate_flow, **kw)
+                                              anticipate=anticipate, **kw)
 
     return make
 
