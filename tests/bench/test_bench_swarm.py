@@ -141,6 +141,8 @@ def test_the_swarm_tables_render(tiny_run) -> None:
     assert collisions.rstrip().endswith("| yes |")
     assert "| compute per decision per robot under 1 ms at K = 128 | n/a | no data |" in targets
     assert "Swarms: all reached" in report and "Swarm targets (issue 14)" in report
+    met = list(csv.DictReader(io.StringIO((out / "tables" / "swarm_targets.csv").read_text())))
+    assert len(met) == 4 and met[0]["met"] == "yes" and met[3]["met"] == "no data"
     raw = list(csv.DictReader(io.StringIO((out / "tables" / "swarm.csv").read_text())))
     assert len(raw) == len(lines)
     first = _tiny().cells[0].key

@@ -421,6 +421,7 @@ def _swarm_targets(stats: dict[tuple[str, str], dict[str, Any]],
                    verdict(all(v < 1.0 for v in worst_ms.values()) if worst_ms else None)])
     t.notes.append("Best navigator: the one with the most all-reached scenes over the K = 32 "
                    "cells. Compute is a wall-clock figure of the machine that ran the rows.")
+    t.raw = [dict(zip(("target", "measured", "met"), row, strict=True)) for row in t.rows]
     return t
 
 
