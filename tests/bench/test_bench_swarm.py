@@ -182,3 +182,28 @@ def test_a_kill_9_mid_run_then_a_rerun_gives_every_row_once(tiny_run, tmp_path) 
     keys = [row_key(json.loads(x)) for x in path.read_text().splitlines()]
     assert len(keys) == len(set(keys)) == len(rows)
     assert _sorted(RowLog(path).load()) == _sorted(rows)
+
+
+def test_a_failing_swarm_flight_is_an_error_row_and_the_tables_still_render(
+    tmp_path, monkeypatch
+) -> None:
+    from nanonav.bench import swarm as bench_swarm
+
+    real = bench_swarm._fly
+
+    def flaky(planner, entry, task, scene, seed):
+        if entry.key == "orca":
+            raise RuntimeError("solver blew up")
+        return real(planner, entry, task, scene, seed)
+
+    monkeypatch.setattr(bench_swarm, "_fly", flaky)
+    suite = replace(_tiny(), cells=_tiny().cells[:1]).with_options(episodes=1)
+    bench_run.run_suite(suite, tmp_path, workers=1, progress=False)
+    rows = {r["planner"]: r for r in RowLog(tmp_path / "rows.jsonl").load()}
+    assert rows["orca"]["reason"] == "error" and "solver blew up" in rows["orca"]["error"]
+    assert rows["independent"]["reason"] != "error"
+    render(tmp_path, figures=False)
+    raw = {r["planner"]: r for r in csv.DictReader(
+        io.StringIO((tmp_path / "tables" / "swarm.csv").read_text()))}
+    assert raw["orca"]["errors"] == "1" and raw["orca"]["all_reached"] == "0"
+    assert raw["independent"]["errors"] == "0"

@@ -168,7 +168,8 @@ def aggregate(
         reasons[str(r.get("reason"))] += 1
     k, n = len(ok), len(rows)
     lo, hi = wilson_interval(k, n)
-    times = [float(r["timing"]["planning_time_s"]) for r in rows]
+    # An error row's time is null (NaN in the rows file): it planned nothing, so it is left out.
+    times = [float(t) for r in rows if (t := r["timing"].get("planning_time_s")) is not None]
     lr = [ratios[i]["length_ratio"] for i in ok]
     clear = [r.get("min_clearance_mm") for r in rows]
     return CellStats(

@@ -381,7 +381,8 @@ def _swarm_targets(stats: dict[tuple[str, str], dict[str, Any]],
                    labels: dict[str, str]) -> Table:
     """The issue's swarm targets, each with what was measured and whether it is met."""
     t = Table("swarm_targets", "Swarm targets (issue 14)", ["Target", "Measured", "Met"])
-    robots = {key: int(next(iter(rows))["robots"]) for key, rows in groups.items()}
+    robots = {key: int(next((r["robots"] for r in rows if "robots" in r), 0))
+              for key, rows in groups.items()}  # error rows carry no swarm figures
 
     def verdict(ok: bool | None) -> str:
         return "no data" if ok is None else ("yes" if ok else "no")
