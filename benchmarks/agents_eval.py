@@ -34,6 +34,7 @@ MODES = {
     "bare": {"shield": False, "tolerance": 0.0},
     "shield": {"shield": True, "tolerance": 0.0},
     "planner": {"shield": SHIELD_DEFAULT, "tolerance": TOLERANCE_DEFAULT},
+    "registered": None,  # the registry's own defaults (make_planner(name)): gidqn, gdqn ...
 }
 ALL = [f"100:{k}:{d}" for k in ("rect", "sphere", "mixed")
        for d in ("simple", "medium", "difficult")] + ["50:mixed:difficult", "200:mixed:difficult"]
@@ -88,8 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jsonl", default=None, help="also append one JSON row per result here")
     args = ap.parse_args(argv)
     print(reference_line())
-    planners = [LearnedPlanner.from_checkpoint(a, **MODES[m]) for a in args.agents
-                for m in args.modes]
+    planners = [make_planner(a) if MODES[m] is None else
+                LearnedPlanner.from_checkpoint(a, **MODES[m])
+                for a in args.agents for m in args.modes]
     names = [f"{Path(a).stem}:{m}" for a in args.agents for m in args.modes]
     print(f"{'setting':24} {'agent':12} {'succ%':>6} {'ci95':>11} {'col%':>5} {'tout%':>5} "
           f"{'en%':>4} {'path/A*':>8} {'path/L2':>8} {'ms alone':>9} {'ms batch':>9} "
