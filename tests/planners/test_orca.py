@@ -140,21 +140,22 @@ def test_a_pair_heading_straight_at_each_other_gets_the_cone_normal() -> None:
 half_space = st.tuples(pos, vec.filter(lambda n: np.linalg.norm(n) > 0.1))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(pos, st.lists(half_space, min_size=1, max_size=3))
 def test_project_into_lands_inside_and_moves_least_for_one_half_space(v, spaces) -> None:
     from nanonav.planners.orca import project_into
 
     point = np.array([p for p, _ in spaces])
     normal = np.array([n / np.linalg.norm(n) for _, n in spaces])
-    out = project_into(v, point, normal, passes=50)
+    out = project_into(v, point, normal, passes=500)
     if len(spaces) == 1:  # exact: the orthogonal projection onto the plane, or v itself
         gap = float((v - point[0]) @ normal[0])
         np.testing.assert_allclose(out, v - min(gap, 0.0) * normal[0], atol=1e-9)
     else:
-        # Cyclic projection converges into the intersection when it is not empty; pairs of
-        # half-spaces always intersect unless they are opposite and apart.
-        assume(len(spaces) == 2 and normal[0] @ normal[1] > -0.99)
+        # Cyclic projection converges into the intersection when it is not empty (two
+        # half-spaces whose normals are not opposite always intersect), geometrically at the
+        # rate cos^2 of the angle between the planes: slow for nearly opposite normals.
+        assume(len(spaces) == 2 and normal[0] @ normal[1] > -0.9)
         assert np.all(np.einsum("nk,nk->n", out - point, normal) >= -1e-6)
 
 
