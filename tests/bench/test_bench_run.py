@@ -108,12 +108,12 @@ def test_run_seed_is_shared_by_planners_and_differs_by_scene():
 
 
 def test_suites_are_paired_and_disjoint_from_training():
-    for name in ("paper", "quick", "hard", "ablation"):
+    for name in ("paper", "quick", "hard", "ablation", "guided-ablation", "robust"):
         suite = get_suite(name)
         assert min(suite.scene_seeds()) >= EVAL_SEED_OFFSET
     paper = get_suite("paper")
     assert {p.name for p in paper.planners} == {"astar", "rrtstar", "apf", "dqn", "idqn",
-                                                "dqn-paper", "idqn-paper"}
+                                                "dqn-paper", "idqn-paper", "gidqn", "gdqn"}
     assert len(paper.cells) == 11 and paper.episodes >= 100
     hard = get_suite("hard")
     assert {c.kind for c in hard.cells} == {"porous", "fibre", "maze", "trap"}
