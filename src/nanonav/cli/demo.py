@@ -10,7 +10,7 @@ from nanonav.world import ScenarioSpec, generate
 from nanonav.world.generators import EVAL_SEED_OFFSET
 from nanonav.world.physics import PhysicsParams
 
-DEMO_PLANNERS = ("astar", "rrtstar", "apf", "greedy", "dqn", "idqn")
+DEMO_PLANNERS = ("astar", "rrtstar", "apf", "greedy", "dqn", "idqn", "gdqn", "gidqn")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
