@@ -116,7 +116,7 @@ class SceneSource:
         self._cache: OrderedDict[tuple[ScenarioSpec, ConditionsSpec | None], SceneEntry] = (
             OrderedDict())
         self._cache_size = cache_size
-        self._held: dict[int, SceneEntry] = {}
+        self._held: OrderedDict[int, SceneEntry] = OrderedDict()
         self.restart()
 
     def restart(self, rows: Sequence[int] | None = None) -> None:
@@ -176,10 +176,16 @@ class SceneSource:
         return entry
 
     def _entry_of(self, scene: Scene) -> SceneEntry:
-        """The entry of a scene a sampler holds (kept, so its arrays are built once)."""
-        hit = self._held.get(id(scene))
-        if hit is None or hit.scene is not scene:
-            hit = self._held[id(scene)] = SceneEntry.of(scene)
+        """The entry of a scene a sampler holds (the most recent ``cache_size`` kept, so a
+        pool's arrays are built once and a sampler of ever new scenes holds no memory)."""
+        key = id(scene)
+        hit = self._held.get(key)
+        if hit is not None and hit.scene is scene:
+            self._held.move_to_end(key)
+            return hit
+        hit = self._held[key] = SceneEntry.of(scene)
+        if len(self._held) > self._cache_size:
+            self._held.popitem(last=False)
         return hit
 
     def _generate(self, spec: ScenarioSpec, cond: ConditionsSpec | None) -> SceneEntry:
