@@ -162,7 +162,7 @@ class LearnedPlanner:
 
 class LearnedController:
     """A trained policy deciding for a batch of robots: observe (the env's observation, from
-    the simulator), evaluate the Q-network once for the batch, then the goal tie-break and the
+    the simulator), evaluate the Q-network once for the batch, then the tie-break and the
     shield when they are on.
 
     A guided policy (``guidance`` in its observation) reads the cost to go over what its
@@ -241,11 +241,11 @@ class LearnedController:
         with torch.inference_mode(), _threads(nav.threads):
             q = nav.network(torch.as_tensor(obs)).numpy()
         pos, vel = sim.pos[rows], sim.vel[rows]
+        drift = sim.flow_at(rows) if self.anticipate else None  # the flow it measures
         if nav.tolerance > 0.0 and self.fields is not None:  # guided: along the route
             ends = pos[:, None, :] + displacement_after(vel, self.physics, self.decision_interval)
-            if self.anticipate:  # the drift it measures carries every candidate alike
-                drift = sim.flow_at(rows) * (self.physics.dt * self.decision_interval)
-                ends = ends + drift[:, None, :]
+            if drift is not None:  # the drift carries every candidate alike
+                ends = ends + drift[:, None, :] * (self.physics.dt * self.decision_interval)
             cost, _ = self.fields.read(np.repeat(rows, ends.shape[1]), ends.reshape(-1, 3))
             routed = prefer_route(q, cost.reshape(len(rows), -1), nav.tolerance)
             # With a mover in sensing range the network's own choice stands: the route is
@@ -259,8 +259,8 @@ class LearnedController:
             return q.argmax(axis=1).astype(np.int64)
         sensed = (obs[:, self._d_obs].astype(np.float64) * self.sensing_range_mm
                   if self._d_obs is not None else None)
-        drift = sim.flow_at(rows) if self.anticipate else None
-        movers = sim.sensed_movers(rows) if self.anticipate else None
+        movers = (sim.sensed_movers(rows).within(pos, self.sensing_range_mm)
+                  if self.anticipate else None)  # what its range sensors report
         actions, _ = self.shield.choose(rows, pos, vel, q, sensed, drift, movers)
         self.vetoed[self.shield.replaced] += 1
         return actions.astype(np.int64)

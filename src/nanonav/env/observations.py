@@ -379,9 +379,10 @@ def mover_tokens(position: NDArray[np.float64], velocity: NDArray[np.float64],
     out = np.zeros((len(p), count, MOVER_TOKEN))
     if movers is None or movers.radii.shape[1] == 0 or count == 0:
         return out.reshape(len(p), -1)
+    movers = movers.within(p, sensing_range)
     rel = movers.centers - p[:, None, :]
     surface = np.linalg.norm(rel, axis=2) - movers.radii
-    seen = (surface < sensing_range) & (movers.radii > 0)
+    seen = movers.radii > 0
     order = np.argsort(np.where(seen, surface, np.inf), axis=1, kind="stable")[:, :count]
     rows = np.arange(len(p))[:, None]
     take = seen[rows, order]

@@ -151,6 +151,16 @@ class SensedMovers(NamedTuple):
     radii: NDArray[np.float64]  # (N, K) mm
     velocity: NDArray[np.float64]  # (N, K, 3) mm/s
 
+    def within(self, positions: NDArray[np.float64], reach: float) -> SensedMovers:
+        """These movers with those whose surface is ``reach`` (mm) or more from each robot's
+        position ``(N, 3)`` replaced by unused entries (far away, radius 0, still): what a
+        range sensor of that reach reports."""
+        rel = self.centers - np.asarray(positions, dtype=np.float64)[:, None, :]
+        seen = (np.linalg.norm(rel, axis=2) - self.radii < reach) & (self.radii > 0)
+        return SensedMovers(np.where(seen[..., None], self.centers, FAR),
+                            np.where(seen, self.radii, 0.0),
+                            np.where(seen[..., None], self.velocity, 0.0))
+
     def added_to(self, obstacles: Obstacles) -> Obstacles:
         """``obstacles`` (batched over the same N robots) with the movers appended as
         spheres after the static ones: everything the rays see."""
