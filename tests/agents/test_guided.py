@@ -171,3 +171,41 @@ def test_at_local_the_shield_reads_what_the_sensors_saw():
     assert ctl.shield is not None and ctl.shield.box_min.shape[1] == 0  # nothing seen yet
     ctl._sense(SimpleNamespace(pos=np.array([[15.0, 10.0, 20.0]])), np.array([0]))
     assert ctl.shield.box_min.shape[1] == 1 and len(ctl._known[0].boxes) == 1
+
+
+@pytest.mark.parametrize("name", ["gidqn", "gdqn"])
+def test_a_shipped_guided_navigator_observes_what_its_training_env_observed(name):
+    """Decision after decision, the controller's observation of a flight (its own cost field
+    at ``map``, its own mover tokens) equals the env's for the same robot: the network meets at
+    planning time exactly the input it was trained on."""
+    from nanonav.env import NanoNavEnv
+    from nanonav.planners import make_planner
+    from nanonav.world import knowledge
+    from nanonav.world.conditions import generate_with
+    from nanonav.world.physics import PhysicsParams
+    from nanonav.world.simulator import SceneEntry, Simulator
+
+    nav = make_planner(name)
+    physics = PhysicsParams(brownian=False)
+    scene = generate_with(ScenarioSpec(size=50.0, kind="mixed", difficulty="difficult",
+                                       seed=EVAL_SEED_OFFSET + 3),
+                          ConditionsSpec(flow="abc", flow_speed=0.4, movers=3))
+    env = NanoNavEnv(nav.env_settings.env_config(nav.gamma, physics), scenes=[scene])
+    obs_env, _ = env.reset(seed=0)
+    ctl = nav.controller([knowledge.view(scene, "map")], physics=physics)
+    entry = SceneEntry.of(scene)
+    sim = Simulator(1, physics, interval=ctl.decision_interval,
+                    sensing_range_mm=ctl.sensing_range_mm,
+                    max_counts=(entry.obstacles.n_spheres, entry.obstacles.n_boxes))
+    sim.seed([np.random.default_rng(0)])
+    rows = np.array([0])
+    sim.start(rows, [entry])
+    for _ in range(12):
+        obs = ctl.observer(sim, rows, ctl._guidance(sim, rows))
+        np.testing.assert_allclose(obs[0], obs_env, atol=1e-6)
+        with torch.inference_mode():
+            a = int(nav.network(torch.as_tensor(obs)).argmax())
+        obs_env, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            break
+        sim.advance(np.array([a]), rows)
