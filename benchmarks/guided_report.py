@@ -150,7 +150,13 @@ def ablation_section() -> str:
     text = (folder / "report.md").read_text(encoding="utf-8")
     start = text.find("Guidance ablation")
     block = text[start:].split("\n\n", 2)
-    return "## Ablation\n\n" + "\n\n".join(block[:2])
+    how = ("`nanonav bench --suite guided-ablation --out runs/guided-ablation --workers 2 "
+           "--train-steps 400000` (rows, manifest and training summary copied to "
+           "`results/guided-ablation`): the `guided` preset with `gdqn`'s network, the cost to "
+           "go moved between observation and reward, 3 training seeds per variant, 400k "
+           "transitions per model (about 3 minutes; the shipped gdqn had 4.5 M), each flown "
+           "bare on 50 held-out scenes per cell.")
+    return "## Ablation\n\n" + how + "\n\n" + "\n\n".join(block[:2])
 
 
 def cost_section(path: Path | None) -> str:
