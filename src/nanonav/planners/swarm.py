@@ -161,11 +161,20 @@ class PrioritizedController(SippController):
         super().__init__(grids, physics, config)
         self.prio = prio
         self._flying: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
+        self._now = 0.0  # the swarm's time at this decision, s
 
     def _earlier(self, k: int) -> list[TimedPath]:
-        """The current plans of the robots before robot ``k`` that are still flying."""
-        return [p for i in self._flying[self._flying < k]
-                if (p := self.paths[int(i)]) is not None]
+        """The current plans of the robots before robot ``k`` that are still flying, and the
+        later robots that wait where they are (their search found nothing) for the horizon:
+        a waiting robot cannot get out of the way, so an earlier one keeps off it (revised
+        prioritized planning keeps off later robots' starts for the same reason)."""
+        out = [p for i in self._flying[self._flying < k] if (p := self.paths[int(i)]) is not None]
+        for i in self._flying[self._flying > k]:
+            p = self.paths[int(i)]
+            if p is not None and len(p.times) == 1:
+                out.append(TimedPath(np.array([self._now, self._now + self.config.horizon_s]),
+                                     np.stack([p.points[0], p.points[0]])))
+        return out
 
     def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
         self._flying = np.sort(rows)
@@ -180,8 +189,42 @@ class PrioritizedController(SippController):
                 self.since[i] = self.config.replan_every
         order = np.argsort(rows, kind="stable")
         actions = np.empty(len(rows), dtype=np.int64)
-        actions[order] = super().act(sim, rows[order])
+        ranked = rows[order]
+        self._now = float(sim.steps[rows].max()) * self.physics.dt if len(rows) else 0.0
+        for n, i in enumerate(ranked):  # one at a time, in priority order
+            before = self.plans[i]
+            actions[order[n]] = super().act(sim, ranked[n:n + 1])[0]
+            path = self.paths[i]
+            if self.plans[i] > before and path is not None:
+                if len(path.times) == 1:  # it waits: earlier robots near it plan again
+                    self._recheck(int(i), ranked[:n])
+                self._recheck(int(i), ranked[n + 1:])
         return actions
+
+    def _recheck(self, i: int, others_rows: NDArray[np.int64]) -> None:
+        """Robot ``i`` has a new plan (or waits): every robot of ``others_rows`` whose current
+        plan now passes within the reservation's reach of it plans again at its next turn
+        (this decision for a later robot: its plan was made against ``i``'s old one; the next
+        for an earlier one, which must keep off a robot that waits)."""
+        mine = self.paths[i]
+        others = [int(j) for j in others_rows if self.paths[int(j)] is not None]
+        if mine is None or not others:
+            return
+        cfg = self.config
+        if len(mine.times) == 1:  # waiting: there for the horizon
+            mine = TimedPath(np.array([self._now, self._now + cfg.horizon_s]),
+                             np.stack([mine.points[0], mine.points[0]]))
+        mid = self._now + (np.arange(math.ceil(cfg.horizon_s / cfg.bin_s)) + 0.5) * cfg.bin_s
+        here = reservation_table([mine], mid, self.prio.hold_s)[0]  # (bins, 3)
+        theirs = reservation_table([self.paths[j] for j in others], mid, self.prio.hold_s)
+        dist = np.linalg.norm(theirs - here[None], axis=2)
+        gone = (here[None, :, 0] >= FAR) | (theirs[:, :, 0] >= FAR)  # a plan over: it left
+        gap = np.where(gone, np.inf, dist).min(axis=1)
+        radius = self.grids[i].robot_radius if self.grids[i] is not None else 0.0
+        reach = 2.0 * radius + self.prio.slack_mm
+        for j, g in zip(others, gap, strict=True):
+            if g < reach:
+                self.since[j] = self.config.replan_every
 
 
 @dataclass
