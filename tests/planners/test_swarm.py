@@ -229,3 +229,21 @@ def test_plan_plots_a_swarm(tmp_path, capsys) -> None:
     assert main(["plan", str(path), "--planner", "orca", "--plot", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert f"wrote {png}" in capsys.readouterr().out
+
+
+def test_prioritized_later_robots_plan_again_when_an_earlier_plan_changes() -> None:
+    """Held-out 8-robot scene in ABC flow where an earlier robot's replanned path crossed a
+    later robot's plan, made against the old one, and they touched: later plans are now
+    checked against every new earlier plan, and the swarm comes home untouched."""
+    from nanonav.planners.swarm import swarm_summary
+    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.generators import ScenarioSpec
+    from nanonav.world.seeds import EVAL_SEED_OFFSET, run_seed
+
+    seed = EVAL_SEED_OFFSET + 35
+    scene = generate_with(ScenarioSpec(size=100.0, kind="sphere", difficulty="simple", seed=seed),
+                          ConditionsSpec(robots=8, flow="abc", flow_speed=0.3))
+    outs = fly_swarm(make_planner("prioritized"), scene, seed=run_seed(seed, 0))
+    s = swarm_summary(outs)
+    assert (s["all_reached"], s["robot_collisions"]) == (True, 0)
+    assert sum(o.plan.info["plans"] for o in outs) > len(outs)  # the flow made robots replan
