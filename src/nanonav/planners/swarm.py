@@ -17,9 +17,11 @@ the robots plan:
   ``sipp`` tracker and plans again only when it is more than ``slack_mm`` off it, again
   against the earlier robots' plans; a robot whose search found nothing (its start boxed in
   by earlier robots, say) waits in place and tries again every ``retry_every`` decisions.
-  Later robots are invisible to earlier ones (that is what
-  priority means): an earlier robot may drive into a later robot that could not get out of the
-  way, and the swarm flight reports that as a contact.
+  When a robot plans again, every later robot whose plan now passes within reach of the new
+  one plans again in the same decision. Later robots are invisible to earlier ones (that is
+  what priority means), except a later robot that waits: it cannot get out of the way, so it
+  is reserved where it stands and earlier robots passing near it plan again. A contact that
+  still happens is reported by the swarm flight.
 
 :func:`swarm_summary` condenses a swarm's outcomes into the figures a swarm is judged by.
 """
