@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
+import numpy as np
 import pytest
 
 from nanonav.world.physics import PhysicsParams
@@ -34,3 +37,32 @@ def line_scene() -> Scene:
 def quiet() -> PhysicsParams:
     """Default physics without Brownian noise, for exact hand computations."""
     return PhysicsParams(brownian=False)
+
+
+def _backends_agree(steps: int, *, n: int = 6, seed: int = 3, actions_seed: int = 2,
+                    on_step: Callable[[np.ndarray], None] | None = None, **kw) -> list:
+    """The numba and numpy vector envs built with ``kw`` give the same observations, rewards
+    and episode ends for ``steps`` random decisions (``on_step`` sees each numba observation);
+    returns the two envs."""
+    from nanonav.env import NanoNavVectorEnv
+
+    envs = [NanoNavVectorEnv(n, backend=b, **kw) for b in ("numba", "numpy")]
+    outs = [e.reset(seed=seed)[0] for e in envs]
+    np.testing.assert_allclose(outs[0], outs[1], atol=1e-5)
+    rng = np.random.default_rng(actions_seed)
+    for _ in range(steps):
+        a = rng.integers(0, 27, n)
+        (o1, r1, te1, tr1, _), (o2, r2, te2, tr2, _) = (e.step(a) for e in envs)
+        np.testing.assert_allclose(o1, o2, atol=1e-5)
+        np.testing.assert_allclose(r1, r2, atol=1e-6)
+        np.testing.assert_array_equal(te1, te2)
+        np.testing.assert_array_equal(tr1, tr2)
+        if on_step is not None:
+            on_step(o1)
+    return envs
+
+
+@pytest.fixture
+def backends_agree() -> Callable[..., list]:
+    """:func:`_backends_agree`: numba and numpy envs step for step alike."""
+    return _backends_agree

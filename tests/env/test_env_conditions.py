@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import nanonav.env  # noqa: F401  (registers the env)
-from nanonav.env import NanoNavEnv, NanoNavVectorEnv
+from nanonav.env import NanoNavEnv
 from nanonav.env.observations import ObservationConfig
 from nanonav.world.conditions import ConditionsSpec
 from nanonav.world.generators import ScenarioSpec
@@ -39,25 +39,8 @@ def test_gymnasium_and_sb3_checkers_pass_with_conditions_and_the_flow_group():
     assert env.action_space.contains(int(model.predict(env.reset(seed=1)[0])[0]))
 
 
-def _backends_agree(steps: int, **kw) -> list[NanoNavVectorEnv]:
-    """The numba and numpy vector envs built with ``kw`` give the same observations, rewards
-    and episode ends for ``steps`` random decisions; returns the two envs."""
-    envs = [NanoNavVectorEnv(6, backend=b, **kw) for b in ("numba", "numpy")]
-    outs = [e.reset(seed=3)[0] for e in envs]
-    np.testing.assert_allclose(outs[0], outs[1], atol=1e-6)
-    rng = np.random.default_rng(2)
-    for _ in range(steps):
-        a = rng.integers(0, 27, 6)
-        (o1, r1, te1, tr1, _), (o2, r2, te2, tr2, _) = (e.step(a) for e in envs)
-        np.testing.assert_allclose(o1, o2, atol=1e-5)
-        np.testing.assert_allclose(r1, r2, atol=1e-6)
-        np.testing.assert_array_equal(te1, te2)
-        np.testing.assert_array_equal(tr1, tr2)
-    return envs
-
-
-def test_numba_and_numpy_backends_agree_under_flow_and_movers():
-    envs = _backends_agree(60, scenario=SMALL, conditions=UNCERTAIN, obs_config=FLOW_OBS,
+def test_numba_and_numpy_backends_agree_under_flow_and_movers(backends_agree):
+    envs = backends_agree(60, scenario=SMALL, conditions=UNCERTAIN, obs_config=FLOW_OBS,
                            decision_interval=2)
     obs = envs[0]._batch.observe()
     assert np.abs(obs[:, envs[0].observation_layout["flow"]]).max() > 0.05  # it flows
@@ -160,10 +143,10 @@ def test_a_static_obstacle_ahead_closes_at_the_robots_speed_along_the_ray(backen
                                                                    rel=1e-5)
 
 
-def test_numba_and_numpy_backends_agree_on_closing_speeds():
+def test_numba_and_numpy_backends_agree_on_closing_speeds(backends_agree):
     cfg = ObservationConfig(flow=True, closing_speed=True)
     cond = replace(UNCERTAIN, movers=8, mover_speed=0.8, gates=2)
-    envs = _backends_agree(40, scenario=SMALL, conditions=cond, obs_config=cfg,
+    envs = backends_agree(40, scenario=SMALL, conditions=cond, obs_config=cfg,
                            decision_interval=2)
     # Random states, some inside obstacles or movers or outside the workspace: the kernel
     # equals the NumPy reference, and some rays close on a mover faster than on a wall.

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nanonav.env import NanoNavEnv, NanoNavVectorEnv
+from nanonav.env import NanoNavEnv
 from nanonav.env.observations import (
     ObservationConfig,
     ObservationError,
@@ -59,23 +59,16 @@ def test_the_env_reads_the_scenes_cost_field_at_the_robot():
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_numba_and_numpy_backends_agree_on_the_guided_groups(seed):
-    kw = dict(scenario=ScenarioSpec(size=50.0, kind="mixed", difficulty="simple"),
-              conditions=ConditionsSpec(movers=4, mover_speed=0.5, mover_radius=3.0),
-              obs_config=GUIDED, reward_config=ShapedRewardConfig(geodesic=1.0, progress=0.0))
-    envs = [NanoNavVectorEnv(5, backend=b, **kw) for b in ("numba", "numpy")]
-    outs = [e.reset(seed=seed)[0] for e in envs]
-    np.testing.assert_allclose(outs[0], outs[1], atol=1e-5)
-    rng = np.random.default_rng(seed)
-    seen = 0.0
-    for _ in range(40):
-        a = rng.integers(0, 27, 5)
-        (o1, r1, te1, _, _), (o2, r2, te2, _, _) = (e.step(a) for e in envs)
-        np.testing.assert_allclose(o1, o2, atol=1e-5)
-        np.testing.assert_allclose(r1, r2, atol=1e-6)
-        np.testing.assert_array_equal(te1, te2)
-        seen = max(seen, float(o1[:, envs[0].observation_layout["movers"]][:, 7::8].max()))
-    assert seen == 1.0  # some robot sensed a mover along the way
+def test_numba_and_numpy_backends_agree_on_the_guided_groups(seed, backends_agree):
+    seen = []
+    movers = observation_layout("sensor", GUIDED)["movers"]
+    backends_agree(40, n=5, seed=seed, actions_seed=seed,
+                   on_step=lambda obs: seen.append(float(obs[:, movers][:, 7::8].max())),
+                   scenario=ScenarioSpec(size=50.0, kind="mixed", difficulty="simple"),
+                   conditions=ConditionsSpec(movers=4, mover_speed=0.5, mover_radius=3.0),
+                   obs_config=GUIDED,
+                   reward_config=ShapedRewardConfig(geodesic=1.0, progress=0.0))
+    assert max(seen) == 1.0  # some robot sensed a mover along the way
 
 
 def test_mover_tokens_list_the_nearest_movers_in_range_first():
