@@ -359,6 +359,8 @@ class Simulator:
         centers = np.full((len(idx), k, 3), FAR)
         radii = np.zeros((len(idx), k))
         velocity = np.zeros((len(idx), k, 3))
+        if k == 0:  # no scene of these robots has movers (the common case): nothing to place
+            return SensedMovers(centers, radii, velocity)
         dt = self.physics.dt
         for n, r in enumerate(idx):
             movers = self.entries[r].scene.movers  # type: ignore[union-attr]
