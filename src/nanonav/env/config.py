@@ -43,6 +43,11 @@ class EnvConfig:
         backend: ``"numba"`` (the compiled simulator) or ``"numpy"`` (its reference).
         parallel: run batches of at least 512 robots on all cores (faster on an idle machine,
             slower when other processes share the cores, hence off).
+        swarm_size: robots per scene. 1: every robot flies its own scene. K > 1: the rows
+            form swarms of K consecutive rows; every scene drawn (by the swarm's first row)
+            must have K ``robots`` (a curriculum with ``robots``, ``conditions`` with
+            ``robots=K``, or swarm scene files), and a swarm restarts when all its robots'
+            episodes have ended (see :class:`~nanonav.env.core.RobotBatch`).
     """
 
     observation: str = "sensor"
@@ -57,6 +62,7 @@ class EnvConfig:
     conditions: ConditionsSpec | None = None
     backend: str = "numba"
     parallel: bool = False
+    swarm_size: int = 1
 
     def __post_init__(self) -> None:
         check_observation(self.observation)
@@ -71,6 +77,9 @@ class EnvConfig:
             raise EnvConfigError("physics: must be a PhysicsParams")
         if not isinstance(self.obs_config, ObservationConfig):
             raise EnvConfigError("obs_config: must be an ObservationConfig")
+        k = self.swarm_size
+        if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 1024:
+            raise EnvConfigError(f"swarm_size: must be an integer in [1, 1024], got {k!r}")
         if not isinstance(self.parallel, bool):
             raise EnvConfigError(f"parallel: must be True or False, got {self.parallel!r}")
 

@@ -5,10 +5,20 @@ a robot) that also draws each robot's scenes from a :class:`~nanonav.env.scenes.
 observes (:class:`Observer`) and pays rewards (:mod:`nanonav.env.rewards`). Both Gymnasium
 environments run on it; sub-environment ``i`` of a vector env equals a scalar env with the same
 generator, step for step (robot ``i`` draws its scene choices and its noise from ``rngs[i]``).
+
+**Swarms** (``EnvConfig.swarm_size`` K > 1): rows ``[bK, (b + 1)K)`` fly one swarm scene of K
+``robots`` together (:meth:`~nanonav.world.simulator.Simulator.start_swarm`), its scene drawn
+by row ``bK`` from its own generator. Each robot's episode ends on its own (goal, collision
+with an obstacle or another robot, energy, step limit) and is reported as usual; the robot
+then leaves the workspace and its row *waits* (``waiting[i]``: not flown, reward 0, neither
+terminated nor truncated, its observation its last one) until every robot of the swarm has
+ended, when the whole swarm restarts in a new scene in the same step. A learner stores no
+transition from a waiting row.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +33,9 @@ from nanonav.world import kernels
 from nanonav.world.costfield import RowFields
 from nanonav.world.geometry import obstacle_distance, wall_distance
 from nanonav.world.physics import Event
+from nanonav.world.scenes import Scene
 from nanonav.world.simulator import Simulator, SimulatorError
+from nanonav.world.swarm import robot_scene, swarm_robots
 
 _REASON = np.array([Event(e).reason for e in range(len(Event))], dtype=object)
 _NONE, _GOAL, _STEP_LIMIT = int(Event.NONE), int(Event.GOAL), int(Event.STEP_LIMIT)
@@ -81,10 +93,8 @@ class Observer:
             for g in obs_mod.EXTRA_GROUPS:  # computed outside the kernel, as the reference does
                 if g in self.layout:
                     sl = self.layout[g]
-                    values = (guidance if g == "guidance" else obs_mod.mover_tokens(
-                        sim.pos[idx], sim.vel[idx], sim.sensed_movers(idx),
-                        self.config.mover_tokens, self._range, sim.physics.v_max))
-                    out[:, sl] = np.clip(values, self.low[sl], self.high[sl])
+                    out[:, sl] = np.clip(self._extra(g, sim, idx, guidance), self.low[sl],
+                                         self.high[sl])
             return out
         o = sim.obstacles(idx)
         p = sim.pos[idx]
@@ -100,7 +110,19 @@ class Observer:
             steps=sim.steps[idx], step_limit=sim.limit[idx], obstacles=o,
             physics=sim.physics, flow=sim.flow_at(idx) if "flow" in self.layout else None,
             movers=movers, guidance=guidance,
+            robots=sim.sensed_robots(idx) if "robots" in self.layout else None,
         )
+
+    def _extra(self, group: str, sim: Simulator, idx: NDArray[np.int64],
+               guidance: NDArray[np.float64] | None) -> NDArray[np.float64]:
+        """One group computed outside the sensing kernel (the reference computes them with
+        the same functions)."""
+        if group == "guidance":
+            return guidance  # type: ignore[return-value]  (checked in __call__)
+        sensed = sim.sensed_movers(idx) if group == "movers" else sim.sensed_robots(idx)
+        count = self.config.mover_tokens if group == "movers" else self.config.robot_tokens
+        return obs_mod.mover_tokens(sim.pos[idx], sim.vel[idx], sensed, count, self._range,
+                                    sim.physics.v_max)
 
 
 class RobotBatch(Simulator):
@@ -135,6 +157,14 @@ class RobotBatch(Simulator):
         self.geodesic = bool(getattr(self.reward_config, "geodesic", 0.0))
         self.fields = RowFields(n) if ("guidance" in self.layout or self.geodesic) else None
         self.cost = np.zeros(n)  # cost to go at the last observation, mm
+        self.swarm_size = config.swarm_size
+        if n % self.swarm_size:
+            raise EnvConfigError(f"swarm_size: {n} robots do not split into swarms of "
+                                 f"{self.swarm_size} (make the number of envs a multiple)")
+        self.waiting = np.zeros(n, dtype=bool)  # ended, its swarm still flying (not flown)
+        # Each swarm scene's robots as their own problems (their cost fields are keyed by
+        # these objects, so they are kept, most recent first, as the field cache keeps them).
+        self._robot_scenes: OrderedDict[int, tuple[SceneEntry, list[Scene]]] = OrderedDict()
 
     def seed(self, rngs: list[np.random.Generator], rows: list[int] | None = None) -> None:
         """Give robots new generators (all, or ``rows``); drops their noise and scene banks."""
@@ -142,15 +172,60 @@ class RobotBatch(Simulator):
         self.source.restart(list(rows) if rows is not None else None)
 
     def reset_rows(self, rows: NDArray[np.integer], forced: list[SceneEntry] | None = None) -> None:
-        """Start new episodes in ``rows`` (each draws its scene from its own generator)."""
+        """Start new episodes in ``rows`` (each draws its scene from its own generator). With
+        swarms, ``rows`` are whole swarms and ``forced`` holds one scene per swarm."""
         rows = np.asarray(rows, dtype=np.int64)
+        if self.swarm_size > 1:
+            self._reset_swarms(rows, forced)
+            return
         entries = [forced[k] if forced is not None else self.source.next(int(r), self.rngs[r])
                    for k, r in enumerate(rows)]
         self.start(rows, entries)
+        self._started(rows, [e.scene for e in entries])
+
+    def _started(self, rows: NDArray[np.int64], scenes: list[Scene]) -> None:
+        """Book-keeping of new episodes in ``rows``: goal distances and cost fields."""
         self.d_goal[rows] = np.linalg.norm(self.goal[rows] - self.pos[rows], axis=1)
         self.d_goal_start[rows] = self.d_goal[rows]
+        self.waiting[rows] = False
         if self.fields is not None:
-            self.fields.assign(rows, [e.scene for e in entries], self.pos[rows])
+            self.fields.assign(rows, scenes, self.pos[rows])
+
+    def _reset_swarms(self, rows: NDArray[np.int64], forced: list[SceneEntry] | None) -> None:
+        k = self.swarm_size
+        leaders = rows[::k]
+        if len(rows) % k or np.any(rows.reshape(-1, k) != leaders[:, None] + np.arange(k)) \
+                or np.any(leaders % k):
+            raise EnvConfigError(f"rows: swarms restart whole ({k} consecutive rows from a "
+                                 "multiple of swarm_size)")
+        if forced is not None and len(forced) != len(leaders):
+            raise EnvConfigError(f"scenes: expected one swarm scene per swarm ({len(leaders)}), "
+                                 f"got {len(forced)}")
+        for b, lead in enumerate(leaders.tolist()):
+            entry = (forced[b] if forced is not None
+                     else self.source.next(lead, self.rngs[lead]))
+            count = len(entry.scene.robots)
+            if count != k:
+                raise EnvConfigError(
+                    f"swarm_size: the env flies swarms of {k} robots, but scene "
+                    f"{entry.seed if entry.seed is not None else '(file)'} has {count} "
+                    f"robots (draw scenes with robots={k}, or set swarm_size to theirs)")
+            block = np.arange(lead, lead + k)
+            self.start_swarm(block, entry)
+            self._started(block, self._swarm_scenes(entry))
+
+    def _swarm_scenes(self, entry: SceneEntry) -> list[Scene]:
+        """Robot k's own problem of a swarm scene, for k in order (built once per scene)."""
+        key = id(entry)
+        hit = self._robot_scenes.get(key)
+        if hit is not None and hit[0] is entry:
+            self._robot_scenes.move_to_end(key)
+            return hit[1]
+        scenes = [robot_scene(entry.scene, j) for j in range(len(swarm_robots(entry.scene)))]
+        self._robot_scenes[key] = (entry, scenes)
+        if len(self._robot_scenes) > 1024:
+            self._robot_scenes.popitem(last=False)
+        return scenes
 
     def check_actions(self, actions: Any, n: int | None = None) -> NDArray[np.int64]:
         try:
@@ -176,7 +251,17 @@ class RobotBatch(Simulator):
         """One decision for all robots; ended ones restart in the same step when ``autoreset``
         (their last observation is then in ``final_obs``)."""
         d_prev, e_prev, c_prev = self.d_goal.copy(), self.energy.copy(), self.cost.copy()
-        event, infeasible, taken, _ = self.advance(actions)  # checks the actions
+        waited = self.waiting.copy()
+        if waited.any():  # robots that left a swarm still flying do not fly
+            a = self.check_actions(actions)
+            flown = np.flatnonzero(~waited)
+            event = np.zeros(self.n, dtype=np.int8)
+            infeasible = np.zeros(self.n, dtype=np.int64)
+            taken = np.zeros(self.n, dtype=np.int64)
+            adv = self.advance(a[flown], flown)
+            event[flown], infeasible[flown], taken[flown] = adv.event, adv.infeasible, adv.taken
+        else:
+            event, infeasible, taken, _ = self.advance(actions)  # checks the actions
         diff = self.goal - self.pos
         self.d_goal = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         obs = self.observe()
@@ -189,6 +274,7 @@ class RobotBatch(Simulator):
             cost=self.cost.copy() if self.geodesic else None,
         )
         reward = rew_mod.compute_reward(self.reward, inputs, self.reward_config, self.physics)
+        reward[waited] = 0.0
         terminated = (event != _NONE) & (event != _STEP_LIMIT)
         truncated = event == _STEP_LIMIT
         done = np.flatnonzero(terminated | truncated)
@@ -197,7 +283,12 @@ class RobotBatch(Simulator):
             final_obs = np.zeros_like(obs)
             final_obs[done] = obs[done]
             final_info = self.episode_info(done, event)
-            if autoreset:
+            if self.swarm_size > 1:  # a swarm restarts when all its robots have ended
+                self.waiting[done] = True
+                ended = self.waiting.reshape(-1, self.swarm_size).all(axis=1)
+                done = (np.flatnonzero(ended)[:, None] * self.swarm_size
+                        + np.arange(self.swarm_size)).reshape(-1)
+            if autoreset and done.size:
                 self.reset_rows(done)
                 obs[done] = self.observe(done)
         return DecisionResult(obs, reward, terminated, truncated, final_obs, final_info)
@@ -213,7 +304,9 @@ class RobotBatch(Simulator):
             "reason": _REASON[event[rows]],
             "success": event[rows] == _GOAL,
             "path_length_mm": self.path_len[rows],
-            "straight_distance_mm": np.array([e.straight_distance for e in ents]),
+            "straight_distance_mm": (np.array([e.straight_distance for e in ents])
+                                     if self.swarm_size == 1 else self.d_goal_start[rows]),
+            "robot_contact": self.robot_hit[rows] >= 0,
             "energy_left": self.energy[rows],
             "steps": self.steps[rows],
             "decisions": self.decisions[rows],

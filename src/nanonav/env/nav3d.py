@@ -75,6 +75,14 @@ env resets ended sub-environments in the same step (``AutoresetMode.SAME_STEP``)
 that information in ``infos["final_info"]`` and the last observation in ``infos["final_obs"]``
 (each with a ``"_final_..."`` mask).
 
+With ``swarm_size`` K > 1 (``EnvConfig``) consecutive sub-environments fly one swarm scene
+together (K ``robots`` in one workspace; each robot observes the others within sensing range
+with ``ObservationConfig.robot_tokens``). A robot whose episode ends leaves the workspace; its
+sub-environment then *waits* (``infos["waiting"]``: its actions are ignored, reward 0, neither
+terminated nor truncated) until the whole swarm has ended and restarts in a new scene. A
+learner should store no transition from a sub-environment that was waiting when it acted;
+``options={"scenes": [...]}`` then takes one swarm scene per swarm.
+
 ## Arguments
 
 - ``config``: an ``EnvConfig`` (``nanonav.env.config``): observation, reward, physics,
@@ -344,8 +352,10 @@ class NanoNavVectorEnv(VectorEnv):
         forced = None
         if options and options.get("scenes") is not None:
             items = list(options["scenes"])
-            if len(items) != n:
-                raise EnvConfigError(f"options['scenes']: expected {n} scenes, got {len(items)}")
+            want = n // self._batch.swarm_size  # one scene per swarm
+            if len(items) != want:
+                raise EnvConfigError(f"options['scenes']: expected {want} scenes, got "
+                                     f"{len(items)}")
             forced = [
                 SceneEntry.of(as_scene(s, f"options['scenes'][{i}]"))
                 for i, s in enumerate(items)
@@ -371,6 +381,9 @@ class NanoNavVectorEnv(VectorEnv):
                 "final_info": res.final_info,
                 "_final_info": mask.copy(),
             }
+        if self._batch.swarm_size > 1:  # rows whose robot left a swarm still flying
+            infos["waiting"] = self._batch.waiting.copy()
+            infos["_waiting"] = np.ones(self.num_envs, dtype=bool)
         if self.render_mode is not None:
             for i, p in enumerate(self._batch.pos):
                 if res.terminated[i] or res.truncated[i]:

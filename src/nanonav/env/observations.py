@@ -24,6 +24,9 @@ guidance        5       cost-to-go descent direction (3),            [-1, 1],
 movers          8 M     per sensed mover, nearest first: (c - p) /   [-2, 2],
                         R, (v_m - v) / (2 v_max), radius / R,        [-1, 1],
                         present   (option, ``mover_tokens = M``)     [0, 1]
+robots          8 K     per sensed robot of the swarm, nearest       as movers
+                        first, the same values (radius: its body's)
+                        (option, ``robot_tokens = K``)
 ==============  ======  ===========================================  ============
 
 ``R`` is the sensing range (``sensing_range_mm``); ``clearance`` is the distance to the nearest
@@ -40,8 +43,11 @@ same values with numba for the environment's fast path (tested equal). The two o
 after ``ray_speed`` are computed outside the sensing kernel by both paths, with the same
 functions: ``guidance`` reads the cost-to-go field of what the robot knows
 (:mod:`nanonav.world.costfield`; its owner, the env or a learned navigator, passes the values
-in, see :func:`guidance_values`), and ``movers`` lists the movers within sensing range as
-tokens (:func:`mover_tokens`) for a network that attends over a set.
+in, see :func:`guidance_values`), ``movers`` lists the movers within sensing range as
+tokens (:func:`mover_tokens`) for a network that attends over a set, and ``robots`` lists the
+other robots of the robot's swarm within sensing range the same way
+(:meth:`~nanonav.world.simulator.Simulator.sensed_robots`: robots that have ended their
+episode have left and are not listed). Range rays do not see robots; the tokens do.
 """
 
 from __future__ import annotations
@@ -66,7 +72,7 @@ OBSERVATIONS: tuple[str, ...] = ("sensor", "paper")
 #: Every group name the sensing kernel knows (the fields of ``SenseColumns``).
 KERNEL_GROUPS: tuple[str, ...] = SenseColumns._fields
 #: Groups computed outside the sensing kernel (after it, in this order).
-EXTRA_GROUPS: tuple[str, ...] = ("guidance", "movers")
+EXTRA_GROUPS: tuple[str, ...] = ("guidance", "movers", "robots")
 ALL_GROUPS: tuple[str, ...] = KERNEL_GROUPS + EXTRA_GROUPS
 #: Values per mover token.
 MOVER_TOKEN = 8
@@ -106,6 +112,10 @@ class ObservationConfig:
             physics step, (c(t + dt) - c(t)) / dt (exact for a linear mover between
             reflections). A ray that hits nothing within the sensing range reads 0. It tells
             a policy which echo is coming at it, which one reading of the rays cannot.
+        guidance: add the ``guidance`` group (the cost to go; its owner passes the values).
+        mover_tokens: add the ``movers`` group: up to this many sensed movers as tokens.
+        robot_tokens: add the ``robots`` group: up to this many of the other robots of the
+            robot's swarm within sensing range as tokens (the same 8 values as a mover's).
     """
 
     n_rays: int = 26
@@ -116,6 +126,7 @@ class ObservationConfig:
     closing_speed: bool = False
     guidance: bool = False
     mover_tokens: int = 0
+    robot_tokens: int = 0
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_rays, int) or isinstance(self.n_rays, bool) or self.n_rays < 1:
@@ -141,6 +152,9 @@ class ObservationConfig:
         m = self.mover_tokens
         if not isinstance(m, int) or isinstance(m, bool) or not 0 <= m <= 32:
             raise ObservationError(f"mover_tokens: must be an integer in [0, 32], got {m!r}")
+        k = self.robot_tokens
+        if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k <= 32:
+            raise ObservationError(f"robot_tokens: must be an integer in [0, 32], got {k!r}")
         unknown = [g for g in self.drop if g not in ALL_GROUPS]
         if unknown:
             raise ObservationError(
@@ -179,6 +193,8 @@ def groups(kind: str, config: ObservationConfig) -> tuple[str, ...]:
         base = (*base, "guidance")
     if config.mover_tokens and kind == "sensor":
         base = (*base, "movers")
+    if config.robot_tokens and kind == "sensor":
+        base = (*base, "robots")
     kept = tuple(g for g in base if g not in config.drop)
     if not kept:
         raise ObservationError(f"drop: removes every group of the {kind!r} observation")
@@ -188,6 +204,8 @@ def groups(kind: str, config: ObservationConfig) -> tuple[str, ...]:
 def group_size(group: str, config: ObservationConfig) -> int:
     if group == "movers":
         return MOVER_TOKEN * config.mover_tokens
+    if group == "robots":
+        return MOVER_TOKEN * config.robot_tokens
     return config.n_rays if group in ("rays", "ray_speed") else _FIXED_SIZES[group]
 
 
@@ -195,7 +213,7 @@ def _group_bounds(group: str, n: int) -> tuple[NDArray[np.float64], NDArray[np.f
     """Per-column bounds of one group of ``n`` columns."""
     if group == "guidance":
         return np.array([-1.0, -1.0, -1.0, 0.0, 0.0]), np.array([1.0, 1.0, 1.0, 2.0, 1.0])
-    if group == "movers":
+    if group in ("movers", "robots"):
         lo = np.tile([-2.0, -2.0, -2.0, -1.0, -1.0, -1.0, 0.0, 0.0], n // MOVER_TOKEN)
         hi = np.tile([2.0, 2.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0], n // MOVER_TOKEN)
         return lo, hi
@@ -248,6 +266,7 @@ def observe(
     flow: NDArray[np.float64] | None = None,
     movers: SensedMovers | None = None,
     guidance: NDArray[np.float64] | None = None,
+    robots: SensedMovers | None = None,
 ) -> NDArray[np.float32]:
     """Observations of N robots, ``(N, D)`` float32 (NumPy reference implementation).
 
@@ -267,6 +286,9 @@ def observe(
             velocity; ``movers`` lists them.
         guidance: ``(N, 5)`` values of the ``guidance`` group (:func:`guidance_values`);
             required when the observation has it.
+        robots: the other robots of each robot's swarm
+            (:meth:`~nanonav.world.simulator.Simulator.sensed_robots`; None: none), for the
+            ``robots`` group.
     """
     p = np.asarray(position, dtype=np.float64)
     n = len(p)
@@ -299,6 +321,8 @@ def observe(
                                             s, r) / (2.0 * physics.v_max),
         "guidance": lambda: _required(guidance, "guidance"),
         "movers": lambda: mover_tokens(p, velocity, movers, config.mover_tokens, r,
+                                       physics.v_max),
+        "robots": lambda: mover_tokens(p, velocity, robots, config.robot_tokens, r,
                                        physics.v_max),
     }
     for g, sl in layout.items():
@@ -374,7 +398,9 @@ def mover_tokens(position: NDArray[np.float64], velocity: NDArray[np.float64],
                  v_max: float) -> NDArray[np.float64]:
     """The ``movers`` group, ``(N, 8 count)``: per robot, the ``count`` movers nearest by
     surface distance among those within ``sensing_range`` (mm), nearest first, each
-    ``((c - p) / R, (v_m - v) / (2 v_max), radius / R, 1)``; absent tokens are zeros."""
+    ``((c - p) / R, (v_m - v) / (2 v_max), radius / R, 1)``; absent tokens are zeros. The
+    ``robots`` group is the same tokens of the robot's swarm-mates
+    (:meth:`~nanonav.world.simulator.Simulator.sensed_robots`)."""
     p = np.asarray(position, dtype=np.float64)
     out = np.zeros((len(p), count, MOVER_TOKEN))
     if movers is None or movers.radii.shape[1] == 0 or count == 0:

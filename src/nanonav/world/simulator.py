@@ -340,6 +340,7 @@ class Simulator:
         self._all = np.arange(n, dtype=np.int64)
         self.group = np.full(n, -1, dtype=np.int64)  # swarm id (-1: a robot on its own)
         self.robot_hit = np.full(n, -1, dtype=np.int64)  # row of the robot it touched
+        self.ended = np.zeros(n, dtype=bool)  # its episode has ended (it left the workspace)
         self._groups = 0  # swarm ids handed out so far
         self._no_trace = np.zeros((0, 1, 3))  # the kernels' "not recorded"
 
@@ -371,6 +372,30 @@ class Simulator:
                 radii[n, :len(movers)] = [m.radius for m in movers]
                 velocity[n, :len(movers)] = (mover_positions(movers, t + dt, self.size[r])
                                              - now) / dt
+        return SensedMovers(centers, radii, velocity)
+
+    def sensed_robots(self, rows: NDArray[np.integer]) -> SensedMovers:
+        """The other robots of each row's swarm that are still flying, as spheres of the
+        scene's ``robot_radius`` moving at their current commanded velocity (K = the largest
+        swarm of these rows less one; robots on their own see none). A robot whose episode
+        has ended has left the workspace and is not sensed. Decentralised: only positions
+        and velocities, which a robot's neighbours could broadcast or its sensors track."""
+        idx = np.asarray(rows, dtype=np.int64)
+        groups = self.group[idx]
+        members = {int(g): np.flatnonzero((self.group == g) & ~self.ended)
+                   for g in np.unique(groups[groups >= 0])}
+        k = max((len(m) for m in members.values()), default=1) - 1
+        centers = np.full((len(idx), max(k, 0), 3), FAR)
+        radii = np.zeros((len(idx), max(k, 0)))
+        velocity = np.zeros((len(idx), max(k, 0), 3))
+        for n, (r, g) in enumerate(zip(idx.tolist(), groups.tolist(), strict=True)):
+            if g < 0:
+                continue
+            others = members[g][members[g] != r][:k]
+            j = len(others)
+            centers[n, :j] = self.pos[others]
+            radii[n, :j] = self.slots.robot_radius[self.slot[others]]
+            velocity[n, :j] = self.vel[others]
         return SensedMovers(centers, radii, velocity)
 
     def sensed_obstacles(self, rows: NDArray[np.integer]) -> Obstacles:
@@ -425,6 +450,7 @@ class Simulator:
         self.list_origin[rows] = np.inf
         self.group[rows] = -1
         self.robot_hit[rows] = -1
+        self.ended[rows] = False
 
     def start_swarm(self, rows: NDArray[np.integer], entry: SceneEntry) -> int:
         """Start the swarm of ``entry``'s scene: robot k of its ``robots`` in ``rows[k]``, at
@@ -536,6 +562,7 @@ class Simulator:
         else:
             self.infeasible[idx] += infeasible
             self.decisions[idx] += 1
+        self.ended[idx[event != Event.NONE]] = True
         return Advance(event, infeasible, taken, trace if record else None)
 
     def _outputs(self, m: int, k: int, record: bool) -> tuple[NDArray, ...]:
