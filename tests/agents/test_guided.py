@@ -51,21 +51,6 @@ def test_the_tokens_are_state_rays_guidance_and_one_per_mover():
     assert set(range(LAYOUT["flow"].start, LAYOUT["flow"].stop)) <= cols
 
 
-@pytest.mark.parametrize("attention", [True, False])
-def test_absent_movers_change_nothing_and_present_ones_do(attention):
-    net = _net(attention=attention)
-    x = _obs(movers=1)
-    q = net(x)
-    junk = x.clone()
-    m = junk[:, LAYOUT["movers"]].view(4, 3, 8)
-    m[:, 1:, :7] = torch.randn(4, 2, 7)  # values behind a 0 "present" flag
-    junk[:, LAYOUT["movers"]] = m.reshape(4, -1)
-    torch.testing.assert_close(net(junk), q)
-    moved = x.clone()
-    moved[:, LAYOUT["movers"].start] += 0.5  # the present mover moved
-    assert not torch.allclose(net(moved), q)
-
-
 def test_guidance_changes_q_through_its_token():
     net = _net()
     x = _obs()

@@ -127,3 +127,31 @@ def export_inference(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -
                "elapsed_s": ck.state.get("elapsed_s"), "episodes": ck.state.get("episodes"),
                "stage": (ck.state.get("curriculum") or {}).get("stage", ck.state.get("stage"))}
     save_checkpoint(dst, Checkpoint(ck.config, ck.model, summary))
+
+
+def warm_start(module: torch.nn.Module, weights: dict[str, torch.Tensor]) -> list[str]:
+    """Copy a trained network's ``weights`` into ``module`` (a network of the same kind that
+    may read more tokens) and return the names copied. A tensor of the same name and shape is
+    copied whole; one whose first dimension grew (the positional embeddings, when tokens were
+    added after the old ones) gets the old rows and keeps its initial values in the new ones;
+    anything else (a new token's embedding) keeps its initialisation. Fine-tuning a shipped
+    model this way keeps what it learned and adds what it never saw."""
+    own = module.state_dict()
+    copied = []
+    with torch.no_grad():
+        for name, old in weights.items():
+            new = own.get(name)
+            if new is None or new.dim() != old.dim():
+                continue
+            if new.shape == old.shape:
+                new.copy_(old)
+            elif new.shape[1:] == old.shape[1:] and new.shape[0] > old.shape[0]:
+                new[: old.shape[0]].copy_(old)
+            else:
+                continue
+            copied.append(name)
+    if not copied:
+        raise CheckpointError("init_from: the model shares no weights with this network "
+                              "(train it with the same --algo and network settings)")
+    module.load_state_dict(own)
+    return copied

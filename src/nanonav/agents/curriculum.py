@@ -14,6 +14,11 @@ generator, so a policy meets the conditions it will be scored under without bein
 evaluation's scenes (scene seeds stay in the training range). The menu is discrete so each
 sub-env's scene bank can reuse scenes per condition.
 
+Swarms (``Curriculum(robots=K)``, set by training from ``EnvSettings.swarm_size``): every
+drawn scene is a swarm of K robots, their endpoints placed by the scene generator's rules
+(:class:`~nanonav.world.conditions.ConditionsSpec` ``robots``), in the ``swap`` layout (pairs
+that exchange places, crossing head-on) with probability ``swap_prob``, otherwise at random.
+
 The env calls :meth:`Curriculum.sampler` at every sub-env reset (``scenario_sampler=``); the
 training loop reports finished episodes with :meth:`Curriculum.record`.
 """
@@ -21,7 +26,7 @@ training loop reports finished episodes with :meth:`Curriculum.record`.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -84,6 +89,9 @@ class CurriculumConfig:
             conditions the env's per-template banks almost never refill from themselves, and
             generating a scene (its feasibility check) and flooding its cost field cost far
             more than the episode; a pool pays for each once.
+        swap_prob: with swarms (``robots`` > 1), the share of scenes whose robots are placed
+            in swap pairs (every pair must cross head-on) rather than at random.
+        robot_radius_mm: the swarm robots' body radius, mm (the swarm suite's 0.5 mm).
     """
 
     enabled: bool = True
@@ -98,6 +106,8 @@ class CurriculumConfig:
     corridor_fraction: float = 0.5
     conditions_prob: float = 0.0
     scene_pool: int = 0
+    swap_prob: float = 0.0
+    robot_radius_mm: float = 0.5
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kinds", tuple(self.kinds))
@@ -120,6 +130,11 @@ class CurriculumConfig:
                              f"got {self.conditions_prob!r}")
         if self.window < 1:
             raise ValueError(f"curriculum.window: must be >= 1, got {self.window}")
+        if not 0.0 <= self.swap_prob <= 1.0:
+            raise ValueError(f"curriculum.swap_prob: must be in [0, 1], got {self.swap_prob!r}")
+        if not 0.0 < self.robot_radius_mm <= 5.0:
+            raise ValueError(f"curriculum.robot_radius_mm: must be in (0, 5] mm, "
+                             f"got {self.robot_radius_mm!r}")
 
     def stages(self) -> list[Stage]:
         """The stages in order; the last one is the full mixture."""
@@ -145,6 +160,7 @@ class Curriculum:
     stage: int = 0
     episodes_in_stage: int = 0
     seed: int = 0  # the scene pools' seed (``scene_pool``)
+    robots: int = 1  # robots per scene (> 1: every scene a swarm)
 
     def __post_init__(self) -> None:
         self._stages = self.config.stages()
@@ -200,9 +216,14 @@ class Curriculum:
             corridor_fraction=self.config.corridor_fraction,
         )
         p = self.config.conditions_prob
+        cond = None
         if p > 0.0 and rng.random() < p:
-            return spec, CONDITION_MENU[int(rng.integers(len(CONDITION_MENU)))]
-        return spec
+            cond = CONDITION_MENU[int(rng.integers(len(CONDITION_MENU)))]
+        if self.robots > 1:
+            layout = "swap" if rng.random() < self.config.swap_prob else "random"
+            cond = replace(cond or ConditionsSpec(), robots=self.robots, robot_layout=layout,
+                           robot_radius=self.config.robot_radius_mm)
+        return spec if cond is None else (spec, cond)
 
     def record(self, kind: str, difficulty: str, success: bool) -> bool:
         """Count a finished episode; returns True when this advanced the stage."""

@@ -111,15 +111,24 @@ class NStepAccumulator:
         self.powers = gamma ** np.arange(n + 1)
 
     def push(self, obs: NDArray, act: NDArray, rew: NDArray, next_obs: NDArray,
-             terminated: NDArray, truncated: NDArray) -> tuple[NDArray, ...]:
-        """Add one step for every sub-env; returns the transitions now complete."""
+             terminated: NDArray, truncated: NDArray,
+             active: NDArray | None = None) -> tuple[NDArray, ...]:
+        """Add one step for every sub-env; returns the transitions now complete. ``active``
+        (default: all): the sub-envs whose step counts; the others (a swarm robot waiting
+        for its swarm, between its episodes) add nothing."""
         n = self.n
         if n == 1:  # the common case, no bookkeeping
+            if active is not None:
+                obs, act, rew, next_obs, terminated, truncated = (
+                    a[active] for a in (obs, act, rew, next_obs, terminated, truncated))
             disc = np.full(len(act), self.gamma, dtype=np.float32)
             return obs, act, rew, next_obs, terminated, truncated, disc
         s = self.t % n
         self.obs[s], self.act[s], self.rew[s] = obs, act, rew
-        self.count = np.minimum(self.count + 1, n)
+        # A waiting sub-env's count stays 0 (its episode was flushed when it ended), so its
+        # slots are never read; its next episode's steps are contiguous from then on.
+        grow = self.count + 1 if active is None else self.count + active
+        self.count = np.minimum(grow, n)
         self.t += 1
         done = terminated | truncated
         order = (self.t - n + np.arange(n)) % n  # slots oldest -> newest
@@ -209,6 +218,7 @@ class DQNLearner:
         self.nstep = NStepAccumulator(n_envs, obs_dim, config.n_step, config.gamma)
         self.n_envs = n_envs
         self.transitions = 0  # env transitions seen
+        self._waiting = np.zeros(n_envs, dtype=bool)  # sub-envs whose next step is no transition
         self.updates = 0  # gradient steps taken
         self._credit = 0.0
 
@@ -246,11 +256,17 @@ class DQNLearner:
         term = np.asarray(terminated, dtype=bool)
         trunc = np.asarray(truncated, dtype=bool)
         nxt = real_next_obs(next_obs, term, trunc, infos)
+        active = None if not self._waiting.any() else ~self._waiting
         tr = self.nstep.push(np.asarray(obs, np.float32), np.asarray(actions, np.int64),
-                             np.asarray(rewards, np.float64), nxt, term, trunc)
+                             np.asarray(rewards, np.float64), nxt, term, trunc, active)
         if len(tr[1]):
             self.buffer.add(*tr)
-        self.transitions += len(actions)
+        self.transitions += len(actions) if active is None else int(active.sum())
+        # Swarm robots that left a swarm still flying wait: their next steps are no
+        # transitions (the env says so; a single-robot env never does).
+        waiting = infos.get("waiting")
+        self._waiting = (np.asarray(waiting, dtype=bool) if waiting is not None
+                         else np.zeros(self.n_envs, dtype=bool))
 
     def collect(self, env: Any, obs: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray,
                                                         Mapping[str, Any], list[dict[str, float]]]:

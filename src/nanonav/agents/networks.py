@@ -254,7 +254,8 @@ class IDQNNet(nn.Module):
         layout: named slices of the observation (``env.observation_layout``); the group
             ``"rays"`` becomes ray tokens (each also reading its rays' ``ray_speed`` when the
             layout has it), ``"guidance"`` one guidance token, ``"movers"`` one token per
-            mover (masked out of attention and pooling when its ``present`` value is 0),
+            mover and ``"robots"`` one per sensed swarm-mate (each masked out of attention
+            and pooling when its ``present`` value is 0),
             every other group the state token; columns no group names are not read.
             Without a layout, or with ``tokens="single"``, the whole (read) observation is
             one token.
@@ -306,6 +307,14 @@ class IDQNNet(nn.Module):
             self.register_buffer("mover_idx", m_idx.view(-1, MOVER_TOKEN), persistent=False)
             self.mover_embed = nn.Linear(MOVER_TOKEN, config.d_model)
             n_tok += len(self.mover_idx)
+        robots = layout.get("robots") if grouped else None
+        self.robot_embed = None
+        if robots is not None:  # one token per sensed swarm-mate, masked when absent
+            r_idx = idx[robots]
+            state_mask[r_idx] = False
+            self.register_buffer("robot_idx", r_idx.view(-1, MOVER_TOKEN), persistent=False)
+            self.robot_embed = nn.Linear(MOVER_TOKEN, config.d_model)
+            n_tok += len(self.robot_idx)
         self.register_buffer("state_idx", idx[state_mask], persistent=False)
         set_mode = n_tok > 1
         self.pos = None
@@ -333,12 +342,16 @@ class IDQNNet(nn.Module):
             parts.append(self.ray_embed(obs[:, self.ray_idx]))  # (B, n_rays_tok, W)
         if self.guide_embed is not None:
             parts.append(self.guide_embed(obs[:, self.guide_idx]).unsqueeze(1))
-        if self.mover_embed is not None:
-            m = obs[:, self.mover_idx]  # (B, M, 8); the last value says present
-            parts.append(self.mover_embed(m))
-            fixed = torch.ones(obs.shape[0], sum(p.shape[1] for p in parts[:-1]),
-                               dtype=torch.bool, device=obs.device)
-            mask = torch.cat([fixed, m[..., -1] > 0.5], dim=1)  # (B, T): tokens that count
+        fixed = sum(p.shape[1] for p in parts)
+        present = []  # per set token: whether it counts (its last value says present)
+        for embed, cols in ((self.mover_embed, "mover_idx"), (self.robot_embed, "robot_idx")):
+            if embed is not None:
+                m = obs[:, getattr(self, cols)]  # (B, M, 8)
+                parts.append(embed(m))
+                present.append(m[..., -1] > 0.5)
+        if present:
+            always = torch.ones(obs.shape[0], fixed, dtype=torch.bool, device=obs.device)
+            mask = torch.cat([always, *present], dim=1)  # (B, T): tokens that count
         if self.pos is not None:
             tok = torch.cat(parts, dim=1) + self.pos
         h = torch.relu(self.ln0(tok))  # (1)

@@ -45,6 +45,12 @@ class EnvSettings:
         guidance_obs: ... and the cost-to-go guidance (``guidance`` group; the guided
             navigators, issue 13).
         mover_tokens: ... and up to this many sensed movers as tokens (``movers`` group).
+        robot_tokens: ... and up to this many of the other robots of its swarm within
+            sensing range as tokens (``robots`` group; the swarm navigator, issue 14).
+        swarm_size: robots per training scene (``EnvConfig.swarm_size``): K > 1 trains on
+            swarms of K robots, each robot one sub-env deciding for itself with the shared
+            network. ``n_envs`` must be a multiple; the curriculum draws its scenes with K
+            robots.
     """
 
     n_envs: int = 64
@@ -61,6 +67,8 @@ class EnvSettings:
     closing_speed_obs: bool = False
     guidance_obs: bool = False
     mover_tokens: int = 0
+    robot_tokens: int = 0
+    swarm_size: int = 1
 
     def __post_init__(self) -> None:
         from nanonav.env.observations import PAPER_GROUPS, SENSOR_GROUPS
@@ -100,13 +108,14 @@ class EnvSettings:
         obs_cfg = ObservationConfig(n_rays=self.n_rays, ray_set=self.ray_set,
                                     sensing_range_mm=self.sensing_range_mm, flow=self.flow_obs,
                                     closing_speed=self.closing_speed_obs,
-                                    guidance=self.guidance_obs, mover_tokens=self.mover_tokens)
+                                    guidance=self.guidance_obs, mover_tokens=self.mover_tokens,
+                                    robot_tokens=self.robot_tokens)
         if physics is None:
             physics = (PhysicsParams() if self.goal_radius_mm is None
                        else PhysicsParams(goal_radius=self.goal_radius_mm))
         return EnvConfig(observation=self.observation, obs_config=obs_cfg, reward=self.reward,
                          reward_config=reward_cfg, physics=physics,
-                         decision_interval=self.decision_interval)
+                         decision_interval=self.decision_interval, swarm_size=self.swarm_size)
 
 
 def make_vector_env(settings: EnvSettings, gamma: float, *, n_envs: int | None = None,

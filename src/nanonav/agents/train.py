@@ -33,7 +33,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from nanonav.agents.checkpoints import Checkpoint, load_checkpoint, save_checkpoint
+from nanonav.agents.checkpoints import (
+    Checkpoint,
+    load_checkpoint,
+    save_checkpoint,
+    warm_start,
+)
 from nanonav.agents.curriculum import Curriculum, CurriculumConfig
 from nanonav.agents.dqn import DEVICES, DQNConfig, DQNLearner, resolve_device
 from nanonav.agents.fields import check_values
@@ -65,6 +70,10 @@ class TrainConfig:
         device: where the network learns: ``auto`` (CUDA when torch sees one, else the CPU),
             ``cpu`` or ``cuda``. The env steps on the CPU either way; models are saved with
             CPU tensors, so a model trained on a GPU plans anywhere.
+        init_from: start from a trained model's weights (a shipped name such as ``gidqn``,
+            or a model file) instead of a random initialisation: every tensor the two
+            networks share is copied (:func:`~nanonav.agents.checkpoints.warm_start`), new
+            tokens' embeddings keep their initialisation. None: train from scratch.
     """
 
     algo: str = "idqn"
@@ -78,11 +87,16 @@ class TrainConfig:
     log_every_s: float = 10.0
     save_replay: bool = True
     device: str = "auto"
+    init_from: str | None = None
 
     def __post_init__(self) -> None:
         if self.device not in DEVICES:
             raise ValueError(f"config.device: unknown {self.device!r} "
                              f"(choose from {', '.join(DEVICES)})")
+        if self.init_from is not None and (not isinstance(self.init_from, str)
+                                           or not self.init_from):
+            raise ValueError(f"config.init_from: must be a model name or file, got "
+                             f"{self.init_from!r}")
         if self.algo not in ALGOS:
             raise ValueError(f"algo: unknown {self.algo!r} (choose from {', '.join(ALGOS)})")
         top = ("seed", "torch_threads", "checkpoint_every_s", "log_every_s", "save_replay")
@@ -420,13 +434,16 @@ class _Run:
 
         # Seeds: one child each for the env, the learner and the network init.
         env_ss, learner_ss, net_ss = np.random.SeedSequence(config.seed).spawn(3)
-        self.curriculum = Curriculum(config.curriculum, seed=config.seed)
+        self.curriculum = Curriculum(config.curriculum, seed=config.seed,
+                                     robots=config.env.swarm_size)
         self.env = make_vector_env(config.env, config.dqn.gamma,
                                    scenario_sampler=self.curriculum.sampler)
         self.layout = dict(self.env.observation_layout)
         self.obs_dim = int(self.env.single_observation_space.shape[0])
         self.net = make_network(config, self.obs_dim, self.layout,
                                 int(net_ss.generate_state(1)[0]))
+        if prior is None and config.init_from is not None:  # fine-tune a trained model
+            self._warm_start(config.init_from)
         self.device = resolve_device(config.device)
         self.learner = DQNLearner(self.net, config.dqn, self.obs_dim, self.env.num_envs,
                                   np.random.default_rng(learner_ss), self.device)
@@ -442,6 +459,15 @@ class _Run:
         self.recent: deque[bool] = deque(maxlen=200)  # rolling success, last 200 episodes
         self.ep_return = np.zeros(self.env.num_envs)
         self._reset_window()
+
+    def _warm_start(self, spec: str) -> None:
+        from nanonav.agents.planner import resolve_checkpoint  # shipped names resolve there
+
+        ck = load_checkpoint(resolve_checkpoint(spec))
+        if ck.config.get("algo") != self.config.algo:
+            raise ValueError(f"init_from: {spec!r} is a {ck.config.get('algo')} model; this run "
+                             f"trains {self.config.algo} (use the same --algo)")
+        warm_start(self.net, ck.model)
 
     @staticmethod
     def _check_fresh(out: Path) -> None:
@@ -613,7 +639,7 @@ def _show(bar: Any, rec: dict[str, Any], recent: deque[bool], learner: DQNLearne
 
 _EPISODE_KEYS = ("reason", "success", "path_length_mm", "straight_distance_mm", "energy_left",
                  "steps", "decisions", "feasible_fraction", "near_fraction", "min_clearance_mm",
-                 "scene_seed", "kind", "difficulty")
+                 "scene_seed", "kind", "difficulty", "robot_contact")
 
 
 def _jsonable(v: Any) -> Any:

@@ -31,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None,
                    help="where the network learns: auto (CUDA when present, else CPU; the "
                    "default), cpu or cuda; the env always steps on the CPU")
+    p.add_argument("--init-from", default=None, metavar="MODEL",
+                   help="start from this model's weights (a shipped name such as gidqn, or a "
+                   "model file): fine-tuning")
     p.add_argument("--checkpoint-every", type=CHECKPOINT_EVERY_S, default=None,
                    help="seconds between checkpoints (override)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -64,6 +67,8 @@ def _train(args: argparse.Namespace) -> int:
         config = dataclasses.replace(config, checkpoint_every_s=args.checkpoint_every)
     if args.device is not None:
         config = dataclasses.replace(config, device=args.device)
+    if args.init_from is not None:
+        config = dataclasses.replace(config, init_from=args.init_from)
     if args.print_config:
         print(json.dumps({"preset": args.preset, **config.to_dict()}, indent=2))
         return 0
