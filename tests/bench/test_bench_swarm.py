@@ -26,7 +26,7 @@ from nanonav.planners.swarm import swarm_summary
 from nanonav.world.generators import EVAL_SEED_OFFSET
 from nanonav.world.seeds import run_seed
 
-NAVIGATORS = ["independent", "prioritized", "orca"]
+NAVIGATORS = ["independent", "prioritized", "orca", "sgidqn", "sgidqn-bare", "gidqn"]
 
 
 def _tiny():

@@ -131,3 +131,19 @@ def test_swarm_sub_envs_repeat_with_the_seed() -> None:
 
     for a, b in zip(run(), run(), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_flow_at_points_reads_each_rows_scene_there() -> None:
+    from nanonav.world.conditions import generate_with
+    from nanonav.world.flows import flow_velocity
+
+    scene = generate_with(ScenarioSpec(size=50.0, difficulty="simple", seed=4),
+                          ConditionsSpec(flow="abc", flow_speed=0.5, robots=2))
+    sim = Simulator(2, CALM, interval=4)
+    sim.start_swarm(np.arange(2), SceneEntry.of(scene))
+    points = np.array([[[10.0, 20.0, 30.0], [1.0, 2.0, 3.0]], [[40.0, 5.0, 5.0], [7.0, 7.0, 7.0]]])
+    got = sim.flow_at(np.arange(2), points)
+    want = flow_velocity(scene.flow, points.reshape(-1, 3), scene.size_array).reshape(2, 2, 3)
+    np.testing.assert_allclose(got, want, atol=1e-12)
+    np.testing.assert_allclose(sim.flow_at(np.arange(2), sim.pos[:, None]), sim.flow_at(
+        np.arange(2))[:, None], atol=1e-12)

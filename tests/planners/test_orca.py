@@ -117,11 +117,11 @@ def test_side_step_breaks_the_head_on_deadlock() -> None:
 
 
 def test_right_of_is_odd() -> None:
-    from nanonav.planners.orca import _right_of
+    from nanonav.planners.orca import right_of
 
     for p in (np.array([1.0, 0.0, 0.0]), np.array([0.1, 0.0, 1.0]), np.array([0.3, -2.0, 0.5])):
-        side = _right_of(p)
-        np.testing.assert_allclose(_right_of(-p), -side)
+        side = right_of(p)
+        np.testing.assert_allclose(right_of(-p), -side)
         assert abs(side @ p) < 1e-12 and abs(np.linalg.norm(side) - 1.0) < 1e-12
 
 

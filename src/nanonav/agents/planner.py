@@ -41,10 +41,11 @@ from nanonav.agents.settings import EnvSettings, layout_from_json
 from nanonav.env.core import Observer
 from nanonav.env.observations import MOVER_TOKEN, guidance_values
 from nanonav.planners.api import register_planner
+from nanonav.planners.orca import right_of
 from nanonav.world.costfield import RowFields
 from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
-from nanonav.world.simulator import Simulator
+from nanonav.world.simulator import SensedMovers, Simulator
 
 SHIPPED = ("dqn", "idqn")
 #: The faithful runs of the ``paper`` training preset (issue 16), shipped beside them and
@@ -59,6 +60,21 @@ PAPER_MODELS = ("dqn-paper", "idqn-paper")
 #: shield the sensed movers' (``anticipate``); ``make_planner("gidqn", shield=False,
 #: tolerance=0)`` is the bare network.
 GUIDED = {"gidqn": "idqn", "gdqn": "dqn"}
+#: Added to the combined radius of two robots when the anticipating shield keeps one clear of
+#: the other, mm: a swarm-mate decides too, so its constant-velocity forecast is looser than
+#: a mover's (chosen on validation swarms; docs/design.md).
+ROBOT_MARGIN_MM = 1.5
+#: How far ahead (s) the swarm tie-break looks for a collision course with a swarm-mate (the
+#: horizon of orca's velocity obstacles).
+CONFLICT_HORIZON_S = 10.0
+#: ... and how head-on it must be: the cosine between their closing velocity and their line
+#: of centres above this.
+HEAD_ON_COS = 0.98
+#: The decentralised swarm navigator (issue 14, the ``swarm`` preset): ``gidqn`` fine-tuned on
+#: swarms with the other robots within sensing range as tokens (``robots``); every robot runs
+#: the same network on its own observation. Flown like ``gidqn``, its shield also keeping
+#: clear of the sensed robots going on at their velocity.
+SWARM_MODELS = {"sgidqn": "idqn"}
 
 
 def shipped_model(name: str) -> Path:
@@ -68,13 +84,15 @@ def shipped_model(name: str) -> Path:
 
 def resolve_checkpoint(spec: str | os.PathLike[str]) -> Path:
     """A checkpoint path, or the shipped model of that name (``dqn``, ``idqn``, ``dqn-paper``,
-    ``idqn-paper``, ``gidqn``, ``gdqn``)."""
-    if str(spec) in (*SHIPPED, *PAPER_MODELS, *GUIDED) and not Path(spec).exists():
+    ``idqn-paper``, ``gidqn``, ``gdqn``, ``sgidqn``)."""
+    if str(spec) in (*SHIPPED, *PAPER_MODELS, *GUIDED, *SWARM_MODELS) and not Path(spec).exists():
         path = shipped_model(str(spec))
         if not path.is_file():
             algo, _, preset = str(spec).partition("-")
             if str(spec) in GUIDED:
                 algo, preset = GUIDED[str(spec)], "guided"
+            if str(spec) in SWARM_MODELS:
+                algo, preset = SWARM_MODELS[str(spec)], "swarm"
             how = f"--algo {algo}" + (f" --preset {preset}" if preset else "")
             raise CheckpointError(f"checkpoint: no shipped {spec!r} model in this install "
                                   f"(train one with `nanonav train {how}`)")
@@ -228,11 +246,81 @@ class LearnedController:
         return guidance_values(cost, direction, self.fields.start_cost[rows], pos, goal)
 
     def _mover_seen(self, obs: NDArray[np.float32]) -> NDArray[np.bool_]:
-        """Per robot: whether a mover token of its observation is present."""
-        sl = self.observer.layout.get("movers")
-        if sl is None:
-            return np.zeros(len(obs), dtype=bool)
-        return (obs[:, sl][:, MOVER_TOKEN - 1::MOVER_TOKEN] > 0.5).any(axis=1)
+        """Per robot: whether a mover or robot token of its observation is present."""
+        seen = np.zeros(len(obs), dtype=bool)
+        for group in ("movers", "robots"):
+            sl = self.observer.layout.get(group)
+            if sl is not None:
+                seen |= (obs[:, sl][:, MOVER_TOKEN - 1::MOVER_TOKEN] > 0.5).any(axis=1)
+        return seen
+
+    def _keep_right(self, sim: Simulator, rows: NDArray[np.int64], pos: NDArray[np.float64],
+                    vel: NDArray[np.float64], moves: NDArray[np.float64],
+                    q: NDArray[np.floating]) -> NDArray[np.floating]:
+        """In a swarm, the tie-break's other rule, which breaks the mirror symmetry of a pair:
+        a robot head-on with a swarm-mate (closing along their line of centres to within
+        :data:`HEAD_ON_COS`, their bodies touching inside :data:`CONFLICT_HORIZON_S` at their
+        current velocities) that senses no other robot passes it on the right (``right_of``
+        their relative position, odd in it): among the actions within the tolerance of the
+        best Q, the one whose decision ``moves`` (``(M, 27, 3)`` mm) goes furthest that way.
+        Mirror images of each other, the two would otherwise dodge to the same side and meet
+        again. With more robots near, the others break the symmetry; applied there too, it
+        brought fewer 128-robot validation swarms home (docs/design.md)."""
+        if not (sim.group[rows] >= 0).any():
+            return q
+        others = sim.sensed_robots(rows).within(pos, self.sensing_range_mm)
+        if others.radii.shape[1] == 0:
+            return q
+        rel = others.centers - pos[:, None, :]
+        dv = others.velocity - vel[:, None, :]
+        speed2 = np.einsum("mkd,mkd->mk", dv, dv)
+        t = np.clip(-np.einsum("mkd,mkd->mk", rel, dv) / np.maximum(speed2, 1e-12), 0.0,
+                    CONFLICT_HORIZON_S)
+        miss = np.linalg.norm(rel + dv * t[..., None], axis=2)
+        own = sim.slots.robot_radius[sim.slot[rows]]
+        facing = -np.einsum("mkd,mkd->mk", rel, dv) > HEAD_ON_COS * np.sqrt(
+            speed2 * np.einsum("mkd,mkd->mk", rel, rel))
+        alone = ((others.radii > 0).sum(axis=1) == 1)[:, None]  # nothing else breaks the tie
+        conflict = ((others.radii > 0) & (t > 0) & (miss < others.radii + own[:, None]) & facing
+                    & alone)
+        near = np.flatnonzero(conflict.any(axis=1))
+        if len(near) == 0:
+            return q
+        dist = np.where(conflict[near], np.linalg.norm(rel[near], axis=2), np.inf)
+        nearest = rel[near, dist.argmin(axis=1)]
+        side = np.stack([right_of(r) for r in nearest])
+        along = np.einsum("mad,md->ma", moves[near], side)
+        top = float(np.abs(along).max()) + 1.0  # keeps the tie-break's cost positive
+        q = np.array(q, dtype=np.float64, copy=True)
+        q[near] = prefer_route(q[near], top - along, self.navigator.tolerance)
+        return q
+
+    def _moving(self, sim: Simulator, rows: NDArray[np.int64], pos: NDArray[np.float64],
+                sensed: NDArray[np.float64] | None
+                ) -> tuple[SensedMovers, NDArray[np.float64] | None]:
+        """What the anticipating shield keeps clear of, and the clearance that decides whom
+        it checks: the sensed movers, and in a swarm the other robots within sensing range as
+        spheres of the two bodies' combined radius plus :data:`ROBOT_MARGIN_MM` (they decide
+        too, so a constant-velocity forecast of them is looser than a mover's), each going on
+        at its velocity and the flow where it is."""
+        reach = self.sensing_range_mm
+        movers = sim.sensed_movers(rows).within(pos, reach)
+        if not (sim.group[rows] >= 0).any():
+            return movers, sensed
+        others = sim.sensed_robots(rows)
+        own = sim.slots.robot_radius[sim.slot[rows]]
+        seen = others.radii > 0
+        drift = sim.flow_at(rows, others.centers) if others.radii.shape[1] else 0.0
+        others = SensedMovers(
+            others.centers, np.where(seen, others.radii + own[:, None] + ROBOT_MARGIN_MM, 0.0),
+            np.where(seen[..., None], others.velocity + drift, 0.0))
+        others = others.within(pos, reach)
+        both = SensedMovers(*(np.concatenate([a, b], axis=1) for a, b in zip(movers, others,
+                                                                             strict=True)))
+        if sensed is not None and others.radii.shape[1]:
+            gap = np.linalg.norm(others.centers - pos[:, None], axis=2) - others.radii
+            sensed = np.minimum(sensed, np.where(others.radii > 0, gap, np.inf).min(axis=1))
+        return both, sensed
 
     def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
         nav = self.navigator
@@ -252,6 +340,7 @@ class LearnedController:
             # the static map's, and a gate or mover is what the Q-values are for.
             calm = ~self._mover_seen(obs)
             q = np.where(calm[:, None], routed, q)
+            q = self._keep_right(sim, rows, pos, vel, ends - pos[:, None, :], q)
         elif nav.tolerance > 0.0:
             q = prefer_goal(q, sim.goal[rows] - pos, vel, self.physics, self.decision_interval,
                             nav.tolerance)
@@ -259,8 +348,9 @@ class LearnedController:
             return q.argmax(axis=1).astype(np.int64)
         sensed = (obs[:, self._d_obs].astype(np.float64) * self.sensing_range_mm
                   if self._d_obs is not None else None)
-        movers = (sim.sensed_movers(rows).within(pos, self.sensing_range_mm)
-                  if self.anticipate else None)  # what its range sensors report
+        movers = None
+        if self.anticipate:  # what its range sensors report, and the swarm-mates near it
+            movers, sensed = self._moving(sim, rows, pos, sensed)
         actions, _ = self.shield.choose(rows, pos, vel, q, sensed, drift, movers)
         self.vetoed[self.shield.replaced] += 1
         return actions.astype(np.int64)
@@ -303,5 +393,5 @@ register_planner("dqn")(_factory("dqn"))
 register_planner("idqn")(_factory("idqn"))
 for _name in PAPER_MODELS:
     register_planner(_name)(_factory(_name, shield_default=False, tolerance_default=0.0))
-for _name in GUIDED:
+for _name in (*GUIDED, *SWARM_MODELS):
     register_planner(_name)(_factory(_name, tolerance_default=ROUTE_TOLERANCE, flow_default=True))

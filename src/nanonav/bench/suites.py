@@ -549,10 +549,12 @@ SWARM_LARGE_EPISODES = 20
 
 
 def swarm_suite() -> Suite:
-    """Issue 14: ``independent``, ``prioritized`` and ``orca`` on swarms of 2, 8, 32 and 128
-    robots on simple and difficult sphere 100 mm scenes, calm and in ABC flow at 0.3 v_max,
-    with random endpoints, and calm in the ``swap`` layout (pairs exchange places, so every
-    pair must cross). One row per swarm scene (:mod:`nanonav.bench.swarm`)."""
+    """Issue 14: ``independent``, ``prioritized``, ``orca`` and the learned decentralised
+    ``sgidqn`` (registered, and its bare network), with ``gidqn`` (no robot tokens; its
+    anticipating shield still keeps clear of the robots it senses) on swarms of 2, 8, 32 and
+    128 robots on simple and difficult sphere 100 mm scenes, calm and in ABC flow at 0.3
+    v_max, with random endpoints, and calm in the ``swap`` layout (pairs exchange places, so
+    every pair must cross). One row per swarm scene (:mod:`nanonav.bench.swarm`)."""
     cells = []
     for k in SWARM_ROBOTS:
         for level in ("simple", "difficult"):
@@ -568,13 +570,16 @@ def swarm_suite() -> Suite:
         description="Swarms of 2 to 128 robots: all reached, robot-robot collisions, makespan, "
                     "flown length over the single-robot A* lengths, compute per decision",
         planners=(PlannerEntry("independent"), PlannerEntry("prioritized"),
-                  PlannerEntry("orca")),
+                  PlannerEntry("orca"), PlannerEntry("sgidqn"),
+                  PlannerEntry("sgidqn", kwargs=(("shield", False), ("tolerance", 0.0)),
+                               alias="sgidqn-bare"),
+                  PlannerEntry("gidqn")),
         cells=tuple(cells),
         episodes=100,
         tables=("swarm",),
         figure_episodes=0,  # a swarm row keeps no trajectories (benchmarks/swarm_figures.py)
         chunk=10,
-        training_logs=(),  # no learned navigator (yet): no training curves
+        training_logs=(("sgidqn", "sgidqn.train.jsonl"),),
     )
 
 

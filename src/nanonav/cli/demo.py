@@ -1,4 +1,5 @@
-"""``nanonav demo``: one difficult mixed scene, every planner, a table and a 3D figure."""
+"""``nanonav demo``: one difficult mixed scene, every planner, a table and a 3D figure; then one
+swarm whose pairs must cross head-on, flown by the swarm navigators."""
 
 from __future__ import annotations
 
@@ -11,6 +12,10 @@ from nanonav.world.generators import EVAL_SEED_OFFSET
 from nanonav.world.physics import PhysicsParams
 
 DEMO_PLANNERS = ("astar", "rrtstar", "apf", "greedy", "dqn", "idqn", "gdqn", "gidqn")
+#: The swarm navigators the demo flies on its swarm (independent: the uncoordinated baseline).
+DEMO_SWARM = ("independent", "prioritized", "orca", "sgidqn")
+#: Robots of the demo's swarm.
+DEMO_ROBOTS = 8
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -69,4 +74,28 @@ def run(args: argparse.Namespace) -> int:
     fig = plot_scene(scene, paths=paths, title=f"{spec.kind} {spec.difficulty} {spec.size:g} mm")
     save_figure(fig, out / "paths.png")
     print(f"figure: {out / 'paths.png'}")
+    _swarm(args, out, physics)
     return 0
+
+
+def _swarm(args: argparse.Namespace, out: Path, physics: PhysicsParams) -> None:
+    """An 8-robot swap swarm (every pair crosses head-on) on a simple 100 mm sphere scene."""
+    from nanonav.planners import available_planners, fly_swarm, make_planner
+    from nanonav.planners.swarm import swarm_summary
+    from nanonav.world.conditions import ConditionsSpec, generate_with
+
+    spec = ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
+                        seed=EVAL_SEED_OFFSET + args.seed)
+    scene = generate_with(spec, ConditionsSpec(robots=DEMO_ROBOTS, robot_layout="swap"))
+    scene.save(out / "swarm.json")
+    print(f"\nswarm: {DEMO_ROBOTS} robots in swap pairs (each pair crosses head-on), sphere "
+          f"simple 100 mm  (saved to {out / 'swarm.json'})")
+    header = f"{'navigator':<12} {'reached':>8} {'touched':>8} {'makespan s':>11} {'flown mm':>9}"
+    print(header)
+    print("-" * len(header))
+    for name in (n for n in DEMO_SWARM if n in available_planners()):
+        summary = swarm_summary(fly_swarm(make_planner(name), scene, args.seed,
+                                          physics=physics), physics)
+        print(f"{name:<12} {summary['reached']:>4d}/{summary['robots']:<3d} "
+              f"{summary['robot_collisions']:>8d} {summary['makespan_s']:>11.0f} "
+              f"{summary['flown_mm']:>9.0f}")

@@ -36,7 +36,7 @@ for _name in ("astar", "rrt_star", "apf", "greedy", "dstar", "replan", "sipp", "
 
 #: Learned navigators: registered by their module when first asked for.
 LEARNED = {name: "nanonav.agents.planner"
-           for name in ("dqn", "idqn", "dqn-paper", "idqn-paper", "gidqn", "gdqn")}
+           for name in ("dqn", "idqn", "dqn-paper", "idqn-paper", "gidqn", "gdqn", "sgidqn")}
 for _name, _module in LEARNED.items():
     register_lazy(_name, _module)
 

@@ -158,7 +158,7 @@ def project_into(v: FloatArray, point: FloatArray, normal: FloatArray, passes: i
     return out
 
 
-def _right_of(p: FloatArray) -> FloatArray:
+def right_of(p: FloatArray) -> FloatArray:
     """A unit vector across ``p`` (``p x z``, or ``p x x`` when ``p`` is nearly along z); odd
     in ``p``, so two robots facing each other get opposite sides."""
     n = float(np.linalg.norm(p))
@@ -215,7 +215,7 @@ class OrcaController:
                     if cfg.side_step > 0:
                         rel = pos[near][blocked] - pos[k]
                         p = rel[np.argmin(np.linalg.norm(rel, axis=1))]
-                        v_des = v_des + cfg.side_step * np.linalg.norm(v_des) * _right_of(p)
+                        v_des = v_des + cfg.side_step * np.linalg.norm(v_des) * right_of(p)
                     # ORCA's choice: the permitted velocity nearest the preferred one. Aiming
                     # at v_des itself, a pair stopped at contact distance with v_des pointing
                     # at each other stays stopped: every permitted candidate moves sideways

@@ -480,10 +480,19 @@ class Simulator:
                                        p.noise_std)
         return got
 
-    def flow_at(self, rows: NDArray[np.integer]) -> NDArray[np.float64]:
+    def flow_at(self, rows: NDArray[np.integer],
+                points: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """The flow velocity (mm/s) at the positions of robots ``rows``, ``(len(rows), 3)``:
-        the drift every navigator may measure at its own position."""
+        the drift every navigator may measure at its own position. ``points`` ``(len(rows),
+        K, 3)`` mm: the flow of each row's scene at those points instead, ``(len(rows), K,
+        3)`` (what carries the things a robot senses around it)."""
         idx = np.asarray(rows, dtype=np.int64)
+        if points is not None:
+            pts = np.asarray(points, dtype=np.float64)
+            k = pts.shape[1]
+            u = flow_velocities(self.slots.flows, np.repeat(self.slot[idx], k),
+                                pts.reshape(-1, 3)).reshape(len(idx), k, 3)
+            return u + np.asarray(self.physics.flow)
         u = flow_velocities(self.slots.flows, self.slot[idx], self.pos[idx])
         return u + np.asarray(self.physics.flow)
 
