@@ -29,7 +29,7 @@ def main() -> None:
     ap.add_argument("--out", default="results/swarm", help="folder for the scene and figures")
     ap.add_argument("--cell", default=DEFAULT_CELL, help="a swarm suite cell key")
     ap.add_argument("--scene", type=int, default=0, help="the cell's scene index (from 0)")
-    ap.add_argument("--navigators", default="independent,prioritized,orca")
+    ap.add_argument("--navigators", default="independent,prioritized,orca,sgidqn")
     args = ap.parse_args()
     suite = get_suite("swarm")
     cells = {c.key: c for c in suite.cells}

@@ -128,6 +128,10 @@ def test_resume_after_a_kill_loses_nothing(tiny_run, tmp_path) -> None:
     assert _sorted(RowLog(tmp_path / "rows.jsonl").load()) == full  # the same rows
 
 
+def rows_of(rows, planner):
+    return [r for r in rows if r["planner"] == planner]
+
+
 def test_the_swarm_tables_render(tiny_run) -> None:
     out, _, rows = tiny_run
     report = render(out, figures=False).read_text()
@@ -142,7 +146,11 @@ def test_the_swarm_tables_render(tiny_run) -> None:
     assert "| compute per decision per robot under 1 ms at K = 128 | n/a | no data |" in targets
     assert "Swarms: all reached" in report and "Swarm targets (issue 14)" in report
     met = list(csv.DictReader(io.StringIO((out / "tables" / "swarm_targets.csv").read_text())))
-    assert len(met) == 4 and met[0]["met"] == "yes" and met[3]["met"] == "no data"
+    assert len(met) == 5 and met[0]["met"] == "yes" and met[3]["met"] == "no data"
+    learned = rows_of(rows, "sgidqn")
+    assert met[4]["target"].startswith("(no target) the learned decentralised navigator")
+    assert met[4]["measured"].startswith(
+        f"{sum(r['robot_collisions'] for r in learned)} robots touched in ")
     raw = list(csv.DictReader(io.StringIO((out / "tables" / "swarm.csv").read_text())))
     assert len(raw) == len(lines)
     first = _tiny().cells[0].key

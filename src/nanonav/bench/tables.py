@@ -420,6 +420,16 @@ def _swarm_targets(stats: dict[tuple[str, str], dict[str, Any]],
                    "; ".join(f"{label(p)}: at most {num(v, 3)} ms" for p, v in
                              sorted(worst_ms.items())) or NA,
                    verdict(all(v < 1.0 for v in worst_ms.values()) if worst_ms else None)])
+    learned = [a for (c, q), a in stats.items() if q == "sgidqn"]
+    if learned:  # the issue sets it no target: what it measured, beside the targets
+        mine32 = [(c, a) for (c, q), a in at32.items() if q == "sgidqn"]
+        worst32 = min((a["all_reached"] for _, a in mine32), default=math.nan)
+        t.rows.append([
+            "(no target) the learned decentralised navigator, sgidqn",
+            f"{sum(a['collisions_total'] for a in learned)} robots touched in "
+            f"{sum(a['collision_scenes'] for a in learned)} of {sum(a['n'] for a in learned)} "
+            f"scenes; all reached at K = 32 {pct(_pooled(mine32, 'all_reached'))}% "
+            f"(worst cell {pct(worst32)}%)", "-"])
     t.notes.append("Best navigator: the one with the most all-reached scenes over the K = 32 "
                    "cells. Compute is a wall-clock figure of the machine that ran the rows.")
     t.raw = [dict(zip(("target", "measured", "met"), row, strict=True)) for row in t.rows]
