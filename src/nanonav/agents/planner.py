@@ -20,7 +20,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -67,6 +67,11 @@ ROBOT_MARGIN_MM = 1.5
 #: How far ahead (s) the swarm tie-break looks for a collision course with a swarm-mate (the
 #: horizon of orca's velocity obstacles).
 CONFLICT_HORIZON_S = 10.0
+#: The route tie-break stands aside while a swarm-mate's closest approach within the horizon
+#: is under the shield's combined radius plus this, mm (chosen on validation swarms: off
+#: whenever a robot is sensed, 32- and 128-robot swarms flew 17-40% longer than their robots'
+#: A* paths; off only on collision courses, some lost robots).
+ROUTE_CLEARANCE_MM = 6.0
 #: ... and how head-on it must be: the cosine between their closing velocity and their line
 #: of centres above this.
 HEAD_ON_COS = 0.98
@@ -246,16 +251,34 @@ class LearnedController:
         return guidance_values(cost, direction, self.fields.start_cost[rows], pos, goal)
 
     def _mover_seen(self, obs: NDArray[np.float32]) -> NDArray[np.bool_]:
-        """Per robot: whether a mover or robot token of its observation is present."""
-        seen = np.zeros(len(obs), dtype=bool)
-        for group in ("movers", "robots"):
-            sl = self.observer.layout.get(group)
-            if sl is not None:
-                seen |= (obs[:, sl][:, MOVER_TOKEN - 1::MOVER_TOKEN] > 0.5).any(axis=1)
-        return seen
+        """Per robot: whether a mover token of its observation is present."""
+        sl = self.observer.layout.get("movers")
+        if sl is None:
+            return np.zeros(len(obs), dtype=bool)
+        return (obs[:, sl][:, MOVER_TOKEN - 1::MOVER_TOKEN] > 0.5).any(axis=1)
 
-    def _keep_right(self, sim: Simulator, rows: NDArray[np.int64], pos: NDArray[np.float64],
-                    vel: NDArray[np.float64], moves: NDArray[np.float64],
+    def _encounters(self, sim: Simulator, rows: NDArray[np.int64], pos: NDArray[np.float64],
+                    vel: NDArray[np.float64]) -> Encounters | None:
+        """Each robot's swarm-mates within sensing range and their closest approach at the
+        current velocities within :data:`CONFLICT_HORIZON_S` (None: no swarm robot here)."""
+        if not (sim.group[rows] >= 0).any():
+            return None
+        others = sim.sensed_robots(rows).within(pos, self.sensing_range_mm)
+        if others.radii.shape[1] == 0:
+            return None
+        rel = others.centers - pos[:, None, :]
+        dv = others.velocity - vel[:, None, :]
+        speed2 = np.einsum("mkd,mkd->mk", dv, dv)
+        t = np.clip(-np.einsum("mkd,mkd->mk", rel, dv) / np.maximum(speed2, 1e-12), 0.0,
+                    CONFLICT_HORIZON_S)
+        miss = np.linalg.norm(rel + dv * t[..., None], axis=2)
+        facing = -np.einsum("mkd,mkd->mk", rel, dv) > HEAD_ON_COS * np.sqrt(
+            speed2 * np.einsum("mkd,mkd->mk", rel, rel))
+        contact = np.where(others.radii > 0, others.radii
+                           + sim.slots.robot_radius[sim.slot[rows]][:, None], 0.0)
+        return Encounters(others.radii > 0, rel, t, miss, contact, facing)
+
+    def _keep_right(self, enc: Encounters, moves: NDArray[np.float64],
                     q: NDArray[np.floating]) -> NDArray[np.floating]:
         """In a swarm, the tie-break's other rule, which breaks the mirror symmetry of a pair:
         a robot head-on with a swarm-mate (closing along their line of centres to within
@@ -266,28 +289,13 @@ class LearnedController:
         Mirror images of each other, the two would otherwise dodge to the same side and meet
         again. With more robots near, the others break the symmetry; applied there too, it
         brought fewer 128-robot validation swarms home (docs/design.md)."""
-        if not (sim.group[rows] >= 0).any():
-            return q
-        others = sim.sensed_robots(rows).within(pos, self.sensing_range_mm)
-        if others.radii.shape[1] == 0:
-            return q
-        rel = others.centers - pos[:, None, :]
-        dv = others.velocity - vel[:, None, :]
-        speed2 = np.einsum("mkd,mkd->mk", dv, dv)
-        t = np.clip(-np.einsum("mkd,mkd->mk", rel, dv) / np.maximum(speed2, 1e-12), 0.0,
-                    CONFLICT_HORIZON_S)
-        miss = np.linalg.norm(rel + dv * t[..., None], axis=2)
-        own = sim.slots.robot_radius[sim.slot[rows]]
-        facing = -np.einsum("mkd,mkd->mk", rel, dv) > HEAD_ON_COS * np.sqrt(
-            speed2 * np.einsum("mkd,mkd->mk", rel, rel))
-        alone = ((others.radii > 0).sum(axis=1) == 1)[:, None]  # nothing else breaks the tie
-        conflict = ((others.radii > 0) & (t > 0) & (miss < others.radii + own[:, None]) & facing
-                    & alone)
+        alone = (enc.seen.sum(axis=1) == 1)[:, None]  # nothing else breaks the tie
+        conflict = enc.seen & (enc.t > 0) & (enc.miss < enc.contact) & enc.facing & alone
         near = np.flatnonzero(conflict.any(axis=1))
         if len(near) == 0:
             return q
-        dist = np.where(conflict[near], np.linalg.norm(rel[near], axis=2), np.inf)
-        nearest = rel[near, dist.argmin(axis=1)]
+        dist = np.where(conflict[near], np.linalg.norm(enc.rel[near], axis=2), np.inf)
+        nearest = enc.rel[near, dist.argmin(axis=1)]
         side = np.stack([right_of(r) for r in nearest])
         along = np.einsum("mad,md->ma", moves[near], side)
         top = float(np.abs(along).max()) + 1.0  # keeps the tie-break's cost positive
@@ -337,10 +345,16 @@ class LearnedController:
             cost, _ = self.fields.read(np.repeat(rows, ends.shape[1]), ends.reshape(-1, 3))
             routed = prefer_route(q, cost.reshape(len(rows), -1), nav.tolerance)
             # With a mover in sensing range the network's own choice stands: the route is
-            # the static map's, and a gate or mover is what the Q-values are for.
+            # the static map's, and a gate or mover is what the Q-values are for. So it
+            # stands near a swarm-mate on a course to pass within ROUTE_CLEARANCE_MM.
             calm = ~self._mover_seen(obs)
+            enc = self._encounters(sim, rows, pos, vel)
+            if enc is not None:
+                close = enc.contact + ROBOT_MARGIN_MM + ROUTE_CLEARANCE_MM
+                calm &= ~(enc.seen & (enc.miss < close)).any(axis=1)
             q = np.where(calm[:, None], routed, q)
-            q = self._keep_right(sim, rows, pos, vel, ends - pos[:, None, :], q)
+            if enc is not None:
+                q = self._keep_right(enc, ends - pos[:, None, :], q)
         elif nav.tolerance > 0.0:
             q = prefer_goal(q, sim.goal[rows] - pos, vel, self.physics, self.decision_interval,
                             nav.tolerance)
@@ -359,6 +373,17 @@ class LearnedController:
         if self.shield is None:
             return {}
         return {"shield_vetoes": int(self.vetoed[k])}
+
+
+class Encounters(NamedTuple):
+    """Robots' swarm-mates in sensing range, ``(M, K)`` per robot and swarm-mate."""
+
+    seen: NDArray[np.bool_]  # a swarm-mate in this entry
+    rel: NDArray[np.float64]  # (M, K, 3) its position less the robot's, mm
+    t: NDArray[np.float64]  # time of their closest approach, clipped to [0, horizon], s
+    miss: NDArray[np.float64]  # their centre distance then, mm
+    contact: NDArray[np.float64]  # the centre distance at which they touch, mm
+    facing: NDArray[np.bool_]  # closing head-on (within HEAD_ON_COS)
 
 
 @contextmanager
