@@ -68,9 +68,9 @@ ROBOT_MARGIN_MM = 1.5
 #: horizon of orca's velocity obstacles).
 CONFLICT_HORIZON_S = 10.0
 #: The route tie-break stands aside while a swarm-mate's closest approach within the horizon
-#: is under the shield's combined radius plus this, mm (chosen on validation swarms: off
-#: whenever a robot is sensed, 32- and 128-robot swarms flew 17-40% longer than their robots'
-#: A* paths; off only on collision courses, some lost robots).
+#: is under the shield's combined radius plus this, mm: standing aside whenever a robot is
+#: sensed made swarms fly far beyond their A* paths, only on collision courses lost robots
+#: (chosen on validation swarms; docs/design.md).
 ROUTE_CLEARANCE_MM = 6.0
 #: ... and how head-on it must be: the cosine between their closing velocity and their line
 #: of centres above this.
