@@ -18,7 +18,6 @@ transition from a waiting row.
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +29,7 @@ from nanonav.env import rewards as rew_mod
 from nanonav.env.config import EnvConfig
 from nanonav.env.scenes import EnvConfigError, SceneEntry, SceneSource
 from nanonav.world import kernels
+from nanonav.world.cache import IdentityCache
 from nanonav.world.costfield import RowFields
 from nanonav.world.geometry import obstacle_distance, wall_distance
 from nanonav.world.physics import Event
@@ -164,7 +164,7 @@ class RobotBatch(Simulator):
         self.waiting = np.zeros(n, dtype=bool)  # ended, its swarm still flying (not flown)
         # Each swarm scene's robots as their own problems (their cost fields are keyed by
         # these objects, so they are kept, most recent first, as the field cache keeps them).
-        self._robot_scenes: OrderedDict[int, tuple[SceneEntry, list[Scene]]] = OrderedDict()
+        self._robot_scenes: IdentityCache[SceneEntry, list[Scene]] = IdentityCache(1024)
 
     def seed(self, rngs: list[np.random.Generator], rows: list[int] | None = None) -> None:
         """Give robots new generators (all, or ``rows``); drops their noise and scene banks."""
@@ -216,16 +216,8 @@ class RobotBatch(Simulator):
 
     def _swarm_scenes(self, entry: SceneEntry) -> list[Scene]:
         """Robot k's own problem of a swarm scene, for k in order (built once per scene)."""
-        key = id(entry)
-        hit = self._robot_scenes.get(key)
-        if hit is not None and hit[0] is entry:
-            self._robot_scenes.move_to_end(key)
-            return hit[1]
-        scenes = [robot_scene(entry.scene, j) for j in range(len(swarm_robots(entry.scene)))]
-        self._robot_scenes[key] = (entry, scenes)
-        if len(self._robot_scenes) > 1024:
-            self._robot_scenes.popitem(last=False)
-        return scenes
+        return self._robot_scenes.get(entry, lambda e: [
+            robot_scene(e.scene, j) for j in range(len(swarm_robots(e.scene)))])
 
     def check_actions(self, actions: Any, n: int | None = None) -> NDArray[np.int64]:
         try:

@@ -31,6 +31,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from nanonav.world.cache import IdentityCache
 from nanonav.world.conditions import ConditionsSpec, generate_with
 from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpec, generate
 from nanonav.world.scenes import Scene
@@ -116,7 +117,7 @@ class SceneSource:
         self._cache: OrderedDict[tuple[ScenarioSpec, ConditionsSpec | None], SceneEntry] = (
             OrderedDict())
         self._cache_size = cache_size
-        self._held: OrderedDict[int, SceneEntry] = OrderedDict()
+        self._held: IdentityCache[Scene, SceneEntry] = IdentityCache(cache_size)
         self.restart()
 
     def restart(self, rows: Sequence[int] | None = None) -> None:
@@ -178,15 +179,7 @@ class SceneSource:
     def _entry_of(self, scene: Scene) -> SceneEntry:
         """The entry of a scene a sampler holds (the most recent ``cache_size`` kept, so a
         pool's arrays are built once and a sampler of ever new scenes holds no memory)."""
-        key = id(scene)
-        hit = self._held.get(key)
-        if hit is not None and hit.scene is scene:
-            self._held.move_to_end(key)
-            return hit
-        hit = self._held[key] = SceneEntry.of(scene)
-        if len(self._held) > self._cache_size:
-            self._held.popitem(last=False)
-        return hit
+        return self._held.get(scene, SceneEntry.of)
 
     def _generate(self, spec: ScenarioSpec, cond: ConditionsSpec | None) -> SceneEntry:
         key = (spec, cond)

@@ -28,13 +28,13 @@ The grid is the finest of ``resolution_mm`` and the resolution that keeps it wit
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from nanonav.world.cache import IdentityCache
 from nanonav.world.geometry import occupancy_grid
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
@@ -320,22 +320,16 @@ class FieldCache:
     def __init__(self, config: FieldConfig | None = None, size: int = 1024) -> None:
         self.config = config if config is not None else FieldConfig()
         self.size = int(size)
-        self._fields: OrderedDict[int, tuple[Scene, CostField]] = OrderedDict()
+        self._fields: IdentityCache[Scene, CostField] = IdentityCache(self.size)
         self.built = 0  # floods computed (the rest were cache hits)
 
     def field(self, scene: Scene) -> CostField:
         """The cost field of ``scene``'s static obstacles (built on first use)."""
-        key = id(scene)
-        hit = self._fields.get(key)
-        if hit is not None and hit[0] is scene:
-            self._fields.move_to_end(key)
-            return hit[1]
-        f = CostField(scene, self.config)
+        return self._fields.get(scene, self._flood)
+
+    def _flood(self, scene: Scene) -> CostField:
         self.built += 1
-        self._fields[key] = (scene, f)
-        if len(self._fields) > self.size:
-            self._fields.popitem(last=False)
-        return f
+        return CostField(scene, self.config)
 
 
 class RowFields:
