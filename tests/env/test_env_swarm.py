@@ -72,10 +72,16 @@ def test_robot_tokens_list_the_near_swarm_mates_nearest_first(backend: str) -> N
 
 
 def test_numba_and_numpy_agree_on_a_swarm_with_robot_tokens(backends_agree) -> None:
-    cfg = dict(obs_config=ObservationConfig(robot_tokens=3, mover_tokens=1), swarm_size=3,
+    obs_cfg = ObservationConfig(robot_tokens=3, mover_tokens=1)
+    cfg = dict(obs_config=obs_cfg, swarm_size=3,
                conditions=ConditionsSpec(robots=3, robot_layout="swap", movers=1),
                scenario=ScenarioSpec(size=50.0, difficulty="simple"))
-    backends_agree(60, **cfg)
+    robots = observation_layout("sensor", obs_cfg)["robots"]
+    present: list[int] = []
+    envs = backends_agree(60, on_step=lambda o: present.append(
+        int((o[:, robots][:, 7::8] > 0.5).sum())), **cfg)
+    assert max(present) > 0  # the swarm-mates were in the tokens the backends agreed on
+    assert envs[0]._batch.swarm_size == 3
 
 
 def test_a_robot_that_ends_waits_until_its_swarm_restarts() -> None:
