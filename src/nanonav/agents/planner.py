@@ -64,17 +64,17 @@ GUIDED = {"gidqn": "idqn", "gdqn": "dqn"}
 #: the other, mm: a swarm-mate decides too, so its constant-velocity forecast is looser than
 #: a mover's (chosen on validation swarms; docs/design.md).
 ROBOT_MARGIN_MM = 1.5
-#: How far ahead (s) the swarm tie-break looks for a collision course with a swarm-mate (the
-#: horizon of orca's velocity obstacles).
+#: How far ahead (s) the swarm rules look for a close course with a swarm-mate (the horizon
+#: of orca's velocity obstacles).
 CONFLICT_HORIZON_S = 10.0
+#: How head-on a pair must be for the keep-right rule: the cosine between their closing
+#: velocity and their line of centres above this.
+HEAD_ON_COS = 0.98
 #: The route tie-break stands aside while a swarm-mate's closest approach within the horizon
 #: is under the shield's combined radius plus this, mm: standing aside whenever a robot is
 #: sensed made swarms fly far beyond their A* paths, only on collision courses lost robots
 #: (chosen on validation swarms; docs/design.md).
 ROUTE_CLEARANCE_MM = 6.0
-#: ... and how head-on it must be: the cosine between their closing velocity and their line
-#: of centres above this.
-HEAD_ON_COS = 0.98
 #: The decentralised swarm navigator (issue 14, the ``swarm`` preset): ``gidqn`` fine-tuned on
 #: swarms with the other robots within sensing range as tokens (``robots``); every robot runs
 #: the same network on its own observation. Flown like ``gidqn``, its shield also keeping
