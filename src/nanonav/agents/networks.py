@@ -21,10 +21,10 @@ Applied to one state vector, attention over a single token is only a linear map 
 of one score is 1). So by default (``tokens="grouped"``) the observation is cut into tokens by
 the env's ``observation_layout``: one token for the robot/goal state, one per group of
 ``rays_per_token`` sensing rays (with their closing speeds when observed), one for the
-cost-to-go guidance and one per sensed mover (a set of variable size: absent movers are masked),
-each with a learned position embedding; (1)-(14) run per token and attention mixes them, and
-the state token's output feeds (15)-(17). ``tokens="single"`` is the paper's literal one-token
-network, kept for comparison.
+cost-to-go guidance, one per sensed mover and one per sensed swarm-mate (sets of variable
+size: absent ones are masked), each with a learned position embedding; (1)-(14) run per token
+and attention mixes them, and the state token's output feeds (15)-(17). ``tokens="single"`` is
+the paper's literal one-token network, kept for comparison.
 
 Ablation switches (idqn only, all on by default; the paper's Table 1 removes one at a time):
 ``attention=False`` removes the Transformer block (6)-(14) and reads out the *mean* of the
@@ -49,6 +49,10 @@ from nanonav.env.observations import MOVER_TOKEN
 from nanonav.world.physics import N_ACTIONS
 
 ARCHS = ("dqn", "idqn")
+
+#: Observation groups read as sets of tokens (``MOVER_TOKEN`` values each, the last saying
+#: present), with the attribute names of their embedding and columns (kept: saved weights).
+SET_GROUPS = (("movers", "mover"), ("robots", "robot"))
 TOKEN_MODES = ("grouped", "single")
 #: NetworkConfig switches that remove a part of IDQN (ablations); the dqn must keep them on.
 IDQN_SWITCHES = ("attention", "residual", "layer_norm")
@@ -299,22 +303,16 @@ class IDQNNet(nn.Module):
             self.register_buffer("guide_idx", idx[guide], persistent=False)
             self.guide_embed = nn.Linear(len(self.guide_idx), config.d_model)
             n_tok += 1
-        movers = layout.get("movers") if grouped else None
-        self.mover_embed = None
-        if movers is not None:  # one token per sensed mover, masked when absent
-            m_idx = idx[movers]
-            state_mask[m_idx] = False
-            self.register_buffer("mover_idx", m_idx.view(-1, MOVER_TOKEN), persistent=False)
-            self.mover_embed = nn.Linear(MOVER_TOKEN, config.d_model)
-            n_tok += len(self.mover_idx)
-        robots = layout.get("robots") if grouped else None
-        self.robot_embed = None
-        if robots is not None:  # one token per sensed swarm-mate, masked when absent
-            r_idx = idx[robots]
-            state_mask[r_idx] = False
-            self.register_buffer("robot_idx", r_idx.view(-1, MOVER_TOKEN), persistent=False)
-            self.robot_embed = nn.Linear(MOVER_TOKEN, config.d_model)
-            n_tok += len(self.robot_idx)
+        # Set tokens: one per sensed mover and one per sensed swarm-mate, masked when absent.
+        self.mover_embed = self.robot_embed = None
+        for group, name in SET_GROUPS:
+            sl = layout.get(group) if grouped else None
+            if sl is not None:
+                cols = idx[sl]
+                state_mask[cols] = False
+                self.register_buffer(f"{name}_idx", cols.view(-1, MOVER_TOKEN), persistent=False)
+                setattr(self, f"{name}_embed", nn.Linear(MOVER_TOKEN, config.d_model))
+                n_tok += len(cols) // MOVER_TOKEN
         self.register_buffer("state_idx", idx[state_mask], persistent=False)
         set_mode = n_tok > 1
         self.pos = None
@@ -344,9 +342,10 @@ class IDQNNet(nn.Module):
             parts.append(self.guide_embed(obs[:, self.guide_idx]).unsqueeze(1))
         fixed = sum(p.shape[1] for p in parts)
         present = []  # per set token: whether it counts (its last value says present)
-        for embed, cols in ((self.mover_embed, "mover_idx"), (self.robot_embed, "robot_idx")):
+        for _, name in SET_GROUPS:
+            embed = getattr(self, f"{name}_embed")
             if embed is not None:
-                m = obs[:, getattr(self, cols)]  # (B, M, 8)
+                m = obs[:, getattr(self, f"{name}_idx")]  # (B, M, 8)
                 parts.append(embed(m))
                 present.append(m[..., -1] > 0.5)
         if present:
