@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nanonav.agents.acting import SHIELD_DEFAULT, TOLERANCE_DEFAULT
+from nanonav.agents.filters import SHIELD_DEFAULT, TOLERANCE_DEFAULT
 from nanonav.agents.planner import LearnedPlanner
 from nanonav.bench.metrics import eval_summary
 from nanonav.planners import fly, make_planner, solve

@@ -26,7 +26,8 @@ from nanonav.agents.networks import (
     build_network,
     count_parameters,
 )
-from nanonav.agents.planner import LearnedPlanner, shipped_model
+from nanonav.agents.models import shipped_model
+from nanonav.agents.planner import LearnedPlanner
 from nanonav.agents.train import (
     Budget,
     EnvSettings,

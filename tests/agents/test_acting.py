@@ -9,7 +9,7 @@ from nanonav.agents.acting import Shield, goal_distance_after, prefer_goal
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.physics import ACTION_DIRECTIONS, NOOP_ACTION, PhysicsParams
 from nanonav.world.scenes import Scene
-from nanonav.world.simulator import SensedMovers
+from nanonav.world.sensing import SensedBodies
 
 PH = PhysicsParams()
 
@@ -72,7 +72,7 @@ def test_compiled_shield_slack_equals_the_numpy_reference() -> None:
     fast = shield.slack(idx, pos, vel, acts, drift)
     np.testing.assert_allclose(fast, shield.slack_reference(idx, pos, vel, acts, drift), rtol=0,
                                atol=1e-9)
-    movers = SensedMovers(rng.uniform(2.0, 48.0, (25, 2, 3)), rng.uniform(1.0, 4.0, (25, 2)),
+    movers = SensedBodies(rng.uniform(2.0, 48.0, (25, 2, 3)), rng.uniform(1.0, 4.0, (25, 2)),
                           rng.normal(0.0, PH.v_max, (25, 2, 3)))  # ... and among movers
     fast = shield.slack(idx, pos, vel, acts, drift, movers)
     np.testing.assert_allclose(fast, shield.slack_reference(idx, pos, vel, acts, drift, movers),
@@ -91,7 +91,7 @@ def test_the_shield_counts_the_drift_that_carries_a_robot_into_a_wall() -> None:
                           np.array([[-PH.v_max, 0.0, 0.0]]))[0, 0]
     assert still > 0.0 > pushed
     # A mover 3 mm away coming at the robot at 2 v_max will reach it within the look-ahead.
-    coming = SensedMovers(np.array([[[1.0, 13.5, 10.0]]]), np.array([[0.5]]),
+    coming = SensedBodies(np.array([[[1.0, 13.5, 10.0]]]), np.array([[0.5]]),
                           np.array([[[0.0, -2 * PH.v_max, 0.0]]]))
     leaving = coming._replace(velocity=-coming.velocity)
     assert shield.slack(np.array([0]), pos, np.zeros((1, 3)), keep, None, coming)[0, 0] < 0.0

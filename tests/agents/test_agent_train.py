@@ -188,7 +188,7 @@ def test_shipped_presets_build_valid_configs(preset: str, algo: str) -> None:
 
 
 def test_shipped_models_load_and_plan() -> None:
-    from nanonav.agents.planner import shipped_model
+    from nanonav.agents.models import shipped_model
 
     scene = generate(ScenarioSpec(size=100.0, kind="mixed", difficulty="difficult",
                                   seed=EVAL_SEED_OFFSET + 17))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import nanonav.agents.planner  # noqa: F401  (registers the learned planners)
-from nanonav.agents.planner import PAPER_MODELS, shipped_model
+from nanonav.agents.models import PAPER_MODELS, shipped_model
 from nanonav.planners import make_planner, solve
 from nanonav.world.generators import ScenarioSpec, generate
 

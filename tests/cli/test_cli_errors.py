@@ -60,7 +60,7 @@ def test_scene_show_prints_strict_json_or_refuses(tmp_path: Path,
 def test_a_dqn_checkpoint_under_the_idqn_label_exits_2(tmp_path: Path,
                                                        capsys: pytest.CaptureFixture[str]
                                                        ) -> None:
-    from nanonav.agents.planner import shipped_model
+    from nanonav.agents.models import shipped_model
 
     if not shipped_model("dqn").is_file():
         pytest.skip("no shipped dqn model in this install")

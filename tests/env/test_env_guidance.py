@@ -22,7 +22,7 @@ from nanonav.world.generators import ScenarioSpec
 from nanonav.world.movers import LinearMotion, Mover
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Box, Scene
-from nanonav.world.simulator import SensedMovers
+from nanonav.world.sensing import SensedBodies
 
 GUIDED = ObservationConfig(guidance=True, mover_tokens=3, flow=True, closing_speed=True)
 # A plate across the straight line, open on the +y side only.
@@ -77,7 +77,7 @@ def test_mover_tokens_list_the_nearest_movers_in_range_first():
     radii = np.array([[2.0, 1.0, 1.0, 1.0]])
     vel = np.zeros((1, 4, 3))
     vel[0, 1] = [-0.2, 0.0, 0.0]
-    tok = mover_tokens(p, np.zeros((1, 3)), SensedMovers(centers, radii, vel), 3, 20.0, 0.2)
+    tok = mover_tokens(p, np.zeros((1, 3)), SensedBodies(centers, radii, vel), 3, 20.0, 0.2)
     tok = tok.reshape(3, 8)
     np.testing.assert_allclose(tok[0], [0.25, 0, 0, -0.5, 0, 0, 0.05, 1.0])  # 4 mm away
     np.testing.assert_allclose(tok[1, :3], [0, 0.6, 0])  # 11 mm away

@@ -461,7 +461,7 @@ class _Run:
         self._reset_window()
 
     def _warm_start(self, spec: str) -> None:
-        from nanonav.agents.planner import resolve_checkpoint  # shipped names resolve there
+        from nanonav.agents.models import resolve_checkpoint  # shipped names resolve there
 
         ck = load_checkpoint(resolve_checkpoint(spec))
         if ck.config.get("algo") != self.config.algo:

@@ -33,6 +33,7 @@ from nanonav.bench.rows import RowLog, json_safe, row_key
 from nanonav.bench.suites import Cell, PlannerEntry, Suite
 from nanonav.bench.tasks import Task, check_cells, check_planners, run_seed, run_task
 from nanonav.world.files import FolderLock, atomic_write_text
+from nanonav.world.sensing import Sensing
 
 __all__ = [
     "RunSummary", "Task", "build_tasks", "executor_for", "local_executor", "ray_executor",
@@ -101,8 +102,8 @@ def build_tasks(
             full = len(todo) == len(planners) * len(chunk) * len(seeds)
             tasks.append(Task(suite.name, cell, planners, chunk, seeds, suite.physics, figure,
                               suite.config_id(), dict(code), None if full else todo,
-                              knowledge=cell.knowledge or suite.knowledge,
-                              sense_range_mm=suite.sense_range_mm))
+                              sensing=Sensing(cell.knowledge or suite.knowledge,
+                                              suite.sense_range_mm)))
     return tasks
 
 

@@ -80,12 +80,12 @@ def run_swarm_task(task: Task) -> list[dict[str, Any]]:
 def _fly(planner: Any, entry: PlannerEntry, task: Task, scene: Scene, seed: int) -> list[Any]:
     from nanonav.planners import fly_swarm
 
-    return fly_swarm(planner, scene, seed, physics=task.physics, knowledge=task.knowledge,
-                     sense_range_mm=task.sense_range_mm, budget=entry.budget)
+    return fly_swarm(planner, scene, seed, physics=task.physics, sensing=task.sensing,
+                     budget=entry.budget)
 
 
 def _warm_swarm(planner: Any, entry: PlannerEntry, task: Task) -> None:
-    key = (entry.name, entry.kwargs, task.physics, task.knowledge)
+    key = (entry.name, entry.kwargs, task.physics, task.sensing)
     if key in _WARM:
         return
     _WARM.add(key)

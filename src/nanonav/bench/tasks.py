@@ -26,6 +26,7 @@ from nanonav.world.geometry import path_clearance, path_length
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene, to_dict
 from nanonav.world.seeds import run_seed
+from nanonav.world.sensing import DEFAULT_SENSING, Sensing
 
 #: Trajectory coordinates in the rows are rounded to this many decimals (0.1 um).
 COORD_DECIMALS = 4
@@ -47,8 +48,7 @@ class Task:
     #: ``(planner key, scene_seed, seed)`` still to run; None runs all of them.
     todo: frozenset[tuple[str, int, int]] | None = None
     #: What the navigators may know (docs/design.md, *Knowledge*) and their sensors' reach.
-    knowledge: str = "map"
-    sense_range_mm: float = 20.0
+    sensing: Sensing = DEFAULT_SENSING
 
     def wanted(self, planner: str, scene_seed: int, seed: int) -> bool:
         return self.todo is None or (planner, scene_seed, seed) in self.todo
@@ -192,14 +192,14 @@ def _solve_all(
     scenes = [sc for _, sc in pairs]
     try:
         return fly(planner, scenes, seeds, physics=task.physics, budget=entry.budget,
-                   knowledge=task.knowledge, sense_range_mm=task.sense_range_mm)
+                   sensing=task.sensing)
     except Exception:
         pass
     out: list[Any] = []
     for sc, rs in zip(scenes, seeds, strict=True):
         try:
             out.append(fly(planner, [sc], [rs], physics=task.physics, budget=entry.budget,
-                           knowledge=task.knowledge, sense_range_mm=task.sense_range_mm)[0])
+                           sensing=task.sensing)[0])
         except Exception as exc:  # one failing scene is a row, not a lost run
             out.append(exc)
     return out
@@ -275,7 +275,7 @@ def row_head(
         "straight_distance_mm": scene.straight_distance if scene is not None else math.nan,
         "config_id": task.config_id,
         "code": dict(task.code),
-        "knowledge": task.knowledge,
+        "knowledge": task.sensing.level,
     }
 
 

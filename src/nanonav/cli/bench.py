@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from nanonav.bench.suites import SUITES
-from nanonav.cli.options import EPISODES, SENSE_RANGE, STEPS, WORKERS
+from nanonav.cli.options import EPISODES, STEPS, WORKERS, add_sensing
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,11 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
     p.add_argument("--train-steps", type=STEPS, default=None,
                    help="ablation: training budget per model in environment steps")
-    p.add_argument("--knowledge", choices=("full", "map", "local"), default=None,
-                   help="what the navigators may know (default: the suite's, map); cells that "
-                   "set their own level keep it")
-    p.add_argument("--sense-range", type=SENSE_RANGE, default=None, metavar="MM",
-                   help="the sensors' reach at local knowledge, mm (default 20)")
+    add_sensing(p, suite_default=True)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-report", action="store_true", help="write rows only, render nothing")
     p.set_defaults(func=run)

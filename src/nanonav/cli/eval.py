@@ -38,8 +38,9 @@ def _eval(args: argparse.Namespace) -> int:
     import tempfile
     from pathlib import Path
 
-    from nanonav.agents.acting import TOLERANCE_DEFAULT
-    from nanonav.agents.planner import LearnedPlanner, resolve_checkpoint
+    from nanonav.agents.filters import TOLERANCE_DEFAULT
+    from nanonav.agents.models import resolve_checkpoint
+    from nanonav.agents.planner import LearnedPlanner
     from nanonav.bench.metrics import eval_summary
     from nanonav.bench.rows import RowLog
     from nanonav.bench.run import ROWS_FILE, run_suite

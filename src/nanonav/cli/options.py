@@ -17,6 +17,9 @@ import math
 from dataclasses import dataclass
 
 from nanonav.world.generators import MAX_GENERATE_SIZE_MM
+from nanonav.world.knowledge import LEVELS
+from nanonav.world.physics import D_SAFE
+from nanonav.world.sensing import DEFAULT_SENSING, Sensing
 
 #: Largest seed a command accepts (seeds also name scenes; 2^32 - 1 fits every RNG here).
 MAX_SEED = 2**32 - 1
@@ -118,4 +121,25 @@ N_ENVS = integer(1, 4096)
 THREADS = integer(1, 256)
 BATCH = integer(1, 100_000)
 BUDGET_S = finite_number(0.0, 3600.0, lo_open=True, unit="s")
-SENSE_RANGE = finite_number(0.0, 1000.0, lo_open=True, unit="mm")
+#: The sensors must reach at least the clearance every navigator keeps.
+SENSE_RANGE = finite_number(D_SAFE, 1000.0, unit="mm")
+
+
+def add_sensing(p: argparse.ArgumentParser, *, suite_default: bool = False) -> None:
+    """``--knowledge`` and ``--sense-range``, the two halves of one
+    :class:`~nanonav.world.sensing.Sensing` (``suite_default``: None, the suite's own)."""
+    level = None if suite_default else DEFAULT_SENSING.level
+    reach = None if suite_default else DEFAULT_SENSING.range_mm
+    shown = "the suite's" if suite_default else f"{DEFAULT_SENSING.level}"
+    p.add_argument("--knowledge", choices=LEVELS, default=level,
+                   help="what the navigators may know: full (map, flow, movers' motion), map "
+                   "(the static obstacles) or local (only what their sensors see); a "
+                   f"navigator that cannot use it refuses with no_path (default: {shown})")
+    shown = "the suite's" if suite_default else f"{DEFAULT_SENSING.range_mm:g}"
+    p.add_argument("--sense-range", type=SENSE_RANGE, default=reach, metavar="MM",
+                   help=f"the range sensors' reach, mm (default: {shown})")
+
+
+def sensing_of(args: argparse.Namespace) -> Sensing:
+    """The :class:`~nanonav.world.sensing.Sensing` of ``--knowledge`` and ``--sense-range``."""
+    return Sensing(args.knowledge, args.sense_range)

@@ -17,9 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from nanonav.cli.options import BUDGET_S, SEED, SENSE_RANGE, TOLERANCE
+from nanonav.cli.options import BUDGET_S, SEED, TOLERANCE, add_sensing, sensing_of
 from nanonav.planners import (
-    KNOWLEDGE,
     Outcome,
     available_planners,
     fly_swarm,
@@ -74,12 +73,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planner and the noise")
     p.add_argument("--budget", type=BUDGET_S, default=None,
                    help="planning time budget in seconds (anytime planners such as rrtstar)")
-    p.add_argument("--knowledge", choices=KNOWLEDGE, default=DEFAULT_KNOWLEDGE,
-                   help="what the navigator may know: full (map, flow, movers' motion), map "
-                   "(the static obstacles; the default) or local (only what its sensors see); "
-                   "a navigator that cannot use it refuses with no_path")
-    p.add_argument("--sense-range", type=SENSE_RANGE, default=20.0, metavar="MM",
-                   help="the sensors' reach at local knowledge, mm (default 20)")
+    add_sensing(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",
                    help="draw the scene with the plan and the executed path")
@@ -237,6 +231,7 @@ def run(args: argparse.Namespace) -> int:
     learned = _learned_options(args)
     names = _names(args.planner)
     many = len(names) > 1 or args.planner == "all"
+    sensing = sensing_of(args)
     warm_up()  # numba's one-off start-up is not planning time
     rows: list[dict[str, Any]] = []
     outcomes: list[Outcome] = []
@@ -246,19 +241,16 @@ def run(args: argparse.Namespace) -> int:
         if planner is None:
             continue
         # One unscored flight first: a network's first call and lazy loads are start-up.
-        solve(planner, _warm_scene(), seed=0, budget=args.budget, knowledge=args.knowledge,
-              sense_range_mm=args.sense_range)
+        solve(planner, _warm_scene(), seed=0, budget=args.budget, sensing=sensing)
         startup = _process_age_s()
         tic = time.perf_counter()
         if scene.robots:  # a swarm: one outcome per robot, all flown together
             flown = fly_swarm(planner, scene, args.seed, physics=PhysicsParams(),
-                              budget=args.budget, knowledge=args.knowledge,
-                              sense_range_mm=args.sense_range)
+                              budget=args.budget, sensing=sensing)
             swarm_rows.append((name, swarm_summary(flown)))
         else:
             flown = [solve(planner, scene, seed=args.seed, physics=PhysicsParams(),
-                           budget=args.budget, knowledge=args.knowledge,
-                           sense_range_mm=args.sense_range)]
+                           budget=args.budget, sensing=sensing)]
         for outcome in flown:
             outcomes.append(outcome)
             rows.append(result_object(outcome, startup_s=startup, knowledge=args.knowledge))

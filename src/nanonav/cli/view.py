@@ -19,8 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from nanonav.cli import UsageError
-from nanonav.cli.options import BUDGET_S, SEED, integer
-from nanonav.planners.api import DEFAULT_KNOWLEDGE, KNOWLEDGE
+from nanonav.cli.options import BUDGET_S, SEED, add_sensing, integer, sensing_of
 
 MAX_FRAMES = integer(2, 2000, unit="frames")
 MAX_POINTS = integer(2, 100_000, unit="points")
@@ -33,8 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planner", default="all",
                    help="comma-separated navigators (astar,idqn) or 'all' (default)")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planners and the noise")
-    p.add_argument("--knowledge", choices=KNOWLEDGE, default=DEFAULT_KNOWLEDGE,
-                   help="what the navigators may know (full, map or local; as nanonav plan)")
+    add_sensing(p)
     p.add_argument("--budget", type=BUDGET_S, default=None,
                    help=f"planning time budget for anytime planners, {BUDGET_S.describe()}")
     p.add_argument("-o", "--out", default="view.html", help="HTML file to write")
@@ -100,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
             continue
         # One outcome per robot (a scene without robots is a swarm of one: as solve flies it).
         outcomes = fly_swarm(planner, scene, args.seed, physics=physics, budget=args.budget,
-                             knowledge=args.knowledge)
+                             sensing=sensing_of(args))
         for k, o in enumerate(outcomes):
             ex = o.execution
             flights.append(Flight(name, ex.trajectory, plan=o.plan.path, dt=physics.dt,

@@ -28,12 +28,12 @@ from nanonav.env import observations as obs_mod
 from nanonav.env import rewards as rew_mod
 from nanonav.env.config import EnvConfig
 from nanonav.env.scenes import EnvConfigError, SceneEntry, SceneSource
-from nanonav.world import kernels
 from nanonav.world.cache import IdentityCache
 from nanonav.world.costfield import RowFields
 from nanonav.world.geometry import obstacle_distance, wall_distance
 from nanonav.world.physics import Event
 from nanonav.world.scenes import Scene
+from nanonav.world.sensing import Percept, Readings, SensedBodies, SensorSuite
 from nanonav.world.simulator import Simulator, SimulatorError
 from nanonav.world.swarm import robot_scene, swarm_robots
 
@@ -55,7 +55,8 @@ class DecisionResult:
 
 class Observer:
     """Observations of a simulator's robots, as :func:`nanonav.env.observations.observe`
-    defines them (the compiled sensing kernel, or that NumPy reference)."""
+    defines them (the compiled sensing kernel, or that NumPy reference), and the same
+    observation of a controller's :class:`~nanonav.world.sensing.Percept`."""
 
     def __init__(self, kind: str, config: obs_mod.ObservationConfig) -> None:
         self.kind = obs_mod.check_kind(kind)
@@ -63,9 +64,12 @@ class Observer:
         self.layout = obs_mod.observation_layout(self.kind, config)
         self.low, self.high = obs_mod.observation_bounds(self.kind, config)
         self.dim = len(self.low)
-        self._columns = obs_mod.group_offsets(self.kind, config).record()
-        self._dirs, self._inv_dirs = kernels.ray_tables(config.directions())
+        self.readings = Readings(obs_mod.group_offsets(self.kind, config).record(),
+                                 config.directions(), self.low, self.high)
         self._range = float(config.sensing_range_mm)
+        #: What a controller observing with this observer asks its percept for.
+        self.senses = SensorSuite(movers="movers" in self.layout, robots="robots" in self.layout,
+                                  readings=self.readings)
 
     def __call__(self, sim: Simulator, rows: NDArray[np.integer] | None = None,
                  guidance: NDArray[np.float64] | None = None) -> NDArray[np.float32]:
@@ -74,27 +78,13 @@ class Observer:
         ``guidance`` group (:func:`~nanonav.env.observations.guidance_values`), required when
         the observation has one (its owner knows the field; the simulator does not)."""
         idx = sim._all if rows is None else np.asarray(rows, dtype=np.int64)
-        if "guidance" in self.layout and guidance is None:
-            raise SimulatorError("guidance: this observation has a guidance group; pass its "
-                                 "values (the owner of the cost field computes them)")
-        if sim.range != self._range:
-            raise SimulatorError("sensing_range_mm: the simulator's and the observation's differ")
+        self._check(sim.range, guidance)
         if sim.backend == "numba":
-            out = np.empty((len(idx), self.dim), dtype=np.float32)
-            sense = kernels.sense_parallel if len(idx) >= sim.parallel_from else kernels.sense
-            sense(
-                idx, sim.pos, sim.vel, sim.goal, sim.size, sim.energy, sim.steps, sim.limit,
-                sim.slot, *sim.slots.arrays, sim.slots.flows, sim.slots.movers,
-                sim.slots.n_movers,
-                sim.list_idx, sim.list_n, sim.list_origin, sim.range, sim.skin,
-                self._dirs, self._inv_dirs, self._columns, sim.consts,
-                self.low, self.high, sim.obs_dist, sim.d_obs, sim.min_clear, out,
-            )
-            for g in obs_mod.EXTRA_GROUPS:  # computed outside the kernel, as the reference does
-                if g in self.layout:
-                    sl = self.layout[g]
-                    out[:, sl] = np.clip(self._extra(g, sim, idx, guidance), self.low[sl],
-                                         self.high[sl])
+            out = sim.sense(idx, self.readings)
+            movers = sim.sensed_movers(idx) if "movers" in self.layout else None
+            robots = sim.sensed_robots(idx) if "robots" in self.layout else None
+            self._extras(out, sim.pos[idx], sim.vel[idx], sim.physics.v_max, guidance, movers,
+                         robots)
             return out
         o = sim.obstacles(idx)
         p = sim.pos[idx]
@@ -113,16 +103,43 @@ class Observer:
             robots=sim.sensed_robots(idx) if "robots" in self.layout else None,
         )
 
-    def _extra(self, group: str, sim: Simulator, idx: NDArray[np.int64],
-               guidance: NDArray[np.float64] | None) -> NDArray[np.float64]:
-        """One group computed outside the sensing kernel (the reference computes them with
-        the same functions)."""
-        if group == "guidance":
-            return guidance  # type: ignore[return-value]  (checked in __call__)
-        sensed = sim.sensed_movers(idx) if group == "movers" else sim.sensed_robots(idx)
-        count = self.config.mover_tokens if group == "movers" else self.config.robot_tokens
-        return obs_mod.mover_tokens(sim.pos[idx], sim.vel[idx], sensed, count, self._range,
-                                    sim.physics.v_max)
+    def percept(self, percept: Percept, v_max: float,
+                guidance: NDArray[np.float64] | None = None) -> NDArray[np.float32]:
+        """The observation of ``percept`` (built with :attr:`senses`): the same values, bit
+        for bit, as :meth:`__call__` gives for those robots of the simulator it came from."""
+        self._check(percept.sensing.range_mm, guidance)
+        if percept.readings is None:
+            raise SimulatorError("percept: it carries no readings (build it with this "
+                                 "observer's senses)")
+        out = percept.readings.copy()
+        self._extras(out, percept.position, percept.velocity, v_max, guidance, percept.movers,
+                     percept.robots)
+        return out
+
+    def _check(self, reach: float, guidance: NDArray[np.float64] | None) -> None:
+        if "guidance" in self.layout and guidance is None:
+            raise SimulatorError("guidance: this observation has a guidance group; pass its "
+                                 "values (the owner of the cost field computes them)")
+        if reach != self._range:
+            raise SimulatorError("sensing_range_mm: the simulator's and the observation's differ")
+
+    def _extras(self, out: NDArray[np.float32], pos: NDArray[np.float64],
+                vel: NDArray[np.float64], v_max: float, guidance: NDArray[np.float64] | None,
+                movers: SensedBodies | None, robots: SensedBodies | None) -> None:
+        """The groups computed outside the sensing kernel, into ``out`` (the reference
+        computes them with the same functions, in :data:`~nanonav.env.observations.
+        EXTRA_GROUPS` order)."""
+        for g in obs_mod.EXTRA_GROUPS:
+            if g not in self.layout:
+                continue
+            sl = self.layout[g]
+            if g == "guidance":
+                values = guidance
+            else:
+                sensed = movers if g == "movers" else robots
+                count = self.config.mover_tokens if g == "movers" else self.config.robot_tokens
+                values = obs_mod.mover_tokens(pos, vel, sensed, count, self._range, v_max)
+            out[:, sl] = np.clip(values, self.low[sl], self.high[sl])
 
 
 class RobotBatch(Simulator):

@@ -61,7 +61,8 @@ from numpy.typing import NDArray
 
 from nanonav.world.geometry import Obstacles, clearance, fibonacci_directions, ray_cast
 from nanonav.world.physics import PhysicsParams
-from nanonav.world.simulator import SenseColumns, SensedMovers
+from nanonav.world.sensing import SensedBodies
+from nanonav.world.simulator import SenseColumns
 
 #: Group order of each observation kind, with each group's size (``rays`` is n_rays).
 PAPER_GROUPS: tuple[str, ...] = ("position", "velocity", "resistance", "d_obs", "step", "energy")
@@ -264,9 +265,9 @@ def observe(
     obstacles: Obstacles,
     physics: PhysicsParams,
     flow: NDArray[np.float64] | None = None,
-    movers: SensedMovers | None = None,
+    movers: SensedBodies | None = None,
     guidance: NDArray[np.float64] | None = None,
-    robots: SensedMovers | None = None,
+    robots: SensedBodies | None = None,
 ) -> NDArray[np.float32]:
     """Observations of N robots, ``(N, D)`` float32 (NumPy reference implementation).
 
@@ -336,7 +337,7 @@ def closing_speeds(
     velocity: NDArray[np.float64],
     directions: NDArray[np.float64],
     obstacles: Obstacles,
-    movers: SensedMovers | None,
+    movers: SensedBodies | None,
     size: NDArray[np.float64],
     max_range: float,
 ) -> NDArray[np.float64]:
@@ -394,7 +395,7 @@ def guidance_values(cost: NDArray[np.float64], direction: NDArray[np.float64],
 
 
 def mover_tokens(position: NDArray[np.float64], velocity: NDArray[np.float64],
-                 movers: SensedMovers | None, count: int, sensing_range: float,
+                 movers: SensedBodies | None, count: int, sensing_range: float,
                  v_max: float) -> NDArray[np.float64]:
     """The ``movers`` group, ``(N, 8 count)``: per robot, the ``count`` movers nearest by
     surface distance among those within ``sensing_range`` (mm), nearest first, each

@@ -33,8 +33,7 @@ from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 
 if TYPE_CHECKING:
-    from nanonav.world.knowledge import View
-    from nanonav.world.simulator import Simulator
+    from nanonav.world.sensing import Percept, Sensing, SensorSuite
 
 #: The reasons a plan or an execution ends with (docs/design.md).
 REASONS = ("goal", "collision", "timeout", "energy", "no_path")
@@ -133,19 +132,20 @@ class Planner(Protocol):
 class Controller(Protocol):
     """Picks the next action for a batch of robots at each decision.
 
-    ``act`` gets the simulator (read-only for the controller: it reads the robots' own
-    position, velocity, energy and goal, and senses what its knowledge level allows) and the
-    robots that need a decision, and returns one action in ``[0, 26]`` per robot. Each action
-    is applied for ``decision_interval`` physics steps. ``timed``: its decision time counts
-    as planning time (a learned policy's does; the path tracker's is execution, not
-    planning). ``sensing_range_mm``: the reach its sensors need from the simulator.
+    ``act`` gets the :class:`~nanonav.world.sensing.Percept` of the robots that need a
+    decision (their own state, what their knowledge level lets them know of the scene, and
+    what ``senses`` asks their sensors for; never the simulator) and returns one action in
+    ``[0, 26]`` per robot, aligned with ``percept.rows``. Each action is applied for
+    ``decision_interval`` physics steps. ``timed``: its decision time (perceiving included)
+    counts as planning time (a learned policy's does; the path tracker's is execution, not
+    planning).
     """
 
     decision_interval: int
     timed: bool
-    sensing_range_mm: float
+    senses: SensorSuite
 
-    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]: ...
+    def act(self, percept: Percept) -> NDArray[np.int64]: ...
 
     def info(self, k: int) -> dict[str, Any]:
         """Extras for flight ``k``'s :class:`PlanResult` (e.g. counts of decision modes)."""
@@ -160,9 +160,11 @@ class ClosedLoopNavigator(Protocol):
     closed_loop: bool  # True
     knowledge: tuple[str, ...]
 
-    def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> Controller:
-        """A controller for one flight per view (``views[k]`` is robot ``k``'s scene as the
-        navigator may know it)."""
+    def controller(self, known: Sequence[Scene], *, physics: PhysicsParams,
+                   sensing: Sensing) -> Controller:
+        """A controller for one flight per scene: ``known[k]`` is robot ``k``'s scene as the
+        navigator may know it at the start (at ``sensing.level``); later knowledge comes in the
+        percepts."""
         ...
 
 

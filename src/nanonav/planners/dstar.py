@@ -23,7 +23,8 @@ The search, the queue (an indexed binary heap with decrease-key and removal) and
 are compiled with numba; each node costs two float64 and an index in the queue.
 
 **The navigator** (:class:`DStarNavigator`, ``dstar``). At ``local`` knowledge it knows only
-what its sensors have seen (:meth:`nanonav.world.knowledge.View.sense`): unknown cells are free,
+what its sensors have seen (the percept's known map, :mod:`nanonav.world.sensing`): unknown
+cells are free,
 the cells of each newly seen obstacle (inflated as A*'s grid, so every grid edge keeps
 ``d_safe``) are blocked, and D* Lite repairs the plan. It flies through
 :class:`nanonav.planners.replanning.ReplanController`: a new path whenever something new was
@@ -47,8 +48,9 @@ from nanonav.planners.api import register_planner
 from nanonav.planners.astar import MOVES, AStarConfig, _less, _sift_down, _sift_up
 from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.costfield import fill_field as _fill_field
-from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
+from nanonav.world.scenes import Scene
+from nanonav.world.sensing import Sensing
 
 FloatArray = NDArray[np.float64]
 
@@ -460,9 +462,8 @@ class IncrementalGrid(SceneGrid):
 class _SensedGrid(IncrementalGrid):
     """The grid of what a ``local`` view has seen so far, searched by D* Lite."""
 
-    def __init__(self, view: View, cfg: AStarConfig, config: ReplanConfig) -> None:
-        super().__init__(view.scene, cfg, config)
-        self.view = view
+    def __init__(self, known: Scene, cfg: AStarConfig, config: ReplanConfig) -> None:
+        super().__init__(known, cfg, config)
         self.repairs = 0
         self.search = self._new_search()
 
@@ -471,10 +472,10 @@ class _SensedGrid(IncrementalGrid):
             return None
         return DStarLite(~self.grid.blocked, self.goal_node, self.resolution)
 
-    def sense(self, position: FloatArray) -> bool:
-        """Take in what the sensors see from ``position``; True when something new appeared
-        (its cells are blocked and queued for D* Lite's repair)."""
-        seen = self.view.sense(position)
+    def update(self, known: Scene) -> bool:
+        """Take in ``known``, the obstacles the sensors have seen so far; True when something
+        new appeared (its cells are blocked and queued for D* Lite's repair)."""
+        seen = known
         if seen is self.scene:
             return False
         cells = self.add_obstacles(seen)
@@ -501,9 +502,10 @@ class DStarNavigator:
     closed_loop: bool = True
     knowledge: tuple[str, ...] = ("local",)
 
-    def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> ReplanController:
-        grids = [partial(_SensedGrid, v, self.astar, self.config) for v in views]
-        return ReplanController(grids, views, physics, self.config)
+    def controller(self, known: Sequence[Scene], *, physics: PhysicsParams,
+                   sensing: Sensing) -> ReplanController:
+        grids = [partial(_SensedGrid, sc, self.astar, self.config) for sc in known]
+        return ReplanController(grids, known, physics, self.config)
 
 
 @register_planner("dstar")

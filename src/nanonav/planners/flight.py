@@ -39,7 +39,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import (
-    DEFAULT_KNOWLEDGE,
     KNOWLEDGE,
     Controller,
     Execution,
@@ -49,11 +48,10 @@ from nanonav.planners.api import (
 from nanonav.planners.paths import count_waypoints
 from nanonav.world import kernels
 from nanonav.world.geometry import path_length
-from nanonav.world.knowledge import DEFAULT_SENSE_RANGE
-from nanonav.world.knowledge import view as make_view
 from nanonav.world.physics import Event, PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.seeds import noise_rng, swarm_seed
+from nanonav.world.sensing import DEFAULT_SENSING, Percept, Perception, Sensing, SensorSuite
 from nanonav.world.simulator import SceneEntry, Simulator
 from nanonav.world.swarm import robot_scene, swarm_robots
 
@@ -203,12 +201,12 @@ class Tracker:
 
     timed = False  # tracking is execution, not planning
     decision_interval = 1
-    sensing_range_mm = 20.0
 
     def __init__(self, paths: Sequence[ArrayLike | None], starts: FloatArray,
                  physics: PhysicsParams, config: TrackerConfig | None = None) -> None:
         self.config = cfg = config if config is not None else TrackerConfig()
         self.physics = physics
+        self.senses = SensorSuite(drift=cfg.compensate_flow)
         accel = cfg.brake_factor * physics.dv / physics.dt
         self.refs: list[_Reference | None] = []
         for path, start in zip(paths, starts, strict=True):
@@ -222,33 +220,33 @@ class Tracker:
         self.seg_index = np.zeros(len(self.refs), dtype=np.int64)
         self.s_done = np.zeros(len(self.refs))
 
-    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+    def act(self, percept: Percept) -> NDArray[np.int64]:
         cfg, params = self.config, self.physics
-        actions = np.empty(len(rows), dtype=np.int64)
-        cand, ok = candidate_velocities(sim.vel[rows], params)
-        drift = sim.flow_at(rows) if cfg.compensate_flow else None
+        actions = np.empty(len(percept.rows), dtype=np.int64)
+        cand, ok = candidate_velocities(percept.velocity, params)
+        drift = percept.drift if cfg.compensate_flow else None
         if drift is not None:  # compare ground velocities: command + measured drift
             cand = cand + drift[:, None, :]
-        desired = self.desired(sim, rows, drift)
-        for k in range(len(rows)):
+        desired = self.desired(percept, drift)
+        for k in range(len(percept.rows)):
             cost = _velocity_cost(cand[k], desired[k], cfg.cross_weight)
             if not cfg.allow_infeasible:
                 cost = np.where(ok[k], cost, np.inf)
             actions[k] = int(np.argmin(cost))
         return actions
 
-    def desired(self, sim: Simulator, rows: NDArray[np.int64],
-                drift: FloatArray | None = None) -> FloatArray:
-        """Each robot's desired (ground) velocity, ``(len(rows), 3)`` mm/s: towards its carrot
-        at the braking profile's speed (steps 1-3 of the module docstring; ``drift``: the flow
-        measured at each robot, which a current along the path adds to). Advances each
-        robot's progress along its path."""
+    def desired(self, percept: Percept, drift: FloatArray | None = None) -> FloatArray:
+        """Each robot's desired (ground) velocity, ``(len(percept.rows), 3)`` mm/s: towards its
+        carrot at the braking profile's speed (steps 1-3 of the module docstring; ``drift``:
+        the flow measured at each robot, which a current along the path adds to). Advances
+        each robot's progress along its path."""
         cfg, params = self.config, self.physics
+        rows = percept.rows
         out = np.empty((len(rows), 3))
         for k, i in enumerate(rows):
             ref = self.refs[i]
             assert ref is not None, "a robot without a plan does not fly"
-            p = sim.pos[i]
+            p = percept.position[k]
             self.seg_index[i], s = ref.project(p, int(self.seg_index[i]), cfg.window)
             # Progress is monotone: noise never winds the carrot back.
             s_done = self.s_done[i] = max(self.s_done[i], s)
@@ -301,16 +299,20 @@ class _Flight:
         self.event = np.zeros(self.n, dtype=np.int8)
 
 
-def refuses(navigator: Any, knowledge: str) -> str | None:
-    """Why ``navigator`` cannot fly at ``knowledge`` (None: it can)."""
+def refuses(navigator: Any, sensing: Sensing) -> str | None:
+    """Why ``navigator`` cannot fly with ``sensing`` (None: it can): a knowledge level it does
+    not declare, or a navigator's own reason (``refuses_sensing``, e.g. a learned policy
+    trained with sensors of another reach)."""
+    knowledge = sensing.level
     if knowledge not in KNOWLEDGE:
         raise ValueError(f"knowledge: unknown level {knowledge!r} (choose from "
                          f"{', '.join(KNOWLEDGE)})")
     levels = tuple(getattr(navigator, "knowledge", ("full", "map")))
-    if knowledge in levels:
-        return None
-    return (f"{navigator.name} needs {' or '.join(repr(k) for k in levels)} knowledge, "
-            f"was given {knowledge!r}")
+    if knowledge not in levels:
+        return (f"{navigator.name} needs {' or '.join(repr(k) for k in levels)} knowledge, "
+                f"was given {knowledge!r}")
+    own = getattr(navigator, "refuses_sensing", None)
+    return own(sensing) if own is not None else None
 
 
 def fly(
@@ -319,24 +321,24 @@ def fly(
     seeds: Sequence[int | None],
     *,
     physics: PhysicsParams | None = None,
-    knowledge: str = DEFAULT_KNOWLEDGE,
-    sense_range_mm: float = DEFAULT_SENSE_RANGE,
+    sensing: Sensing = DEFAULT_SENSING,
     budget: float | None = None,
 ) -> list[Outcome]:
     """Fly ``navigator`` once on each scene (all at once, in one simulator) and return one
     :class:`Outcome` per scene.
 
     ``seeds[k]`` seeds scene ``k``'s planning (a geometric planner's random choices) and,
-    through :func:`~nanonav.world.seeds.noise_rng`, its physics noise. Each navigator reads
-    its scene only through a :class:`~nanonav.world.knowledge.View` at ``knowledge`` (sensing
-    within ``sense_range_mm`` at ``local``). A navigator that cannot use ``knowledge`` refuses:
-    every outcome is ``no_path`` with the reason in ``plan.info["refused"]``.
+    through :func:`~nanonav.world.seeds.noise_rng`, its physics noise. Each navigator knows its
+    scene only at ``sensing.level`` (a geometric planner plans on that view; a closed-loop
+    controller is handed percepts, :mod:`nanonav.world.sensing`), and its sensors reach
+    ``sensing.range_mm``. A navigator that cannot use the level refuses: every outcome is
+    ``no_path`` with the reason in ``plan.info["refused"]``.
     """
     params = physics if physics is not None else PhysicsParams()
     scenes, seeds = list(scenes), list(seeds)
     if len(seeds) != len(scenes):
         raise ValueError(f"seeds: expected {len(scenes)} seeds, got {len(seeds)}")
-    return _fly(navigator, scenes, seeds, params, knowledge, sense_range_mm, budget)
+    return _fly(navigator, scenes, seeds, params, sensing, budget)
 
 
 def fly_swarm(
@@ -345,8 +347,7 @@ def fly_swarm(
     seed: int | None,
     *,
     physics: PhysicsParams | None = None,
-    knowledge: str = DEFAULT_KNOWLEDGE,
-    sense_range_mm: float = DEFAULT_SENSE_RANGE,
+    sensing: Sensing = DEFAULT_SENSING,
     budget: float | None = None,
 ) -> list[Outcome]:
     """Fly the swarm of ``scene`` (its ``robots``; a scene without them is a swarm of one) and
@@ -364,15 +365,14 @@ def fly_swarm(
     robots = swarm_robots(scene)
     scenes = [robot_scene(scene, k) for k in range(len(robots))]
     seeds = [swarm_seed(seed, k) for k in range(len(robots))]
-    return _fly(navigator, scenes, seeds, params, knowledge, sense_range_mm, budget, swarm=scene)
+    return _fly(navigator, scenes, seeds, params, sensing, budget, swarm=scene)
 
 
 def _fly(navigator: Any, scenes: list[Scene], seeds: list[int | None], params: PhysicsParams,
-         knowledge: str, sense_range_mm: float, budget: float | None,
-         swarm: Scene | None = None) -> list[Outcome]:
+         sensing: Sensing, budget: float | None, swarm: Scene | None = None) -> list[Outcome]:
     """:func:`fly` (``swarm`` None: each scene on its own) or :func:`fly_swarm` (``scenes``
     are the robots' own problems in ``swarm``)."""
-    why = refuses(navigator, knowledge)
+    why = refuses(navigator, sensing)
     if why is not None:
         out = [_refused(navigator.name, sc, why) for sc in scenes]
         if swarm is not None:
@@ -380,13 +380,14 @@ def _fly(navigator: Any, scenes: list[Scene], seeds: list[int | None], params: P
                                                  "robot_contact": None}), o.execution)
                    for k, o in enumerate(out)]
         return out
-    views = [make_view(sc, knowledge, sense_range_mm) for sc in scenes]
+    perception = Perception(scenes, sensing)
+    known = perception.known.scenes
     plans: list[PlanResult | None] = [None] * len(scenes)
     if getattr(navigator, "closed_loop", False):
-        controller: Controller = navigator.controller(views, physics=params)
-    else:  # a geometric planner plans on what its view holds
-        plans = [navigator.plan(v.scene, seed=s, budget=budget)
-                 for v, s in zip(views, seeds, strict=True)]
+        controller: Controller = navigator.controller(known, physics=params, sensing=sensing)
+    else:  # a geometric planner plans on what its level knows
+        plans = [navigator.plan(sc, seed=s, budget=budget)
+                 for sc, s in zip(known, seeds, strict=True)]
         starts = np.stack([sc.start_array for sc in scenes]) if scenes else np.zeros((0, 3))
         controller = Tracker([p.path if p.success else None for p in plans], starts, params,
                              getattr(navigator, "tracker", None))  # a planner's own settings
@@ -396,14 +397,14 @@ def _fly(navigator: Any, scenes: list[Scene], seeds: list[int | None], params: P
     flying = np.array([p is None or p.success for p in plans], dtype=bool)
     entries = [SceneEntry.of(sc) for sc in scenes]
     sim = Simulator(len(scenes), params, interval=controller.decision_interval,
-                    sensing_range_mm=controller.sensing_range_mm,
-                    max_counts=_max_counts(entries))
+                    sensing_range_mm=sensing.range_mm, max_counts=_max_counts(entries))
     sim.seed([noise_rng(s) for s in seeds])
     if swarm is not None:
         sim.start_swarm(np.arange(len(scenes)), SceneEntry.of(swarm))
     elif scenes:
         sim.start(np.arange(len(scenes)), entries)
-    rec = _run(sim, controller, flying)
+    sim.leave(np.flatnonzero(~flying))
+    rec = _run(sim, controller, perception, flying)
     out = []
     for k, sc in enumerate(scenes):
         plan = plans[k]
@@ -437,13 +438,11 @@ def solve(
     seed: int | None = None,
     physics: PhysicsParams | None = None,
     budget: float | None = None,
-    knowledge: str = DEFAULT_KNOWLEDGE,
-    sense_range_mm: float = DEFAULT_SENSE_RANGE,
+    sensing: Sensing = DEFAULT_SENSING,
 ) -> Outcome:
     """Fly ``planner`` on one scene (:func:`fly` with a batch of one). The same seed gives the
     same plan and the same flown trajectory."""
-    return fly(planner, [scene], [seed], physics=physics, knowledge=knowledge,
-               sense_range_mm=sense_range_mm, budget=budget)[0]
+    return fly(planner, [scene], [seed], physics=physics, sensing=sensing, budget=budget)[0]
 
 
 def _max_counts(entries: Sequence[SceneEntry]) -> tuple[int, int]:
@@ -453,16 +452,18 @@ def _max_counts(entries: Sequence[SceneEntry]) -> tuple[int, int]:
             max(e.obstacles.n_boxes for e in entries))
 
 
-def _run(sim: Simulator, controller: Controller, flying: NDArray[np.bool_]) -> _Flight:
-    """Decide and fly until every flying robot's episode has ended."""
+def _run(sim: Simulator, controller: Controller, perception: Perception,
+         flying: NDArray[np.bool_]) -> _Flight:
+    """Perceive, decide and fly until every flying robot's episode has ended."""
     rec = _Flight(sim.n, int(sim.limit.max()) if sim.n else 0)
     rec.traj[:, 0] = sim.pos
     running = flying.copy()
     interval = controller.decision_interval
+    senses = controller.senses
     while running.any():
         rows = np.flatnonzero(running)
         tic = time.perf_counter()
-        actions = controller.act(sim, rows)
+        actions = controller.act(perception.perceive(sim, rows, senses))
         if controller.timed:  # a batch's decision time is shared by its robots
             rec.think[rows] += (time.perf_counter() - tic) / len(rows)
         before = sim.steps[rows].copy()

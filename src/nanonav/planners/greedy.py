@@ -40,9 +40,9 @@ from numpy.typing import NDArray
 
 from nanonav.planners.api import register_planner
 from nanonav.planners.paths import ClearanceChecker
-from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams, candidate_velocities
-from nanonav.world.simulator import Simulator
+from nanonav.world.scenes import Scene
+from nanonav.world.sensing import Percept, Sensing, SensorSuite
 
 FloatArray = NDArray[np.float64]
 
@@ -119,13 +119,16 @@ class GreedyPlanner:
         velocity: FloatArray,
         goal: FloatArray,
         checker: ClearanceChecker,
+        drift: FloatArray | None = None,
     ) -> _Candidates:
-        """All 27 actions at once: next velocity, continuation and clearances (exact tests)."""
+        """All 27 actions at once: next velocity, continuation and clearances (exact tests).
+        ``drift``: the flow the robot measures where it is (mm/s), which carries every
+        continuation alike (None: still water)."""
         cfg, params = self.config, self.physics
         v, feasible = candidate_velocities(velocity, params)
         p = np.broadcast_to(position, v.shape)
-        drift = v + np.asarray(params.flow)  # a uniform background flow carries the robot too
-        reach = drift * (cfg.horizon * params.dt)  # each continuation's displacement
+        ground = v if drift is None else v + drift  # what the robot's ground velocity would be
+        reach = ground * (cfg.horizon * params.dt)  # each continuation's displacement
         # Closest approach of each continuation to the goal; past the goal nothing matters.
         rr = np.einsum("ak,ak->a", reach, reach)
         t = np.clip((goal - position) @ reach.T / np.where(rr > 0, rr, 1.0), 0.0, 1.0)
@@ -134,7 +137,8 @@ class GreedyPlanner:
         ends = np.where((goal_gap < params.goal_radius)[:, None], closest, p + reach)
         # One exact clearance test (obstacles and walls) for the 27 continuations and the 27
         # next steps together.
-        gap = checker.segment_clearance(np.vstack([p, p]), np.vstack([ends, p + drift * params.dt]))
+        gap = checker.segment_clearance(np.vstack([p, p]),
+                                        np.vstack([ends, p + ground * params.dt]))
         return _Candidates(
             velocity=v,
             usable=feasible | cfg.allow_infeasible,
@@ -150,10 +154,12 @@ class GreedyPlanner:
         velocity: FloatArray,
         goal: FloatArray,
         checker: ClearanceChecker,
+        drift: FloatArray | None = None,
     ) -> tuple[int, str]:
         """The action for one robot at ``position`` with ``velocity``, and the mode that chose
-        it (one of :data:`MODES`). ``checker`` holds the scene's obstacles and walls."""
-        c = self.evaluate(position, velocity, goal, checker)
+        it (one of :data:`MODES`). ``checker`` holds the known obstacles and walls; ``drift``
+        the flow the robot measures (see :meth:`evaluate`)."""
+        c = self.evaluate(position, velocity, goal, checker, drift)
         safe = c.usable & (c.horizon_gap > self.margin)
         if safe.any():
             here = float(np.linalg.norm(goal - position))
@@ -174,36 +180,38 @@ class GreedyPlanner:
             return int(np.argmax(np.where(step_ok, c.horizon_gap, -np.inf))), "fallback"
         return int(np.argmax(np.where(c.usable, c.step_gap, -np.inf))), "fallback"
 
-    def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> GreedyController:
+    def controller(self, known: Sequence[Scene], *, physics: PhysicsParams,
+                   sensing: Sensing) -> GreedyController:
         """The policy for a batch of flights under ``physics`` (for the flight loop)."""
-        return GreedyController(replace(self, physics=physics), views)
+        return GreedyController(replace(self, physics=physics), known)
 
 
 class GreedyController:
     """:class:`GreedyPlanner` deciding for a batch of robots, one physics step at a time. Its
-    look-ahead (``horizon`` steps, 10 mm at v_max) tests what the sensors see: at ``local`` the
-    obstacles sensed so far, else the view's map (within the look-ahead only)."""
+    look-ahead (``horizon`` steps, 10 mm at v_max) tests what the robot knows (the map, or at
+    ``local`` the obstacles sensed so far; within the look-ahead only) and carries each
+    continuation with the drift the robot measures."""
 
     decision_interval = 1
     timed = True
-    sensing_range_mm = 20.0
+    senses = SensorSuite(drift=True)
 
-    def __init__(self, policy: GreedyPlanner, views: Sequence[View]) -> None:
+    def __init__(self, policy: GreedyPlanner, known: Sequence[Scene]) -> None:
         self.policy = policy
-        self.views = list(views)
-        self.checkers = [ClearanceChecker(v.scene, policy.margin) for v in views]  # per flight
-        self.modes = [dict.fromkeys(MODES, 0) for _ in views]
+        self.known = list(known)
+        self.checkers = [ClearanceChecker(sc, policy.margin) for sc in known]  # per flight
+        self.modes = [dict.fromkeys(MODES, 0) for _ in known]
 
-    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
-        actions = np.empty(len(rows), dtype=np.int64)
-        for k, i in enumerate(rows):
-            v = self.views[i]
-            if v.level == "local":  # what the sensors have seen so far
-                known = v.scene
-                if v.sense(sim.pos[i]) is not known:  # something new came into range
-                    self.checkers[i] = ClearanceChecker(v.scene, self.policy.margin)
-            actions[k], mode = self.policy.choose(sim.pos[i], sim.vel[i], sim.goal[i],
-                                                  self.checkers[i])
+    def act(self, percept: Percept) -> NDArray[np.int64]:
+        actions = np.empty(len(percept.rows), dtype=np.int64)
+        for k, i in enumerate(percept.rows):
+            scene = percept.known.scenes[i]
+            if scene is not self.known[i]:  # something new came into range (local)
+                self.known[i] = scene
+                self.checkers[i] = ClearanceChecker(scene, self.policy.margin)
+            drift = None if percept.drift is None else percept.drift[k]
+            actions[k], mode = self.policy.choose(percept.position[k], percept.velocity[k],
+                                                  percept.goal[k], self.checkers[i], drift)
             self.modes[i][mode] += 1
         return actions
 

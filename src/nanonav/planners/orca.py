@@ -16,24 +16,23 @@ time step ``dt``.
 
 **Here** the robot's velocity can only change by ``dv`` per axis per physics step (27
 actions), so there is no linear program: each decision the robot takes, among its 27 next
-velocities, those inside every half-space of the neighbours within ``sensing_range_mm`` (same
-swarm), the one the path tracker would choose (closest to its desired velocity); when none
-is inside them all, the one with the smallest worst violation. A desired velocity that is not
-itself permitted is first turned a little to the robot's right of the nearest conflicting
-neighbour (``side_step``): without it a pair meeting exactly head-on brakes to a standstill
-and waits there, ORCA's known symmetric deadlock (two of 20 swap pairs timed out). Then, as
-ORCA's linear program does, the robot aims at the permitted velocity nearest that preferred
-one (:func:`project_into`), not at the preferred velocity itself: aiming at it, a pair that
-had stopped at contact distance with its preferred velocities pointing at each other stayed
-stopped, since every permitted next velocity moved sideways or away and standing still was
-closer (one swap pair of a held-out 32-robot scene timed out so). The half-spaces know the
-robots only, so while a robot avoids others, a next velocity that would end the step nearer an
-obstacle or wall than ``obstacle_margin_mm`` plus the distance it needs to stop is not
-permitted while another is (turning away from a robot had steered 4 of 1920 suite robots
-into spheres).
-``R = 2 robot_radius + margin_mm``. No library is used: the package index reachable here has
-no ``rvo2``, ``pyrvo2``, ``rvo2-3d`` or ``pyorca`` (looked up), and with 27 actions no linear
-program is needed; the half-space construction is written here from the paper.
+velocities, those inside every half-space of the neighbours (the swarm-mates its sensors see, their
+centres within the sensing range), the one the path tracker would choose (closest to its desired
+velocity); when none is inside them all, the one with the smallest worst violation. A desired
+velocity that is not itself permitted is first turned a little to the robot's right of the nearest
+conflicting neighbour (``side_step``): without it a pair meeting exactly head-on brakes to a
+standstill and waits there, ORCA's known symmetric deadlock (two of 20 swap pairs timed out). Then,
+as ORCA's linear program does, the robot aims at the permitted velocity nearest that preferred one
+(:func:`project_into`), not at the preferred velocity itself: aiming at it, a pair that had stopped
+at contact distance with its preferred velocities pointing at each other stayed stopped, since every
+permitted next velocity moved sideways or away and standing still was closer (one swap pair of a
+held-out 32-robot scene timed out so). The half-spaces know the robots only, so while a robot avoids
+others, a next velocity that would end the step nearer an obstacle or wall than
+``obstacle_margin_mm`` plus the distance it needs to stop is not permitted while another is (turning
+away from a robot had steered 4 of 1920 suite robots into spheres). ``R = 2 robot_radius +
+margin_mm``. No library is used: the package index reachable here has no ``rvo2``, ``pyrvo2``,
+``rvo2-3d`` or ``pyorca`` (looked up), and with 27 actions no linear program is needed; the
+half-space construction is written here from the paper.
 """
 
 from __future__ import annotations
@@ -48,10 +47,10 @@ from numpy.typing import ArrayLike, NDArray
 from nanonav.planners.api import PlanResult, register_planner
 from nanonav.planners.astar import AStarConfig, AStarPlanner
 from nanonav.planners.flight import Tracker, _velocity_cost
-from nanonav.world.geometry import Obstacles, clearance
+from nanonav.world.geometry import clearance
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
-from nanonav.world.simulator import Simulator
+from nanonav.world.sensing import Percept
 
 FloatArray = NDArray[np.float64]
 
@@ -112,7 +111,6 @@ class OrcaConfig:
         tau_s: time horizon of the velocity obstacles, s (longer: earlier, gentler turns).
         margin_mm: clearance kept beyond contact, mm (the combined radius is 2 robot_radius
             plus this).
-        sensing_range_mm: robots farther than this are not neighbours, mm.
         side_step: when the desired velocity is not permitted, the share of its speed added
             to it sideways, to the robot's right of the nearest conflicting neighbour (right
             of ``p x z``, or ``p x x`` for a neighbour nearly above or below): two robots
@@ -127,12 +125,11 @@ class OrcaConfig:
 
     tau_s: float = 10.0
     margin_mm: float = 1.0
-    sensing_range_mm: float = 20.0
     side_step: float = 0.5
     obstacle_margin_mm: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("tau_s", "margin_mm", "sensing_range_mm", "obstacle_margin_mm"):
+        for name in ("tau_s", "margin_mm", "obstacle_margin_mm"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: must be a finite number > 0, got {value}")
@@ -180,40 +177,45 @@ class OrcaController:
         self.tracker = tracker
         self.config = config
         self.physics: PhysicsParams = tracker.physics
-        self.sensing_range_mm = max(tracker.sensing_range_mm, config.sensing_range_mm)
+        self.senses = replace(tracker.senses, robots=True)
         n = len(tracker.refs)
         self.constrained = np.zeros(n, dtype=np.int64)  # decisions with a neighbour near
         self.violated = np.zeros(n, dtype=np.int64)  # decisions with no permitted velocity
 
-    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+    def act(self, percept: Percept) -> NDArray[np.int64]:
         cfg, params, tcfg = self.config, self.physics, self.tracker.config
-        cand, ok = candidate_velocities(sim.vel[rows], params)
-        drift = sim.flow_at(rows) if tcfg.compensate_flow else None
+        rows = percept.rows
+        cand, ok = candidate_velocities(percept.velocity, params)
+        drift = percept.drift if tcfg.compensate_flow else None
         if drift is not None:
             cand = cand + drift[:, None, :]
-        desired = self.tracker.desired(sim, rows, drift)
-        pos, vel, group = sim.pos[rows], sim.vel[rows], sim.group[rows]
-        radius = 2.0 * sim.slots.robot_radius[sim.slot[rows]] + cfg.margin_mm
+        desired = self.tracker.desired(percept, drift)
+        pos, vel = percept.position, percept.velocity
+        sensed = percept.robots
+        assert sensed is not None
+        radius = 2.0 * percept.robot_radius + cfg.margin_mm
+        reach = percept.sensing.range_mm
         actions = np.empty(len(rows), dtype=np.int64)
         for k, i in enumerate(rows):
             cost = _velocity_cost(cand[k], desired[k], tcfg.cross_weight)
             cost = np.where(ok[k], cost, np.inf)
-            near = (group == sim.group[i]) & (group >= 0)
-            near[k] = False
-            if near.any():
-                near &= np.linalg.norm(pos - pos[k], axis=1) <= cfg.sensing_range_mm
-            if near.any():
+            # Neighbours: the swarm-mates its sensors see whose centres are within reach.
+            seen = sensed.radii[k] > 0
+            if seen.any():
+                seen &= np.linalg.norm(sensed.centers[k] - pos[k], axis=1) <= reach
+            if seen.any():
+                p_near, v_near = sensed.centers[k][seen], sensed.velocity[k][seen]
                 self.constrained[i] += 1
-                ok_k = ok[k] & self._clear_of_obstacles(sim, int(i), cand[k], params.dt)
+                ok_k = ok[k] & self._clear_of_obstacles(percept, k, cand[k], params.dt)
                 ok_k = ok_k if ok_k.any() else ok[k]
                 cost = np.where(ok_k, cost, np.inf)
-                point, normal = orca_half_spaces(pos[k], vel[k], pos[near], vel[near],
+                point, normal = orca_half_spaces(pos[k], vel[k], p_near, v_near,
                                                  float(radius[k]), cfg.tau_s, params.dt)
                 blocked = np.einsum("nk,nk->n", desired[k] - point, normal) < 0.0
                 if blocked.any():
                     v_des = desired[k]
                     if cfg.side_step > 0:
-                        rel = pos[near][blocked] - pos[k]
+                        rel = p_near[blocked] - pos[k]
                         p = rel[np.argmin(np.linalg.norm(rel, axis=1))]
                         v_des = v_des + cfg.side_step * np.linalg.norm(v_des) * right_of(p)
                     # ORCA's choice: the permitted velocity nearest the preferred one. Aiming
@@ -234,16 +236,16 @@ class OrcaController:
             actions[k] = int(np.argmin(cost))
         return actions
 
-    def _clear_of_obstacles(self, sim: Simulator, i: int, cand: FloatArray, dt: float
+    def _clear_of_obstacles(self, percept: Percept, k: int, cand: FloatArray, dt: float
                             ) -> NDArray[np.bool_]:
-        """Which candidate velocities of robot ``i`` end one step on at least
-        ``obstacle_margin_mm`` from every obstacle and wall (or no nearer than the robot is
-        now, when it is nearer already)."""
-        obs = sim.obstacles(np.array([i]))
-        one = Obstacles(obs.centers[0], obs.radii[0], obs.box_min[0], obs.box_max[0])
-        size = sim.size[i]
-        now = float(clearance(sim.pos[i][None], one, size)[0])
-        ahead = clearance(sim.pos[i] + cand * dt, one, size)
+        """Which candidate velocities of robot ``k`` of the percept end one step on at least
+        ``obstacle_margin_mm`` from every known obstacle and wall (or no nearer than the robot
+        is now, when it is nearer already)."""
+        known = percept.known.obstacles(int(percept.rows[k]))
+        size = percept.size[k]
+        pos = percept.position[k]
+        now = float(clearance(pos[None], known, size)[0])
+        ahead = clearance(pos + cand * dt, known, size)
         # The drive changes each velocity component by dv per step: a robot closing on an
         # obstacle at speed c needs about c^2 / (2 dv / dt) to stop.
         closing = np.maximum(now - ahead, 0.0) / dt

@@ -37,9 +37,9 @@ from nanonav.planners.dstar import DStarLite, IncrementalGrid
 from nanonav.planners.flight import TrackerConfig
 from nanonav.planners.replanning import ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.flows import flow_velocity
-from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
+from nanonav.world.sensing import Sensing
 
 
 class FlowGrid(IncrementalGrid):
@@ -52,7 +52,7 @@ class FlowGrid(IncrementalGrid):
         shape = self.grid.blocked.shape
         nodes = np.stack(np.meshgrid(*[np.arange(n) * self.resolution for n in shape],
                                      indexing="ij"), axis=-1).reshape(-1, 3)
-        u = flow_velocity(scene.flow, nodes, scene.size_array) + np.asarray(physics.flow)
+        u = flow_velocity(scene.flow, nodes, scene.size_array)
         if self.goal_node is not None:
             self.search = DStarLite(~self.grid.blocked, self.goal_node, self.resolution,
                                     speed=drive_fraction * physics.v_max, flow=u)
@@ -82,16 +82,17 @@ class ReplanNavigator:
         if not (math.isfinite(self.drive_fraction) and 0 < self.drive_fraction <= 1):
             raise ValueError(f"drive_fraction: must be in (0, 1], got {self.drive_fraction}")
 
-    def grid(self, view: View, physics: PhysicsParams) -> SceneGrid:
-        """The grid robot ``view`` plans on: travel times at ``full`` with a flow, else A*'s."""
-        flowing = view.scene.flow is not None or any(physics.flow)
-        if view.level == "full" and flowing:
+    def grid(self, known: Scene, physics: PhysicsParams) -> SceneGrid:
+        """The grid a robot plans on: travel times where it knows a flow (``full``), else
+        A*'s."""
+        if known.flow is not None:
             local = replace(self.config, smooth_window=self.local_window)
-            return FlowGrid(view.scene, self.astar, local, physics, self.drive_fraction)
-        return SceneGrid(view.scene, self.astar, self.config)
+            return FlowGrid(known, self.astar, local, physics, self.drive_fraction)
+        return SceneGrid(known, self.astar, self.config)
 
-    def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> ReplanController:
-        return ReplanController([partial(self.grid, v, physics) for v in views], views,
+    def controller(self, known: Sequence[Scene], *, physics: PhysicsParams,
+                   sensing: Sensing) -> ReplanController:
+        return ReplanController([partial(self.grid, sc, physics) for sc in known], known,
                                 physics, self.config)
 
 

@@ -10,14 +10,14 @@ scratch, by default; ``replan`` at ``full`` and ``dstar`` put their own search b
 line-of-sight and corner-cut passes of :mod:`nanonav.planners.paths` (the rest is flown only
 after the next replan, so smoothing it would be wasted).
 
-:class:`ReplanController` flies a batch of robots one physics step per decision. Before the
-tracker (:class:`nanonav.planners.flight.Tracker`) picks the action, it asks each robot's grid
-what its sensors see (``sense``) and plans again from the robot's position when something new
-was seen, when the robot is farther than ``tolerance_mm`` from its path (flow and noise push
-it off), or every ``replan_every`` decisions. With ``compensate_flow`` the tracker commands the
-desired ground velocity minus the drift it measures at the robot (``Simulator.flow_at``).
-Decision time (sensing, replanning and tracking) counts as planning time; ``info`` also reports
-the search time alone and per-replan figures.
+:class:`ReplanController` flies a batch of robots one physics step per decision. Before the tracker
+(:class:`nanonav.planners.flight.Tracker`) picks the action, it asks each robot's grid what it knows
+now (``update``, from the percept's known map) and plans again from the robot's position when
+something new was seen, when the robot is farther than ``tolerance_mm`` from its path (flow and
+noise push it off), or every ``replan_every`` decisions. With ``compensate_flow`` the tracker
+commands the desired ground velocity minus the drift it measures at the robot (the percept's
+``drift``). Decision time (sensing, replanning and tracking) counts as planning time; ``info`` also
+reports the search time alone and per-replan figures.
 """
 
 from __future__ import annotations
@@ -35,10 +35,9 @@ from nanonav.planners.astar import AStarConfig, AStarPlanner, _endpoint_node, _r
 from nanonav.planners.flight import Tracker, TrackerConfig
 from nanonav.planners.paths import ClearanceChecker, shortcut, smooth_path
 from nanonav.world.geometry import occupancy_grid
-from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
-from nanonav.world.simulator import Simulator
+from nanonav.world.sensing import Percept
 
 FloatArray = NDArray[np.float64]
 
@@ -150,9 +149,9 @@ class SceneGrid:
             self.goal_node = self.node(self.goal)
         return cells
 
-    def sense(self, position: FloatArray) -> bool:
-        """Take in what the sensors see from ``position``: True when the known scene changed
-        (a map is known in advance: never)."""
+    def update(self, known: Scene) -> bool:
+        """Take in ``known``, what the robot knows of its scene now: True when it changed (a
+        map is known in advance: never)."""
         return False
 
     def plan_nodes(self, node: tuple[int, int, int]) -> GridPlan:
@@ -204,18 +203,18 @@ class ReplanController:
 
     decision_interval = 1
     timed = True
-    sensing_range_mm = 20.0
 
-    def __init__(self, grids: Sequence[Callable[[], SceneGrid]], views: Sequence[View],
+    def __init__(self, grids: Sequence[Callable[[], SceneGrid]], known: Sequence[Scene],
                  physics: PhysicsParams, config: ReplanConfig) -> None:
         # Each grid is built at its robot's first decision, so its cost counts as planning.
         self.make_grid = list(grids)
         self.grids: list[SceneGrid | None] = [None] * len(self.make_grid)
         self.config = config
-        starts = np.stack([v.scene.start_array for v in views]) if views else np.zeros((0, 3))
-        self.tracker = Tracker([None] * len(views), starts, physics,
+        starts = np.stack([sc.start_array for sc in known]) if known else np.zeros((0, 3))
+        self.tracker = Tracker([None] * len(known), starts, physics,
                                TrackerConfig(compensate_flow=config.compensate_flow))
-        n = len(views)
+        self.senses = self.tracker.senses
+        n = len(known)
         self.since = np.zeros(n, dtype=np.int64)
         self.replans = np.zeros(n, dtype=np.int64)
         self.failed = np.zeros(n, dtype=np.int64)
@@ -229,15 +228,16 @@ class ReplanController:
         _, s = ref.project(p, int(self.tracker.seg_index[i]), self.tracker.config.window)
         return float(np.linalg.norm(ref.point_at(s) - p)) > self.config.tolerance_mm
 
-    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+    def act(self, percept: Percept) -> NDArray[np.int64]:
         cfg = self.config
-        for i in rows:
+        rows = percept.rows
+        for k, i in enumerate(rows):
             tic = time.perf_counter()
-            p = sim.pos[i].copy()
+            p = percept.position[k].copy()
             grid = self.grids[i]
             if grid is None:
                 grid = self.grids[i] = self.make_grid[i]()
-            changed = grid.sense(p)
+            changed = grid.update(percept.known.scenes[i])
             self.since[i] += 1
             if changed or self.since[i] >= cfg.replan_every or self._strayed(i, p):
                 path = grid.path_from(p)
@@ -252,7 +252,7 @@ class ReplanController:
                 self.replan_s[i].append(time.perf_counter() - tic)
             self.decision_s[i].append(time.perf_counter() - tic)
         tic = time.perf_counter()
-        actions = self.tracker.act(sim, rows)
+        actions = self.tracker.act(percept)
         share = (time.perf_counter() - tic) / max(len(rows), 1)
         for i in rows:
             self.decision_s[i][-1] += share

@@ -43,10 +43,10 @@ from nanonav.planners.astar import AStarConfig
 from nanonav.planners.dstar import _moves
 from nanonav.planners.flight import _velocity_cost
 from nanonav.planners.replanning import SceneGrid
-from nanonav.world.knowledge import View
 from nanonav.world.movers import LinearMotion, mover_position
 from nanonav.world.physics import PhysicsParams, candidate_velocities
-from nanonav.world.simulator import Simulator
+from nanonav.world.scenes import Scene
+from nanonav.world.sensing import Percept, Sensing, SensorSuite
 
 FloatArray = NDArray[np.float64]
 _CHUNK = 16  # bins per mover bounding box
@@ -263,13 +263,13 @@ class TimedPath:
 class SippGrid(SceneGrid):
     """A*'s grid of the static obstacles plus the movers' motion laws; plans timed paths."""
 
-    def __init__(self, view: View, cfg: AStarConfig, sipp: SippConfig,
+    def __init__(self, known: Scene, cfg: AStarConfig, sipp: SippConfig,
                  physics: PhysicsParams) -> None:
-        super().__init__(view.scene, cfg)
+        super().__init__(known, cfg)
         self.sipp = sipp
         self.physics = physics
-        self.movers = view.scene.movers
-        self.robot_radius = float(view.scene.robot_radius)
+        self.movers = known.movers
+        self.robot_radius = float(known.robot_radius)
         self.free = np.ascontiguousarray((~self.grid.blocked).ravel())
         self.speed = sipp.speed_fraction * physics.v_max
         self.states = 0
@@ -339,7 +339,7 @@ class SippController:
 
     decision_interval = 1
     timed = True
-    sensing_range_mm = 20.0
+    senses = SensorSuite(drift=True)
 
     def __init__(self, make_grid: Sequence[Any], physics: PhysicsParams,
                  config: SippConfig) -> None:
@@ -354,14 +354,15 @@ class SippController:
         self.failed = np.zeros(n, dtype=np.int64)
         self.plan_s: list[list[float]] = [[] for _ in range(n)]
 
-    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+    def act(self, percept: Percept) -> NDArray[np.int64]:
         cfg, params = self.config, self.physics
-        cand, ok = candidate_velocities(sim.vel[rows], params)
-        cand = cand + sim.flow_at(rows)[:, None, :]  # ground velocities
+        rows = percept.rows
+        cand, ok = candidate_velocities(percept.velocity, params)
+        cand = cand + percept.drift[:, None, :]  # ground velocities
         actions = np.empty(len(rows), dtype=np.int64)
         for k, i in enumerate(rows):
-            p = sim.pos[i].copy()
-            t = float(sim.steps[i]) * params.dt
+            p = percept.position[k].copy()
+            t = float(percept.time_s[k])
             if self.grids[i] is None:
                 self.grids[i] = self.make_grid[i]()
             grid = self.grids[i]
@@ -409,8 +410,9 @@ class SippNavigator:
     closed_loop: bool = True
     knowledge: tuple[str, ...] = ("full",)
 
-    def controller(self, views: Sequence[View], *, physics: PhysicsParams) -> SippController:
-        grids = [partial(SippGrid, v, self.astar, self.config, physics) for v in views]
+    def controller(self, known: Sequence[Scene], *, physics: PhysicsParams,
+                   sensing: Sensing) -> SippController:
+        grids = [partial(SippGrid, sc, self.astar, self.config, physics) for sc in known]
         return SippController(grids, physics, self.config)
 
 

@@ -41,10 +41,9 @@ from nanonav.planners.api import Outcome, PlanResult, make_planner, register_pla
 from nanonav.planners.astar import AStarConfig
 from nanonav.planners.sipp import _CHUNK, SippConfig, SippController, SippGrid, TimedPath
 from nanonav.world.geometry import FAR
-from nanonav.world.knowledge import View
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
-from nanonav.world.simulator import Simulator
+from nanonav.world.sensing import Percept, Sensing
 
 FloatArray = NDArray[np.float64]
 
@@ -123,9 +122,9 @@ class ReservedGrid(SippGrid):
     """``sipp``'s grid whose unsafe zones are the movers (as ``sipp`` has them) plus the
     reservations of the robots before this one (``earlier()``: their current timed plans)."""
 
-    def __init__(self, view: View, cfg: AStarConfig, sipp: SippConfig, physics: PhysicsParams,
+    def __init__(self, known: Scene, cfg: AStarConfig, sipp: SippConfig, physics: PhysicsParams,
                  prio: PrioritizedConfig, earlier: Callable[[], list[TimedPath]]) -> None:
-        super().__init__(view, cfg, sipp, physics)
+        super().__init__(known, cfg, sipp, physics)
         self.prio = prio
         self.earlier = earlier
 
@@ -156,10 +155,10 @@ class PrioritizedController(SippController):
     """Robots in priority order (row order: robot 0 first) plan against the earlier robots
     still flying, then track (module docstring)."""
 
-    def __init__(self, views: Sequence[View], physics: PhysicsParams, config: SippConfig,
+    def __init__(self, known: Sequence[Scene], physics: PhysicsParams, config: SippConfig,
                  astar: AStarConfig, prio: PrioritizedConfig) -> None:
-        grids = [partial(ReservedGrid, v, astar, config, physics, prio, partial(self._earlier, k))
-                 for k, v in enumerate(views)]
+        grids = [partial(ReservedGrid, sc, astar, config, physics, prio, partial(self._earlier, k))
+                 for k, sc in enumerate(known)]
         super().__init__(grids, physics, config)
         self.prio = prio
         self._flying: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
@@ -178,24 +177,25 @@ class PrioritizedController(SippController):
                                      np.stack([p.points[0], p.points[0]])))
         return out
 
-    def act(self, sim: Simulator, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+    def act(self, percept: Percept) -> NDArray[np.int64]:
+        rows = percept.rows
         self._flying = np.sort(rows)
-        t = sim.steps[rows] * self.physics.dt
+        t = percept.time_s
         for n, i in enumerate(rows):  # plan again this decision (in priority order) when
             path = self.paths[i]     # off the plan, or waiting since a plan found nothing
             if path is None:
                 continue
             waiting = len(path.times) == 1 and self.since[i] >= self.prio.retry_every - 1
-            if waiting or (np.linalg.norm(path.at(float(t[n])) - sim.pos[i])
+            if waiting or (np.linalg.norm(path.at(float(t[n])) - percept.position[n])
                            > self.prio.slack_mm):
                 self.since[i] = self.config.replan_every
         order = np.argsort(rows, kind="stable")
         actions = np.empty(len(rows), dtype=np.int64)
         ranked = rows[order]
-        self._now = float(sim.steps[rows].max()) * self.physics.dt if len(rows) else 0.0
+        self._now = float(percept.steps.max()) * self.physics.dt if len(rows) else 0.0
         for n, i in enumerate(ranked):  # one at a time, in priority order
             before = self.plans[i]
-            actions[order[n]] = super().act(sim, ranked[n:n + 1])[0]
+            actions[order[n]] = super().act(percept.take(order[n:n + 1]))[0]
             path = self.paths[i]
             if self.plans[i] > before and path is not None:
                 if len(path.times) == 1:  # it waits: earlier robots near it plan again
@@ -242,9 +242,9 @@ class PrioritizedNavigator:
     closed_loop: bool = True
     knowledge: tuple[str, ...] = ("full", "map")
 
-    def controller(self, views: Sequence[View], *, physics: PhysicsParams
-                   ) -> PrioritizedController:
-        return PrioritizedController(views, physics, self.config, self.astar, self.prio)
+    def controller(self, known: Sequence[Scene], *, physics: PhysicsParams,
+                   sensing: Sensing) -> PrioritizedController:
+        return PrioritizedController(known, physics, self.config, self.astar, self.prio)
 
 
 @register_planner("prioritized")

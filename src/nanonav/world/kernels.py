@@ -39,8 +39,11 @@ _DIRS = np.ascontiguousarray(ACTION_DIRECTIONS)
 
 
 @njit(cache=True, inline="always")
-def _point_dist(p0, p1, p2, j, si, centers, radii, bmin, bmax):
-    """Signed distance from a point to obstacle j of slot si (geometry.sphere/box_distance)."""
+def point_distance(p0, p1, p2, j, si, centers, radii, bmin, bmax):
+    """Signed distance (mm) from the point (p0, p1, p2) to obstacle ``j`` of slot ``si``
+    (``j < S``: sphere ``j``, else box ``j - S``): the one compiled point-clearance primitive,
+    :func:`geometry.sphere_distance` / :func:`geometry.box_distance` per obstacle (for every
+    compiled caller: the simulator, the sensors, the learned navigators' shield)."""
     s = radii.shape[1]
     if j < s:
         d0 = p0 - centers[si, j, 0]
@@ -90,7 +93,9 @@ def _segment_hit(a, d, j, si, centers, radii, bmin, bmax):
 
 
 @njit(cache=True)
-def _wall_dist(p, size, i):
+def wall_gap(p, size, i):
+    """Signed distance (mm) from the point ``p`` to the walls of workspace ``size[i]``
+    (:func:`geometry.wall_distance`; negative outside)."""
     return min(min(p[0], size[i, 0] - p[0]), min(min(p[1], size[i, 1] - p[1]),
                                                   min(p[2], size[i, 2] - p[2])))
 
@@ -103,7 +108,7 @@ def _refresh(i, si, p, centers, radii, bmin, bmax, reach, list_idx, list_n, list
     """Rebuild robot i's list: the obstacles of slot si within ``reach`` of p."""
     n = 0
     for j in range(radii.shape[1] + bmin.shape[1]):
-        if _point_dist(p[0], p[1], p[2], j, si, centers, radii, bmin, bmax) <= reach:
+        if point_distance(p[0], p[1], p[2], j, si, centers, radii, bmin, bmax) <= reach:
             list_idx[i, n] = j
             n += 1
     list_n[i] = n
@@ -129,7 +134,7 @@ def _listed_dist(i, si, p, centers, radii, bmin, bmax, radius, list_idx, list_n,
     """
     d = radius
     for k in range(list_n[i]):
-        dk = _point_dist(p[0], p[1], p[2], list_idx[i, k], si, centers, radii, bmin, bmax)
+        dk = point_distance(p[0], p[1], p[2], list_idx[i, k], si, centers, radii, bmin, bmax)
         dj[k] = dk
         d = min(d, dk)
     return d
@@ -238,9 +243,9 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, ste
             # Same operation order as physics.step, so both agree to the last bit.
             a[0], a[1], a[2] = pos[i, 0], pos[i, 1], pos[i, 2]
             u0, u1, u2 = flow_at(flows[si], a[0], a[1], a[2])
-            q[0] = a[0] + (vel[i, 0] + (c.flow_x + u0)) * c.dt
-            q[1] = a[1] + (vel[i, 1] + (c.flow_y + u1)) * c.dt
-            q[2] = a[2] + (vel[i, 2] + (c.flow_z + u2)) * c.dt
+            q[0] = a[0] + (vel[i, 0] + u0) * c.dt
+            q[1] = a[1] + (vel[i, 1] + u1) * c.dt
+            q[2] = a[2] + (vel[i, 2] + u2) * c.dt
             std = noise_std[i]
             if std > 0.0:
                 for k in range(3):
@@ -252,7 +257,7 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, ste
             ev = 4 if ne <= 0.0 else 0
             if _passes_goal(a, d, goal, i, c.goal_radius):
                 ev = 1
-            if _wall_dist(q, size, i) < 0.0:
+            if wall_gap(q, size, i) < 0.0:
                 ev = 3
             seg = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
             # A segment shorter than the clearance at its start cannot reach any obstacle.
@@ -275,7 +280,7 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, ste
             od = _listed_dist(i, si, q, centers, radii, bmin, bmax, radius, list_idx, list_n, dj)
             obs_dist[i] = od
             near[i] += od < c.d_safe
-            min_clear[i] = min(min_clear[i], min(od, _wall_dist(q, size, i)))
+            min_clear[i] = min(min_clear[i], min(od, wall_gap(q, size, i)))
             if ev == 0 and steps[i] >= limit[i]:
                 ev = 5
             if ev != 0:
@@ -293,7 +298,7 @@ def _rays(i, si, p, dirs, inv, radius, centers, radii, bmin, bmax, list_idx, lis
     holds each listed obstacle's distance from p (``_listed_dist``). Obstacles farther than
     the range are skipped; the per-ray loops are branch-free so they vectorise across rays.
     """
-    if _wall_dist(p, size, i) < 0.0:
+    if wall_gap(p, size, i) < 0.0:
         t[:] = 0.0
         return
     p0, p1, p2 = p[0], p[1], p[2]
@@ -500,7 +505,7 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
         _ensure(i, si, p, centers, radii, bmin, bmax, radius, skin, list_idx, list_n,
                 list_origin)
         od = _listed_dist(i, si, p, centers, radii, bmin, bmax, radius, list_idx, list_n, dj)
-        clear = min(od, _wall_dist(p, size, i))
+        clear = min(od, wall_gap(p, size, i))
         obs_dist[i] = od
         min_clear[i] = min(min_clear[i], clear)
         now = steps[i] * c.dt
@@ -513,9 +518,9 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
         _write_state(i, p, vel, goal, size, energy, steps, limit, sensed, radius, col, c, row)
         if col.flow >= 0:  # the drift the robot measures at its position
             u0, u1, u2 = flow_at(flows[si], p[0], p[1], p[2])
-            row[col.flow] = (c.flow_x + u0) / c.v_max
-            row[col.flow + 1] = (c.flow_y + u1) / c.v_max
-            row[col.flow + 2] = (c.flow_z + u2) / c.v_max
+            row[col.flow] = u0 / c.v_max
+            row[col.flow + 1] = u1 / c.v_max
+            row[col.flow + 2] = u2 / c.v_max
         track = col.ray_speed >= 0
         if col.rays >= 0 or track:
             _rays(i, si, p, dirs, inv, radius, centers, radii, bmin, bmax, list_idx, list_n, dj,
@@ -810,7 +815,7 @@ def _distance_rows(pts, slot, centers, radii, bmin, bmax, out):
     for i in range(pts.shape[0]):
         d = INF
         for j in range(radii.shape[1] + bmin.shape[1]):
-            d = min(d, _point_dist(pts[i, 0], pts[i, 1], pts[i, 2], j, slot[i], centers, radii,
+            d = min(d, point_distance(pts[i, 0], pts[i, 1], pts[i, 2], j, slot[i], centers, radii,
                                    bmin, bmax))
         out[i] = d
 

@@ -165,6 +165,23 @@ def closest_approach(
     return np.linalg.norm(d0 + s[..., None] * e, axis=-1)
 
 
+def surface_distance(points: ArrayLike, centers: ArrayLike, radii: ArrayLike
+                     ) -> NDArray[np.float64]:
+    """Distance (mm) from points to the surfaces of spheres (a mover, a swarm-mate, a sensed
+    body): ``|c - p| - r``, negative inside. ``points`` ``(..., 3)`` broadcast against
+    ``centers`` ``(..., K, 3)`` as ``points[..., None, :]``; ``radii`` ``(..., K)``. The one
+    NumPy definition; :func:`surface_gap` is its compiled form for one sphere."""
+    rel = np.asarray(centers, dtype=np.float64) - np.asarray(points, dtype=np.float64)[..., None, :]
+    return np.linalg.norm(rel, axis=-1) - np.asarray(radii, dtype=np.float64)
+
+
+@njit(cache=True, inline="always")
+def surface_gap(e0, e1, e2, radius):
+    """:func:`surface_distance` for one sphere at offset ``(e0, e1, e2)`` (mm) from the point
+    (compiled callers: the sensing kernel, the learned navigators' shield)."""
+    return math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - radius
+
+
 def mover_hits(
     start: ArrayLike,
     end: ArrayLike,

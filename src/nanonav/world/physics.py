@@ -87,7 +87,6 @@ class PhysicsParams:
         d_safe: clearance used by rewards and classical planners, mm.
         disturbance_d: extra effective diffusion for robustness studies, mm^2/s.
         brownian: include thermal Brownian motion (D = k_B T / k_d).
-        flow: uniform background flow u, mm/s (a field can be passed to :func:`step`).
         idle_power_fraction: P_idle as a fraction of k_d v_max^2.
         budget_lengths: a full energy budget drives this many workspace lengths at v_max.
         step_limit_lengths: step limit = ceil(step_limit_lengths * L / (v_max dt)).
@@ -103,7 +102,6 @@ class PhysicsParams:
     d_safe: float = D_SAFE
     disturbance_d: float = 0.0
     brownian: bool = True
-    flow: tuple[float, float, float] = (0.0, 0.0, 0.0)
     idle_power_fraction: float = 0.1
     budget_lengths: float = 3.0
     step_limit_lengths: float = 4.0
@@ -123,17 +121,6 @@ class PhysicsParams:
             raise ValueError(
                 f"PhysicsParams.brownian: must be True or False, got {self.brownian!r}"
             )
-        flow = self.flow
-        if not (
-            isinstance(flow, tuple | list)
-            and len(flow) == 3
-            and all(_is_number(u) and math.isfinite(u) for u in flow)
-        ):
-            raise ValueError(
-                f"PhysicsParams.flow: must be 3 finite numbers (ux, uy, uz) in mm/s, got {flow!r}"
-            )
-        # A list would make the frozen params unhashable; keep a tuple of floats.
-        object.__setattr__(self, "flow", tuple(float(u) for u in flow))
 
     # ---- derived quantities
     @property
@@ -274,17 +261,13 @@ def step(
 
     ``size`` is ``(3,)`` or per robot ``(N, 3)``; each robot's energy budget is that of its own
     workspace (side = its largest extent) unless ``energy_budget`` (E_0 per robot, pN mm) says
-    otherwise. ``flow(p)`` is a background flow field (mm/s) added to the uniform
-    ``params.flow``; ``noise_std`` a per-robot noise (mm per axis and step) instead of
-    ``params.noise_std``; ``contacts(p, p')`` flags robots whose step touches a moving obstacle
-    (a collision).
+    otherwise. ``flow(p)`` is the scene's flow field (mm/s; None: still fluid); ``noise_std`` a
+    per-robot noise (mm per axis and step) instead of ``params.noise_std``; ``contacts(p, p')``
+    flags robots whose step touches a moving obstacle (a collision).
     """
     n = len(position)
     v, feasible = apply_action(velocity, actions, params)
-    u = np.asarray(params.flow)
-    if flow is not None:
-        u = u + flow(position)
-    drift = v + u  # one addition, in the compiled kernel's order
+    drift = v if flow is None else v + flow(position)  # the compiled kernel's order
     new_pos = position + drift * params.dt
     std = params.noise_std if noise_std is None else np.asarray(noise_std)[:, None]
     if np.any(std > 0):

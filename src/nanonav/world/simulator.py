@@ -51,6 +51,7 @@ from nanonav.world.movers import MOVER_DTYPE, mover_hits, mover_positions, pack_
 from nanonav.world.physics import N_ACTIONS, Event, PhysicsParams
 from nanonav.world.physics import step as physics_step
 from nanonav.world.scenes import Scene, scene_physics
+from nanonav.world.sensing import Readings, SensedBodies
 from nanonav.world.swarm import robot_contacts, swarm_robots
 
 #: Physics steps of noise drawn at a time per robot.
@@ -107,14 +108,11 @@ class StepConstants(NamedTuple):
     goal_radius: float
     d_safe: float
     f_max: float
-    flow_x: float
-    flow_y: float
-    flow_z: float
 
     @staticmethod
     def of(p: PhysicsParams) -> StepConstants:
         return StepConstants(p.dv, p.v_max, p.k_d, p.dt, p.noise_std, p.idle_power,
-                             p.goal_radius, p.d_safe, p.f_max_pn, *p.flow)
+                             p.goal_radius, p.d_safe, p.f_max_pn)
 
     def record(self) -> NDArray[np.void]:
         """A one-element structured array with these fields: how the kernels take them
@@ -141,34 +139,6 @@ class SenseColumns(NamedTuple):
     def record(self) -> NDArray[np.void]:
         """A one-element structured array with these fields (see ``StepConstants.record``)."""
         return _record(self, np.int64)
-
-
-class SensedMovers(NamedTuple):
-    """Movers as N robots' sensors see them at one instant (K = the most movers of any of
-    their scenes; unused entries are far away with radius 0 and no velocity)."""
-
-    centers: NDArray[np.float64]  # (N, K, 3) mm
-    radii: NDArray[np.float64]  # (N, K) mm
-    velocity: NDArray[np.float64]  # (N, K, 3) mm/s
-
-    def within(self, positions: NDArray[np.float64], reach: float) -> SensedMovers:
-        """These movers with those whose surface is ``reach`` (mm) or more from each robot's
-        position ``(N, 3)`` replaced by unused entries (far away, radius 0, still): what a
-        range sensor of that reach reports."""
-        rel = self.centers - np.asarray(positions, dtype=np.float64)[:, None, :]
-        seen = (np.linalg.norm(rel, axis=2) - self.radii < reach) & (self.radii > 0)
-        return SensedMovers(np.where(seen[..., None], self.centers, FAR),
-                            np.where(seen, self.radii, 0.0),
-                            np.where(seen[..., None], self.velocity, 0.0))
-
-    def added_to(self, obstacles: Obstacles) -> Obstacles:
-        """``obstacles`` (batched over the same N robots) with the movers appended as
-        spheres after the static ones: everything the rays see."""
-        if self.radii.shape[1] == 0:
-            return obstacles
-        return Obstacles(np.concatenate([obstacles.centers, self.centers], axis=1),
-                         np.concatenate([obstacles.radii, self.radii], axis=1),
-                         obstacles.box_min, obstacles.box_max)
 
 
 def _record(values: NamedTuple, kind: type) -> NDArray[np.void]:
@@ -350,7 +320,7 @@ class Simulator:
         t = self.slots
         return Obstacles(t.centers[k], t.radii[k], t.box_min[k], t.box_max[k])
 
-    def sensed_movers(self, rows: NDArray[np.integer]) -> SensedMovers:
+    def sensed_movers(self, rows: NDArray[np.integer]) -> SensedBodies:
         """The movers the range sensors of robots ``rows`` see (NumPy reference of the sensing
         kernel): where they are at each robot's time t = ``steps * dt``, and their velocity
         taken as the chord over the next physics step, (c(t + dt) - c(t)) / dt (exact for a
@@ -361,7 +331,7 @@ class Simulator:
         radii = np.zeros((len(idx), k))
         velocity = np.zeros((len(idx), k, 3))
         if k == 0:  # no scene of these robots has movers (the common case): nothing to place
-            return SensedMovers(centers, radii, velocity)
+            return SensedBodies(centers, radii, velocity)
         dt = self.physics.dt
         for n, r in enumerate(idx):
             movers = self.entries[r].scene.movers  # type: ignore[union-attr]
@@ -372,9 +342,9 @@ class Simulator:
                 radii[n, :len(movers)] = [m.radius for m in movers]
                 velocity[n, :len(movers)] = (mover_positions(movers, t + dt, self.size[r])
                                              - now) / dt
-        return SensedMovers(centers, radii, velocity)
+        return SensedBodies(centers, radii, velocity)
 
-    def sensed_robots(self, rows: NDArray[np.integer]) -> SensedMovers:
+    def sensed_robots(self, rows: NDArray[np.integer]) -> SensedBodies:
         """The other robots of each row's swarm that are still flying, as spheres of the
         scene's ``robot_radius`` moving at their current commanded velocity (K = the largest
         swarm of these rows less one; robots on their own see none). A robot whose episode
@@ -396,7 +366,7 @@ class Simulator:
             centers[n, :j] = self.pos[others]
             radii[n, :j] = self.slots.robot_radius[self.slot[others]]
             velocity[n, :j] = self.vel[others]
-        return SensedMovers(centers, radii, velocity)
+        return SensedBodies(centers, radii, velocity)
 
     def sensed_obstacles(self, rows: NDArray[np.integer]) -> Obstacles:
         """What the range sensors of robots ``rows`` see (NumPy reference of the sensing
@@ -468,6 +438,11 @@ class Simulator:
         self._groups += 1
         return self._groups - 1
 
+    def leave(self, rows: NDArray[np.integer]) -> None:
+        """Robots ``rows`` leave the workspace without flying (their navigator found no plan):
+        they are ended, so no swarm-mate senses them."""
+        self.ended[np.asarray(rows, dtype=np.int64)] = True
+
     def _budget(self, entry: SceneEntry, length: float) -> tuple[int, float, float]:
         """(step limit, E_0, noise std) of a scene: the physics with the scene's ``limits``
         and ``noise`` (:func:`~nanonav.world.scenes.scene_physics`), cached by their values."""
@@ -490,11 +465,24 @@ class Simulator:
         if points is not None:
             pts = np.asarray(points, dtype=np.float64)
             k = pts.shape[1]
-            u = flow_velocities(self.slots.flows, np.repeat(self.slot[idx], k),
-                                pts.reshape(-1, 3)).reshape(len(idx), k, 3)
-            return u + np.asarray(self.physics.flow)
-        u = flow_velocities(self.slots.flows, self.slot[idx], self.pos[idx])
-        return u + np.asarray(self.physics.flow)
+            return flow_velocities(self.slots.flows, np.repeat(self.slot[idx], k),
+                                   pts.reshape(-1, 3)).reshape(len(idx), k, 3)
+        return flow_velocities(self.slots.flows, self.slot[idx], self.pos[idx])
+
+    def sense(self, rows: NDArray[np.integer], readings: Readings) -> NDArray[np.float32]:
+        """What the range sensors of robots ``rows`` read, as ``readings`` encodes it
+        (``(len(rows), readings.dim)`` float32; the compiled sensing kernel, whatever the
+        back end). Also refreshes the robots' sensed clearance (``d_obs``, ``obs_dist``,
+        ``min_clear``) and their broad-phase lists."""
+        idx = np.asarray(rows, dtype=np.int64)
+        out = np.empty((len(idx), readings.dim), dtype=np.float32)
+        sense = kernels.sense_parallel if len(idx) >= self.parallel_from else kernels.sense
+        sense(idx, self.pos, self.vel, self.goal, self.size, self.energy, self.steps,
+              self.limit, self.slot, *self.slots.arrays, self.slots.flows, self.slots.movers,
+              self.slots.n_movers, self.list_idx, self.list_n, self.list_origin, self.range,
+              self.skin, readings.dirs, readings.inv_dirs, readings.columns, self.consts,
+              readings.low, readings.high, self.obs_dist, self.d_obs, self.min_clear, out)
+        return out
 
     # --------------------------------------------------------------- stepping
 
