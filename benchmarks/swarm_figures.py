@@ -17,7 +17,7 @@ import argparse
 from pathlib import Path
 
 from nanonav.bench.suites import get_suite
-from nanonav.bench.tasks import scene_for
+from nanonav.bench.work import scene_for
 from nanonav.cli import main as nanonav
 from nanonav.world.seeds import run_seed
 

@@ -134,17 +134,17 @@ def test_bad_executor_and_workers(tiny_suite, tmp_path):
 
 
 def test_a_failing_planner_or_scene_is_an_error_row(tmp_path, monkeypatch):
-    from nanonav.bench import tasks
+    from nanonav.bench import work
     from nanonav.world.generators import GenerationError
 
-    real = tasks.scene_for
+    real = work.scene_for
 
     def flaky(cell, seed):
         if seed == EVAL_SEED_OFFSET + 1:
             raise GenerationError("no feasible scene")
         return real(cell, seed)
 
-    monkeypatch.setattr(tasks, "scene_for", flaky)
+    monkeypatch.setattr(work, "scene_for", flaky)
     suite = Suite("t", "x", (PlannerEntry("straight"),), (Cell("sphere", "simple", 50.0),),
                   episodes=3)
     summary = bench_run.run_suite(suite, tmp_path, workers=1, progress=False)

@@ -20,7 +20,7 @@ from nanonav.bench.report import render
 from nanonav.bench.rows import RowLog, comparable, row_key
 from nanonav.bench.suites import SWARM_LARGE_EPISODES, get_suite
 from nanonav.bench.swarm import astar_length_sum, swarm_reason
-from nanonav.bench.tasks import scene_for
+from nanonav.bench.work import scene_for
 from nanonav.planners import fly_swarm, make_planner
 from nanonav.planners.swarm import swarm_summary
 from nanonav.world.generators import EVAL_SEED_OFFSET

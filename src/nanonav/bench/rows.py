@@ -1,24 +1,81 @@
-"""The raw results file: one JSON object per line, appended atomically, resumable.
+"""Benchmark rows and the raw results file: one JSON object per line, appended atomically.
 
-Each row is one planner x scene x seed. Appends write whole lines in one ``write`` and fsync,
-so a kill can at worst leave one torn last line; :meth:`RowLog.load` drops it and
-:meth:`RowLog.repair` cuts it off before the next append, so a rerun neither loses a finished
-row nor writes a duplicate (rows are keyed by :func:`row_key`).
+Each row is one planner x scene x seed. :func:`row_head` gives the fields every row starts
+with (single-robot and swarm rows alike) and :func:`failed_fields` the outcome of a row whose
+scene or flight raised. Appends write whole lines in one ``write`` and fsync, so a kill can at
+worst leave one torn last line; :meth:`RowLog.load` drops it and :meth:`RowLog.repair` cuts it
+off before the next append, so a rerun neither loses a finished row nor writes a duplicate
+(rows are keyed by :func:`row_key`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from nanonav.world.seeds import run_seed
+
+if TYPE_CHECKING:
+    from nanonav.bench.suites import PlannerEntry
+    from nanonav.bench.work import Task
+    from nanonav.world.scenes import Scene
 
 #: Row fields that depend on the wall clock or the machine; compare rows without them.
 TIMING_FIELDS = ("timing", "code")
 
 RowKey = tuple[str, str, int, int]
+
+
+def scene_id(scene: Scene) -> str:
+    """Short content hash of a scene: rows on the same scene share it (pairing is checkable)."""
+    return hashlib.sha256(scene.to_json().encode()).hexdigest()[:12]
+
+
+def row_head(
+    task: Task, entry: PlannerEntry, planner: Any, scene_seed: int, seed: int,
+    scene: Scene | None,
+) -> dict[str, Any]:
+    """The fields every row starts with: what ran on which scene, under which configuration."""
+    cell = task.cell
+    return {
+        "suite": task.suite,
+        "cell": cell.key,
+        "kind": cell.kind,
+        "difficulty": cell.difficulty,
+        "size": float(cell.size),
+        "planner": entry.key,
+        "planner_config": entry.config_id(),
+        **dict(entry.tags),
+        "closed_loop": bool(getattr(planner, "closed_loop", False)),
+        "scene_seed": int(scene_seed),
+        "seed": int(seed),
+        "run_seed": run_seed(scene_seed, seed),
+        "scene_id": scene_id(scene) if scene is not None else None,
+        "straight_distance_mm": scene.straight_distance if scene is not None else math.nan,
+        "config_id": task.config_id,
+        "code": dict(task.code),
+        "knowledge": task.knowledge,
+    }
+
+
+def failed_fields(error: str) -> dict[str, Any]:
+    """The outcome fields of a row whose scene or flight raised ``error``."""
+    return {
+        "success": False, "reason": "error", "plan_success": False, "plan_reason": "error",
+        "plan_length_mm": math.nan, "plan_clearance_mm": math.nan, "path_length_mm": math.nan,
+        "steps": 0, "time_s": 0.0,
+        "energy_left": 1.0, "energy_used": 0.0, "feasible_fraction": math.nan,
+        "near_fraction": math.nan, "min_clearance_mm": math.nan, "nodes": 0, "waypoints": 0,
+        "info": {}, "timing": {"planning_time_s": math.nan}, "error": error,
+    }
+
+
+# ------------------------------------------------------------------ the rows file
 
 
 class RowsError(ValueError):

@@ -31,8 +31,10 @@ from typing import Any
 from nanonav.bench.executors import executor_for, local_executor, ray_executor
 from nanonav.bench.rows import RowLog, json_safe, row_key
 from nanonav.bench.suites import Cell, PlannerEntry, Suite
-from nanonav.bench.tasks import Task, check_cells, check_planners, run_seed, run_task
+from nanonav.bench.tasks import check_cells, check_planners, run_task
+from nanonav.bench.work import Task
 from nanonav.world.files import FolderLock, atomic_write_text
+from nanonav.world.seeds import run_seed
 
 __all__ = [
     "RunSummary", "Task", "build_tasks", "executor_for", "local_executor", "ray_executor",

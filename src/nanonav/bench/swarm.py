@@ -2,7 +2,7 @@
 
 A swarm cell (a :class:`~nanonav.bench.suites.Cell` whose conditions have ``robots`` > 1) is
 flown by :func:`~nanonav.planners.flight.fly_swarm`: all robots of a scene in one simulator.
-Its row starts like every row (:func:`~nanonav.bench.tasks.row_head`) and holds the swarm's
+Its row starts like every row (:func:`~nanonav.bench.rows.row_head`) and holds the swarm's
 figures (:func:`~nanonav.planners.swarm.swarm_summary`: ``robots``, ``reached``,
 ``all_reached``, ``robot_collisions``, ``makespan_s``, ``flown_mm``) plus
 
@@ -18,9 +18,9 @@ figures (:func:`~nanonav.planners.swarm.swarm_summary`: ``robots``, ``reached``,
 The generic fields keep their meaning for the swarm as a whole: ``success`` is
 ``all_reached``; ``reason`` is ``goal`` when all reached, else ``robot`` when some robot
 touched another, else the commonest way a robot failed; lengths are sums over the robots,
-``steps`` and ``time_s`` the makespan. Rows keep no trajectories (128 robots' flights would
-make the rows file hundreds of MB); ``benchmarks/swarm_figures.py`` flies a suite scene again
-to draw them.
+``steps`` and ``time_s`` the makespan. Rows keep no trajectories (a large swarm's flights
+would swell the rows file); ``benchmarks/swarm_figures.py`` flies a suite scene again to draw
+them.
 """
 
 from __future__ import annotations
@@ -32,15 +32,9 @@ from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
+from nanonav.bench.rows import failed_fields, row_head
 from nanonav.bench.suites import Cell, PlannerEntry
-from nanonav.bench.tasks import (
-    Task,
-    _planner,
-    _scene_or_error,
-    failed_fields,
-    row_head,
-    scene_for,
-)
+from nanonav.bench.work import Task, planner_for, scene_for, scene_or_error
 from nanonav.world.scenes import Scene
 from nanonav.world.seeds import run_seed
 from nanonav.world.swarm import robot_scene, swarm_robots
@@ -59,10 +53,10 @@ def is_swarm_cell(cell: Cell) -> bool:
 
 def run_swarm_task(task: Task) -> list[dict[str, Any]]:
     """The rows of a task on a swarm cell: every wanted navigator x scene x run seed."""
-    scenes = {s: _scene_or_error(task.cell, s) for s in task.scene_seeds}
+    scenes = {s: scene_or_error(task.cell, s) for s in task.scene_seeds}
     rows: list[dict[str, Any]] = []
     for entry in task.planners:
-        planner = _planner(entry, task.physics, warm=True)
+        planner = planner_for(entry, task.physics, warm=True)
         _warm_swarm(planner, entry, task)
         for seed in task.seeds:
             for s in task.scene_seeds:

@@ -1,27 +1,27 @@
-"""The unit of benchmark work: every listed planner on a chunk of one cell's scenes.
+"""Running a task: every listed planner on a chunk of one cell's scenes, one row per flight.
 
-:func:`run_task` is what an executor runs in a worker (a pool process or a Ray task): it builds
-each planner once per process (warmed up on an unscored scene so one-off start-up is not timed),
-generates the scenes from their seeds, plans and executes every (planner, scene, run seed) and
-returns one row per triple. Rows are deterministic: the scene comes from its seed, every planner
-gets the same run seed on it (:func:`run_seed`, paired), and only the fields in
-:data:`~nanonav.bench.rows.TIMING_FIELDS` depend on the wall clock.
+:func:`run_task` is what an executor runs in a worker (a pool process or a Ray task) on a
+:class:`~nanonav.bench.work.Task`: it builds each planner once per process (warmed up on an
+unscored scene so one-off start-up is not timed), generates the scenes from their seeds, plans
+and executes every (planner, scene, run seed) and returns one row per triple; a swarm cell's
+task goes to :mod:`nanonav.bench.swarm`. Rows are deterministic: the scene comes from its seed,
+every planner gets the same run seed on it (:func:`run_seed`, paired), and only the fields in
+:data:`~nanonav.bench.rows.TIMING_FIELDS` depend on the wall clock. :func:`check_planners` and
+:func:`check_cells` say beforehand what a suite asks for that cannot run here.
 """
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import importlib
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from nanonav.bench.rows import failed_fields, row_head
 from nanonav.bench.suites import Cell, PlannerEntry
-from nanonav.world import generators
+from nanonav.bench.swarm import is_swarm_cell, run_swarm_task
+from nanonav.bench.work import Task, load_registry, planner_for, scene_or_error
 from nanonav.world.geometry import path_clearance, path_length
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene, to_dict
@@ -31,85 +31,7 @@ from nanonav.world.seeds import run_seed
 COORD_DECIMALS = 4
 
 
-@dataclass(frozen=True)
-class Task:
-    """One unit of work: every listed planner on a chunk of one cell's scenes."""
-
-    suite: str
-    cell: Cell
-    planners: tuple[PlannerEntry, ...]
-    scene_seeds: tuple[int, ...]
-    seeds: tuple[int, ...]
-    physics: PhysicsParams
-    figure_seeds: tuple[int, ...]
-    config_id: str
-    code: Mapping[str, Any]
-    #: ``(planner key, scene_seed, seed)`` still to run; None runs all of them.
-    todo: frozenset[tuple[str, int, int]] | None = None
-    #: What the navigators may know (docs/design.md, *Knowledge*) and their sensors' reach.
-    knowledge: str = "map"
-    sense_range_mm: float = 20.0
-
-    def wanted(self, planner: str, scene_seed: int, seed: int) -> bool:
-        return self.todo is None or (planner, scene_seed, seed) in self.todo
-
-    @property
-    def size(self) -> int:
-        if self.todo is not None:
-            return len(self.todo)
-        return len(self.planners) * len(self.scene_seeds) * len(self.seeds)
-
-
-# ------------------------------------------------------------------ registry and seeds
-
-
-def load_registry() -> None:
-    """Import the planner package so every navigator is registered (learned ones lazily:
-    their module is imported when a suite builds them; when it, or torch, is absent they
-    cannot be built, and suites report them missing)."""
-    importlib.import_module("nanonav.planners")
-
-
-@functools.lru_cache(maxsize=256)
-def scene_for(cell: Cell, scene_seed: int) -> Scene:
-    """The (deterministic) scene ``scene_seed`` of ``cell``, cached per process: the family's
-    scene, with the cell's conditions drawn from the scene seed's own child stream."""
-    cond = cell.conditions_spec()
-    if cond is None:
-        return generators.generate(cell.spec(scene_seed))
-    from nanonav.world.conditions import generate_with
-
-    return generate_with(cell.spec(scene_seed), cond)
-
-
-def scene_id(scene: Scene) -> str:
-    """Short content hash of a scene: rows on the same scene share it (pairing is checkable)."""
-    return hashlib.sha256(scene.to_json().encode()).hexdigest()[:12]
-
-
-_PLANNERS: dict[tuple[Any, ...], Any] = {}
-_WARM: set[tuple[Any, ...]] = set()
-#: The unscored scene every planner plans once per process before it is timed (a training
-#: seed, never an evaluation scene).
-WARM_UP = Cell("sphere", "simple", 50.0)
-
-
-def _planner(entry: PlannerEntry, physics: PhysicsParams, *, warm: bool = False) -> Any:
-    """The navigator of ``entry``, built once per process. ``warm`` flies one unscored scene
-    first, so one-off costs (numba compilation, torch start-up) are not timed."""
-    from nanonav.planners import make_planner, solve
-
-    key = (entry.name, entry.kwargs)
-    if key not in _PLANNERS:
-        _PLANNERS[key] = make_planner(entry.name, **dict(entry.kwargs))
-    if warm and (key, physics) not in _WARM:
-        _WARM.add((key, physics))
-        try:
-            solve(_PLANNERS[key], scene_for(WARM_UP, 0), seed=0, physics=physics,
-                  budget=entry.budget)
-        except Exception:  # a planner that fails here fails on the scored scenes too: as rows
-            pass
-    return _PLANNERS[key]
+# ------------------------------------------------------------------ checks
 
 
 def check_planners(
@@ -127,7 +49,7 @@ def check_planners(
             missing[e.key] = "not registered"
             continue
         try:
-            _planner(e, physics or PhysicsParams())
+            planner_for(e, physics or PhysicsParams())
         except Exception as exc:  # a planner that cannot be built is reported, not fatal
             missing[e.key] = f"cannot be built: {type(exc).__name__}: {exc}"
     return missing
@@ -154,14 +76,12 @@ def run_task(task: Task) -> list[dict[str, Any]]:
     """Run one task and return its rows (executed in a worker). A swarm cell's rows are one
     per swarm scene (:mod:`nanonav.bench.swarm`)."""
     load_registry()
-    from nanonav.bench.swarm import is_swarm_cell, run_swarm_task  # it imports this module
-
     if is_swarm_cell(task.cell):
         return run_swarm_task(task)
-    scenes = {s: _scene_or_error(task.cell, s) for s in task.scene_seeds}
+    scenes = {s: scene_or_error(task.cell, s) for s in task.scene_seeds}
     rows: list[dict[str, Any]] = []
     for entry in task.planners:
-        planner = _planner(entry, task.physics, warm=True)
+        planner = planner_for(entry, task.physics, warm=True)
         for seed in task.seeds:
             wanted = [s for s in task.scene_seeds if task.wanted(entry.key, s, seed)]
             pairs = [(s, scenes[s]) for s in wanted if isinstance(scenes[s], Scene)]
@@ -172,13 +92,6 @@ def run_task(task: Task) -> list[dict[str, Any]]:
                 if not isinstance(scenes[s], Scene):
                     rows.append(_row(task, entry, planner, s, seed, None, scenes[s]))
     return rows
-
-
-def _scene_or_error(cell: Cell, scene_seed: int) -> Scene | Exception:
-    try:
-        return scene_for(cell, scene_seed)
-    except Exception as exc:  # e.g. GenerationError: reported in the rows, not fatal
-        return exc
 
 
 def _solve_all(
@@ -250,45 +163,6 @@ def _row(
         row["plan"] = np.round(np.asarray(plan.path), COORD_DECIMALS).tolist()
         row["scene"] = to_dict(scene)
     return row
-
-
-def row_head(
-    task: Task, entry: PlannerEntry, planner: Any, scene_seed: int, seed: int,
-    scene: Scene | None,
-) -> dict[str, Any]:
-    """The fields every row starts with: what ran on which scene, under which configuration."""
-    cell = task.cell
-    return {
-        "suite": task.suite,
-        "cell": cell.key,
-        "kind": cell.kind,
-        "difficulty": cell.difficulty,
-        "size": float(cell.size),
-        "planner": entry.key,
-        "planner_config": entry.config_id(),
-        **dict(entry.tags),
-        "closed_loop": bool(getattr(planner, "closed_loop", False)),
-        "scene_seed": int(scene_seed),
-        "seed": int(seed),
-        "run_seed": run_seed(scene_seed, seed),
-        "scene_id": scene_id(scene) if scene is not None else None,
-        "straight_distance_mm": scene.straight_distance if scene is not None else math.nan,
-        "config_id": task.config_id,
-        "code": dict(task.code),
-        "knowledge": task.knowledge,
-    }
-
-
-def failed_fields(error: str) -> dict[str, Any]:
-    """The outcome fields of a row whose scene or flight raised ``error``."""
-    return {
-        "success": False, "reason": "error", "plan_success": False, "plan_reason": "error",
-        "plan_length_mm": math.nan, "plan_clearance_mm": math.nan, "path_length_mm": math.nan,
-        "steps": 0, "time_s": 0.0,
-        "energy_left": 1.0, "energy_used": 0.0, "feasible_fraction": math.nan,
-        "near_fraction": math.nan, "min_clearance_mm": math.nan, "nodes": 0, "waypoints": 0,
-        "info": {}, "timing": {"planning_time_s": math.nan}, "error": error,
-    }
 
 
 def _plan_clearance(path: Any, scene: Scene) -> float:
