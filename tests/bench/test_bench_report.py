@@ -9,9 +9,10 @@ from dataclasses import replace
 import matplotlib.image as mpimg
 import pytest
 
-from nanonav.bench import report, tables
+from nanonav.bench import report
 from nanonav.bench.run import run_suite
 from nanonav.bench.suites import LEVELS, PlannerEntry, get_suite
+from nanonav.bench.suites.paper import KIND_HEADER
 from nanonav.cli import main
 
 
@@ -49,7 +50,7 @@ def test_tables_3_to_5_have_the_papers_rows_and_columns(paper_like):
     text = path.read_text()
     for name, kind in (("Table 3", "rect"), ("Table 4", "sphere"), ("Table 5", "mixed")):
         header, rows = _md_table(text, f"{name}: {kind} obstacles, 100 mm")
-        assert header == tables.KIND_HEADER
+        assert header == KIND_HEADER
         assert [(r[0], r[1]) for r in rows] == [
             (lv, p) for lv in LEVELS for p in ("straight", "no_such_planner")
         ]

@@ -1,6 +1,6 @@
 """The ablation study (the paper's Table 1): retrain IDQN without one part at a time.
 
-For each :class:`~nanonav.bench.suites.AblationVariant` and training seed the full IDQN
+For each :class:`~nanonav.bench.grid.AblationVariant` and training seed the full IDQN
 training config is changed by the variant (an observation group dropped, or one of IDQN's
 parts switched off) and trained with :func:`nanonav.agents.train.train` for the budget given
 on the command line, into ``OUT/models/<variant>/seed<k>/``. Each trained model is then
@@ -38,8 +38,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from nanonav.bench.grid import AblationVariant, PlannerEntry, Suite
 from nanonav.bench.run import RunSummary, executor_for, run_suite
-from nanonav.bench.suites import AblationVariant, PlannerEntry, Suite
 from nanonav.world.files import FolderLock
 
 #: The paper's observation groups -> the env's group names, per observation kind. Our agents

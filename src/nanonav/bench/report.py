@@ -3,7 +3,7 @@
 Everything here reads only ``OUT/rows.jsonl`` and ``OUT/manifest.json`` (plus the training
 logs the suite names), so ``nanonav report OUT`` re-renders any past run. Written:
 
-- ``OUT/tables/*.md`` and ``*.csv``: the tables of :mod:`nanonav.bench.tables`;
+- ``OUT/tables/*.md`` and ``*.csv``: the tables of :func:`nanonav.bench.tables.build_tables`;
 - ``OUT/figures/*.png``: the 3D paths of every planner on the first scene of each cell (Figs.
   6-8, 11), and the training curves (Figs. 9-10) when the logs exist;
 - ``OUT/report.md`` linking them all; ``OUT/notes.md``, if present, is included verbatim as
@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from nanonav.bench import suites  # noqa: F401  (its modules register the table layouts)
 from nanonav.bench.paper import STATEMENT
 from nanonav.bench.results import Results, load_results
 from nanonav.bench.tables import Table, build_tables, label

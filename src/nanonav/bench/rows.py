@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 from nanonav.world.seeds import run_seed
 
 if TYPE_CHECKING:
-    from nanonav.bench.suites import PlannerEntry
+    from nanonav.bench.grid import PlannerEntry
     from nanonav.bench.work import Task
     from nanonav.world.scenes import Scene
 

@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from nanonav.bench.executors import executor_for, local_executor, ray_executor
+from nanonav.bench.grid import Cell, PlannerEntry, Suite
 from nanonav.bench.rows import RowLog, json_safe, row_key
-from nanonav.bench.suites import Cell, PlannerEntry, Suite
 from nanonav.bench.tasks import check_cells, check_planners, run_task
 from nanonav.bench.work import Task
 from nanonav.world.files import FolderLock, atomic_write_text

@@ -1,6 +1,6 @@
 """The swarm suite's rows (issue 14): one row per navigator x swarm scene x run seed.
 
-A swarm cell (a :class:`~nanonav.bench.suites.Cell` whose conditions have ``robots`` > 1) is
+A swarm cell (a :class:`~nanonav.bench.grid.Cell` whose conditions have ``robots`` > 1) is
 flown by :func:`~nanonav.planners.flight.fly_swarm`: all robots of a scene in one simulator.
 Its row starts like every row (:func:`~nanonav.bench.rows.row_head`) and holds the swarm's
 figures (:func:`~nanonav.planners.swarm.swarm_summary`: ``robots``, ``reached``,
@@ -32,8 +32,8 @@ from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
+from nanonav.bench.grid import Cell, PlannerEntry
 from nanonav.bench.rows import failed_fields, row_head
-from nanonav.bench.suites import Cell, PlannerEntry
 from nanonav.bench.work import Task, planner_for, scene_for, scene_or_error
 from nanonav.world.scenes import Scene
 from nanonav.world.seeds import run_seed

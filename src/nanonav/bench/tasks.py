@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from nanonav.bench.grid import Cell, PlannerEntry
 from nanonav.bench.rows import failed_fields, row_head
-from nanonav.bench.suites import Cell, PlannerEntry
 from nanonav.bench.swarm import is_swarm_cell, run_swarm_task
 from nanonav.bench.work import Task, load_registry, planner_for, scene_or_error
 from nanonav.world.geometry import path_clearance, path_length

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from nanonav.bench.suites import Cell, PlannerEntry
+from nanonav.bench.grid import Cell, PlannerEntry
 from nanonav.world import generators
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene

@@ -1,0 +1,33 @@
+"""The planner line-ups several suites share: the classical planners, the learned ones, the
+guided ones (as registered and as bare networks)."""
+
+from __future__ import annotations
+
+from nanonav.bench.grid import PlannerEntry
+
+#: RRT* is bounded by iterations (deterministic) rather than wall-clock time, so reruns give
+#: identical rows.
+RRT_ITERATIONS = 1000
+
+
+def classical(rrt_iterations: int = RRT_ITERATIONS) -> tuple[PlannerEntry, ...]:
+    """A*, RRT* (bounded by ``rrt_iterations``, no time budget) and APF."""
+    return (
+        PlannerEntry("astar"),
+        PlannerEntry("rrtstar", kwargs=(("max_iterations", rrt_iterations),
+                                        ("time_budget_s", None))),
+        PlannerEntry("apf"),
+    )
+
+
+def learned() -> tuple[PlannerEntry, ...]:
+    """The shipped DQN and IDQN, as registered."""
+    return (PlannerEntry("dqn"), PlannerEntry("idqn"))
+
+
+def guided() -> tuple[PlannerEntry, ...]:
+    """The guided navigators (issue 13) as registered (shield and route tie-break on) and as
+    bare networks (neither: the greedy policy alone, its collisions its own)."""
+    return (PlannerEntry("gidqn"), PlannerEntry("gdqn"),
+            *(PlannerEntry(n, kwargs=(("shield", False), ("tolerance", 0.0)), alias=f"{n}-bare")
+              for n in ("gidqn", "gdqn")))
