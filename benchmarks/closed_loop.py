@@ -31,6 +31,7 @@ from nanonav.world.conditions import ConditionsSpec, generate_with
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.knowledge import view
 from nanonav.world.physics import PhysicsParams
+from nanonav.world.sensing import Sensing
 from reference import reference_line
 
 
@@ -82,17 +83,17 @@ def dstar_figures(n: int) -> None:
     DStarLite.block, DStarLite.plan = timed_block, timed_plan
     try:  # instrumented flights: every repair timed, and A* rerun beside it
         for _, scene, seed in cases:
-            solve(make_planner("dstar"), scene, seed=seed, knowledge="local")
+            solve(make_planner("dstar"), scene, seed=seed, sensing=Sensing("local"))
     finally:
         DStarLite.block, DStarLite.plan = block, plan
     flights = []  # the same flights again, untouched, for their planning totals
     for kind, scene, seed in cases:
-        ref = solve(make_planner("astar"), scene, seed=seed, knowledge="map")
-        out = solve(make_planner("dstar"), scene, seed=seed, knowledge="local")
+        ref = solve(make_planner("astar"), scene, seed=seed, sensing=Sensing("map"))
+        out = solve(make_planner("dstar"), scene, seed=seed, sensing=Sensing("local"))
         flights.append((kind, out, ref))
         if kind == "maze":  # the coarser grid (8x fewer nodes)
             out = solve(make_planner("dstar", resolution=2.0), scene, seed=seed,
-                        knowledge="local")
+                        sensing=Sensing("local"))
             flights.append(("maze at 2 mm", out, ref))
     print(f"dstar repair at 100 mm: {_ms(repairs)}; expansions median {np.median(exp_d):.0f}")
     print(f"  of which blocking the new cells (queueing their neighbours): {_ms(blocks)}")
@@ -118,7 +119,7 @@ def replan_figures(n: int) -> None:
     for seed in range(n):
         scene = generate_with(ScenarioSpec(size=100.0, kind="mixed", difficulty="difficult",
                                            seed=seed), cond)
-        out = solve(make_planner("replan"), scene, seed=seed, knowledge="map")
+        out = solve(make_planner("replan"), scene, seed=seed, sensing=Sensing("map"))
         ok += out.execution.success
         decisions.append(out.plan.info["decision_median_s"])
         replans.append(out.plan.info["replan_median_s"])
@@ -137,7 +138,7 @@ def sipp_figures(n: int) -> None:
         tic = time.perf_counter()
         grid.timed_path(scene.start_array, 0.0)
         first.append(time.perf_counter() - tic)
-        out = solve(make_planner("sipp"), scene, seed=seed, knowledge="full")
+        out = solve(make_planner("sipp"), scene, seed=seed, sensing=Sensing("full"))
         ok += out.execution.success
         hits += out.execution.reason == "collision"
     print(f"sipp plan with 6 movers at 100 mm (mixed medium): {_ms(first)}; flights {ok}/{n} "
@@ -151,7 +152,7 @@ def main() -> None:
     warm_up()
     dstar_module.warm_up()
     solve(make_planner("sipp"), generate_with(ScenarioSpec(size=50.0, kind="sphere",
-          difficulty="simple", seed=0), ConditionsSpec(movers=1)), seed=0, knowledge="full")
+          difficulty="simple", seed=0), ConditionsSpec(movers=1)), seed=0, sensing=Sensing("full"))
     print(reference_line())
     dstar_figures(args.scenes)
     replan_figures(args.scenes)

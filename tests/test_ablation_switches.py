@@ -17,6 +17,7 @@ from torch import nn
 
 import nanonav.agents.planner  # noqa: F401  (registers the dqn and idqn planners)
 from nanonav.agents.checkpoints import load_checkpoint
+from nanonav.agents.models import shipped_model
 from nanonav.agents.networks import (
     IDQN_SWITCHES,
     IDQNNet,
@@ -26,7 +27,6 @@ from nanonav.agents.networks import (
     build_network,
     count_parameters,
 )
-from nanonav.agents.models import shipped_model
 from nanonav.agents.planner import LearnedPlanner
 from nanonav.agents.train import (
     Budget,

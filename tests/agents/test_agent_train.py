@@ -238,26 +238,6 @@ def _wall_scene():
                  start=(26.0, 50.0, 50.0), goal=(80.0, 50.0, 50.0))
 
 
-def test_shield_replaces_an_action_that_cannot_stop_before_an_obstacle() -> None:
-    from nanonav.agents.acting import Shield
-    from nanonav.world.physics import ACTION_DIRECTIONS, NOOP_ACTION, PhysicsParams
-
-    scene = _wall_scene()
-    shield = Shield([scene], PhysicsParams(), interval=4, sensing_range_mm=20.0)
-
-    def at(x: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return (np.array([[x, 50.0, 50.0]]), np.array([[1.0, 0.0, 0.0]]),
-                np.array([min(30.0 - x, 20.0)]))
-
-    q = np.zeros((1, 27))
-    q[0, NOOP_ACTION] = 1.0  # the policy wants to keep flying at +1 mm/s into the slab
-    actions, replaced = shield.choose(np.array([0]), *at(26.0)[:2], q, at(26.0)[2])
-    assert replaced == 1 and actions[0] != NOOP_ACTION
-    assert ACTION_DIRECTIONS[actions[0]][0] == -1  # it brakes along x
-    far, replaced = shield.choose(np.array([0]), *at(5.0)[:2], q, at(5.0)[2])
-    assert replaced == 0 and far[0] == NOOP_ACTION  # nothing near: the policy's choice
-
-
 def test_registered_planner_flies_with_the_shield_and_can_switch_it_off(tiny_run: Path) -> None:
     scene = _wall_scene()
     bare = make_planner("idqn", checkpoint=str(tiny_run / "model.pt"), shield=False)

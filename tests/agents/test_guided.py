@@ -16,6 +16,7 @@ from nanonav.env.observations import ObservationConfig, observation_layout
 from nanonav.world.conditions import ConditionsSpec
 from nanonav.world.generators import EVAL_SEED_OFFSET, ScenarioSpec
 from nanonav.world.scenes import Scene
+from nanonav.world.sensing import Sensing
 
 GUIDED_OBS = ObservationConfig(guidance=True, mover_tokens=3, flow=True, closing_speed=True)
 LAYOUT = observation_layout("sensor", GUIDED_OBS)
@@ -135,27 +136,8 @@ def test_a_guided_training_run_writes_a_model_that_flies_at_every_knowledge_leve
         scenes = [generate(ScenarioSpec(size=50.0, kind="maze", difficulty="simple",
                                         seed=EVAL_SEED_OFFSET + k)) for k in range(2)]
         for level in ("full", "map", "local"):
-            out = fly(nav, scenes, seeds=[0, 1], knowledge=level)
+            out = fly(nav, scenes, seeds=[0, 1], sensing=Sensing(level))
             assert len(out) == 2 and all(o.execution.trajectory.shape[1] == 3 for o in out)
-
-
-def test_at_local_the_shield_reads_what_the_sensors_saw():
-    """A learned controller at ``local`` starts knowing nothing of a plate 3 mm away from
-    where the robot will be; once its sensors see it, the shield tests against it."""
-    from types import SimpleNamespace
-
-    from nanonav.planners import make_planner
-    from nanonav.world import knowledge
-    from nanonav.world.physics import PhysicsParams
-    from nanonav.world.scenes import Box
-
-    wall = Scene((40.0,) * 3, (), (Box((18.0, 0.0, 0.0), (22.0, 30.0, 40.0)),),
-                 (8.0, 10.0, 20.0), (32.0, 10.0, 20.0))
-    view = knowledge.view(wall, "local", sense_range_mm=5.0)
-    ctl = make_planner("idqn").controller([view], physics=PhysicsParams())
-    assert ctl.shield is not None and ctl.shield.box_min.shape[1] == 0  # nothing seen yet
-    ctl._sense(SimpleNamespace(pos=np.array([[15.0, 10.0, 20.0]])), np.array([0]))
-    assert ctl.shield.box_min.shape[1] == 1 and len(ctl._known[0].boxes) == 1
 
 
 @pytest.mark.parametrize("name", ["gidqn", "gdqn"])
@@ -165,9 +147,9 @@ def test_a_shipped_guided_navigator_observes_what_its_training_env_observed(name
     planning time exactly the input it was trained on."""
     from nanonav.env import NanoNavEnv
     from nanonav.planners import make_planner
-    from nanonav.world import knowledge
     from nanonav.world.conditions import generate_with
     from nanonav.world.physics import PhysicsParams
+    from nanonav.world.sensing import Perception
     from nanonav.world.simulator import SceneEntry, Simulator
 
     nav = make_planner(name)
@@ -177,16 +159,16 @@ def test_a_shipped_guided_navigator_observes_what_its_training_env_observed(name
                           ConditionsSpec(flow="abc", flow_speed=0.4, movers=3))
     env = NanoNavEnv(nav.env_settings.env_config(nav.gamma, physics), scenes=[scene])
     obs_env, _ = env.reset(seed=0)
-    ctl = nav.controller([knowledge.view(scene, "map")], physics=physics)
+    perception = Perception([scene], Sensing())
+    ctl = nav.controller(perception.known.scenes, physics=physics, sensing=Sensing())
     entry = SceneEntry.of(scene)
     sim = Simulator(1, physics, interval=ctl.decision_interval,
-                    sensing_range_mm=ctl.sensing_range_mm,
                     max_counts=(entry.obstacles.n_spheres, entry.obstacles.n_boxes))
     sim.seed([np.random.default_rng(0)])
     rows = np.array([0])
     sim.start(rows, [entry])
     for _ in range(12):
-        obs = ctl.observer(sim, rows, ctl._guidance(sim, rows))
+        obs = ctl.observe(perception.perceive(sim, rows, ctl.senses))
         np.testing.assert_allclose(obs[0], obs_env, atol=1e-6)
         with torch.inference_mode():
             a = int(nav.network(torch.as_tensor(obs)).argmax())

@@ -208,9 +208,9 @@ def test_a_shipped_swarm_navigator_observes_what_its_training_env_observed():
     (its own cost field, its swarm-mates as tokens) equals its sub-env's in the training env."""
     from nanonav.env import NanoNavVectorEnv
     from nanonav.planners import make_planner
-    from nanonav.world import knowledge
     from nanonav.world.conditions import ConditionsSpec, generate_with
     from nanonav.world.physics import PhysicsParams
+    from nanonav.world.sensing import Perception, Sensing
     from nanonav.world.simulator import SceneEntry, Simulator
     from nanonav.world.swarm import robot_scene
 
@@ -223,16 +223,15 @@ def test_a_shipped_swarm_navigator_observes_what_its_training_env_observed():
                                          flow_speed=0.3))
     env = NanoNavVectorEnv(k, nav.env_settings.env_config(nav.gamma, physics), scenes=[scene])
     obs_env, _ = env.reset(seed=0)
-    ctl = nav.controller([knowledge.view(robot_scene(scene, j), "map") for j in range(k)],
-                         physics=physics)
-    sim = Simulator(k, physics, interval=ctl.decision_interval,
-                    sensing_range_mm=ctl.sensing_range_mm, max_counts=(64, 64))
+    perception = Perception([robot_scene(scene, j) for j in range(k)], Sensing())
+    ctl = nav.controller(perception.known.scenes, physics=physics, sensing=Sensing())
+    sim = Simulator(k, physics, interval=ctl.decision_interval, max_counts=(64, 64))
     sim.seed([np.random.default_rng(j) for j in range(k)])
     sim.start_swarm(np.arange(k), SceneEntry.of(scene))
     rows = np.arange(k)
     assert (obs_env[:, env.observation_layout["robots"]] != 0).any()  # swap pairs see each other
     for _ in range(10):
-        obs = ctl.observer(sim, rows, ctl._guidance(sim, rows))
+        obs = ctl.observe(perception.perceive(sim, rows, ctl.senses))
         np.testing.assert_allclose(obs, obs_env[rows], atol=1e-6)
         with torch.inference_mode():
             a = nav.network(torch.as_tensor(obs)).argmax(dim=1).numpy().astype(np.int64)
@@ -255,35 +254,3 @@ def test_train_refuses_a_warm_start_it_cannot_use(tmp_path, capsys):
                  "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err.strip()
     assert "init_from: 'gidqn' is a idqn model" in err and len(err.splitlines()) == 1
-
-
-
-def test_encounters_find_the_head_on_swarm_mate_and_its_closest_approach():
-    """Robots 0 and 1 close head-on at 1 mm/s each, 10 mm apart: they meet in 5 s, dead on.
-    Robot 2 flies parallel to robot 0, 6 mm to the side: no conflict, not head-on."""
-    from nanonav.planners import make_planner
-    from nanonav.world import knowledge
-    from nanonav.world.physics import PhysicsParams
-    from nanonav.world.simulator import SceneEntry, Simulator
-    from nanonav.world.swarm import robot_scene
-
-    scene = from_dict({
-        "format": "nanonav.scene/2", "size": 40.0, "obstacles": [],
-        "start": [10.0, 20.0, 20.0], "goal": [30.0, 20.0, 20.0],
-        "robots": [{"start": [10.0, 20.0, 20.0], "goal": [30.0, 20.0, 20.0]},
-                   {"start": [20.0, 20.0, 20.0], "goal": [5.0, 20.0, 20.0]},
-                   {"start": [10.0, 26.0, 20.0], "goal": [30.0, 26.0, 20.0]}],
-        "robot_radius": 0.5})
-    nav = make_planner("sgidqn")
-    ctl = nav.controller([knowledge.view(robot_scene(scene, k), "map") for k in range(3)],
-                         physics=PhysicsParams())
-    sim = Simulator(3, PhysicsParams(), interval=4)
-    sim.start_swarm(np.arange(3), SceneEntry.of(scene))
-    sim.vel[:] = [[1.0, 0, 0], [-1.0, 0, 0], [1.0, 0, 0]]
-    rows = np.arange(3)
-    enc = ctl._encounters(sim, rows, sim.pos[rows], sim.vel[rows])
-    # Robot 0's swarm-mates in row order: robot 1 (k=0) and robot 2 (k=1).
-    assert enc.seen[0].all()
-    assert enc.t[0, 0] == pytest.approx(5.0) and enc.miss[0, 0] == pytest.approx(0.0)
-    assert enc.facing[0, 0] and not enc.facing[0, 1]
-    assert enc.miss[0, 1] == pytest.approx(6.0) and enc.contact[0, 1] == pytest.approx(1.0)

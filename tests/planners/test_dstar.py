@@ -14,6 +14,7 @@ from nanonav.planners.astar import grid_search
 from nanonav.planners.dstar import DStarLite, path_cost
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.scenes import Scene
+from nanonav.world.sensing import Sensing
 
 
 def _astar(free: np.ndarray, start, goal) -> tuple[bool, float, int]:
@@ -91,7 +92,7 @@ def test_repairs_in_a_local_maze_flight_equal_astar_and_expand_far_fewer_nodes(
         return out
 
     monkeypatch.setattr(DStarLite, "plan", checked)
-    flown = solve(make_planner("dstar"), maze, seed=0, knowledge="local")
+    flown = solve(make_planner("dstar"), maze, seed=0, sensing=Sensing("local"))
     assert flown.execution.reason == "goal"
     repairs = np.array(log[1:])  # the first search is not a repair
     assert len(repairs) >= 3
@@ -120,12 +121,12 @@ def test_bad_grids_are_refused() -> None:
 
 
 def test_dstar_flies_a_local_maze_and_refuses_other_levels(maze: Scene) -> None:
-    out = solve(make_planner("dstar"), maze, seed=0, knowledge="local")
+    out = solve(make_planner("dstar"), maze, seed=0, sensing=Sensing("local"))
     assert out.execution.reason == "goal", out.execution.reason
     assert out.execution.min_clearance_mm > 1.0
     info = out.plan.info
     assert info["replans"] >= 2 and info["search_time_s"] > 0
     for level in ("map", "full"):
-        refused = solve(make_planner("dstar"), maze, seed=0, knowledge=level)
+        refused = solve(make_planner("dstar"), maze, seed=0, sensing=Sensing(level))
         assert refused.plan.reason == "no_path"
         assert "dstar needs 'local'" in refused.plan.info["refused"]

@@ -16,6 +16,7 @@ from nanonav.world.geometry import path_clearance
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene, Sphere
 from nanonav.world.seeds import noise_rng
+from nanonav.world.sensing import Sensing
 
 NOISY = PhysicsParams(disturbance_d=2e-3)
 
@@ -33,18 +34,18 @@ class Recording:
     def plan(self, scene, *, seed=None, budget=None):
         return self.inner.plan(scene, seed=seed, budget=budget)
 
-    def controller(self, views, *, physics):
-        inner = self.inner.controller(views, physics=physics)
+    def controller(self, known, *, physics, sensing):
+        inner = self.inner.controller(known, physics=physics, sensing=sensing)
         outer = self
 
         class Rec:
             decision_interval = inner.decision_interval
             timed = inner.timed
-            sensing_range_mm = inner.sensing_range_mm
+            senses = inner.senses
 
-            def act(self, sim, rows):
-                a = inner.act(sim, rows)
-                for r, x in zip(rows, a, strict=True):
+            def act(self, percept):
+                a = inner.act(percept)
+                for r, x in zip(percept.rows, a, strict=True):
                     outer.actions.setdefault(int(r), []).append(int(x))
                 return a
 
@@ -107,7 +108,7 @@ class _FixedPlans:
     def __init__(self, name, plans, tracker):
         self.name, self.plans, self.tracker = name, plans, tracker
 
-    def controller(self, views, *, physics):
+    def controller(self, known, *, physics, sensing):
         return self.tracker
 
 
@@ -149,13 +150,14 @@ def test_a_batch_flies_like_its_flights_alone():
 
 
 def test_classical_planners_refuse_local_knowledge_and_say_why(sphere_scene):
-    out = solve(make_planner("astar"), sphere_scene, seed=0, knowledge="local")
+    out = solve(make_planner("astar"), sphere_scene, seed=0, sensing=Sensing("local"))
     assert out.plan.reason == "no_path" and out.execution.reason == "no_path"
     assert "map" in out.plan.info["refused"] and "local" in out.plan.info["refused"]
     assert out.execution.steps == 0
-    assert solve(make_planner("greedy"), sphere_scene, seed=0, knowledge="local").execution.success
+    local = solve(make_planner("greedy"), sphere_scene, seed=0, sensing=Sensing("local"))
+    assert local.execution.success
     with pytest.raises(ValueError, match="knowledge"):
-        solve(make_planner("astar"), sphere_scene, seed=0, knowledge="psychic")
+        Sensing("psychic")
 
 
 # ---------------------------------------------------------------------------- the tracker

@@ -14,6 +14,7 @@ from nanonav.planners.flight import TrackerConfig
 from nanonav.planners.replanning import ReplanConfig
 from nanonav.world.flows import UniformFlow
 from nanonav.world.scenes import Box, Scene
+from nanonav.world.sensing import Sensing
 
 
 def cross_flow_scene(gap: float = 3.0) -> Scene:
@@ -33,7 +34,7 @@ def test_open_loop_astar_drifts_into_the_wall_and_replan_reaches_the_goal() -> N
         assert astar.plan.success  # the plan is fine: flying it blind is what fails
         assert astar.execution.reason == "collision"
         for knowledge in ("map", "full"):
-            out = solve(make_planner("replan"), scene, seed=seed, knowledge=knowledge)
+            out = solve(make_planner("replan"), scene, seed=seed, sensing=Sensing(knowledge))
             assert out.execution.reason == "goal", (knowledge, out.execution.reason)
             assert out.execution.min_clearance_mm > 1.0
             assert out.plan.info["replans"] >= 1
@@ -59,7 +60,7 @@ def test_in_still_fluid_replan_flies_like_astar(sphere_scene: Scene) -> None:
 
 
 def test_replan_refuses_local_knowledge(sphere_scene: Scene) -> None:
-    out = solve(make_planner("replan"), sphere_scene, seed=0, knowledge="local")
+    out = solve(make_planner("replan"), sphere_scene, seed=0, sensing=Sensing("local"))
     assert out.plan.reason == "no_path" and out.execution.reason == "no_path"
     assert "replan needs 'full' or 'map'" in out.plan.info["refused"]
 
@@ -94,7 +95,7 @@ def test_full_knowledge_routes_with_the_current() -> None:
 
     scene = Scene(size=(80.0, 40.0, 20.0), spheres=(), boxes=(), start=(5.0, 4.0, 10.0),
                   goal=(75.0, 4.0, 10.0), flow=PoiseuilleFlow("x", "slit", 1.2, "y"))
-    flown = {k: solve(make_planner("replan"), scene, seed=0, knowledge=k).execution
+    flown = {k: solve(make_planner("replan"), scene, seed=0, sensing=Sensing(k)).execution
              for k in ("map", "full")}
     assert flown["map"].reason == flown["full"].reason == "goal"
     assert flown["map"].trajectory[:, 1].max() < 5.0

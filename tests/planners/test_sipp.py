@@ -10,10 +10,10 @@ import pytest
 from nanonav.planners import make_planner, solve
 from nanonav.planners.astar import AStarConfig
 from nanonav.planners.sipp import SippConfig, SippGrid
-from nanonav.world.knowledge import view
 from nanonav.world.movers import LinearMotion, Mover, mover_position
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
+from nanonav.world.sensing import Sensing
 
 SIZE = (60.0, 30.0, 30.0)
 
@@ -49,11 +49,11 @@ def test_sipp_never_collides_where_a_static_plan_does() -> None:
     tested = 0
     for _ in range(12):
         scene = crossing(rng)
-        static = solve(make_planner("astar"), scene, seed=0, knowledge="full")
+        static = solve(make_planner("astar"), scene, seed=0, sensing=Sensing("full"))
         if static.execution.reason != "collision":
             continue  # the mover missed the static plan: not a test of sipp
         tested += 1
-        out = solve(make_planner("sipp"), scene, seed=0, knowledge="full")
+        out = solve(make_planner("sipp"), scene, seed=0, sensing=Sensing("full"))
         assert out.execution.reason == "goal", (scene.movers, out.execution.reason)
         traj = out.execution.trajectory
         assert _mover_gap(scene, np.arange(len(traj)) * 1.0, traj) > 0.0
@@ -68,7 +68,7 @@ def test_a_timed_plan_keeps_its_margin_from_the_movers() -> None:
     cfg = SippConfig()
     for _ in range(4):
         scene = crossing(rng)
-        grid = SippGrid(view(scene, "full"), AStarConfig(), cfg, PhysicsParams())
+        grid = SippGrid(scene, AStarConfig(), cfg, PhysicsParams())  # full: the scene itself
         plan = grid.timed_path(scene.start_array, 0.0)
         assert plan is not None
         t = np.arange(0.0, plan.times[-1], 0.1)
@@ -81,7 +81,7 @@ def test_a_timed_plan_keeps_its_margin_from_the_movers() -> None:
 def test_sipp_refuses_map_and_local_knowledge() -> None:
     scene = crossing(np.random.default_rng(0))
     for level in ("map", "local"):
-        out = solve(make_planner("sipp"), scene, seed=0, knowledge=level)
+        out = solve(make_planner("sipp"), scene, seed=0, sensing=Sensing(level))
         assert out.plan.reason == "no_path"
         assert "sipp needs 'full'" in out.plan.info["refused"]
 

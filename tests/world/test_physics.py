@@ -136,21 +136,17 @@ def test_invalid_non_negative_parameters_name_the_field(field: str, value) -> No
     assert getattr(PhysicsParams(**{field: 0.0}), field) == 0.0  # zero is allowed
 
 
-@pytest.mark.parametrize(
-    ("field", "value"),
-    [("flow", (1.0, 0.0)), ("flow", (math.nan, 0.0, 0.0)), ("flow", "east"), ("brownian", 1)],
-)
-def test_invalid_flow_and_brownian_name_the_field(field: str, value) -> None:
-    with pytest.raises(ValueError, match=rf"PhysicsParams\.{field}:"):
-        PhysicsParams(**{field: value})
+def test_invalid_brownian_names_the_field() -> None:
+    with pytest.raises(ValueError, match=r"PhysicsParams\.brownian:"):
+        PhysicsParams(brownian=1)  # type: ignore[arg-type]
 
 
-def test_params_are_frozen_and_hashable() -> None:
+def test_params_are_frozen_and_hashable_and_hold_no_flow() -> None:
+    """A flow is a scene's (``Scene.flow``), never a physics parameter: one home."""
     with pytest.raises(dataclasses.FrozenInstanceError):
         P.dt = 2.0  # type: ignore[misc]
-    listed = PhysicsParams(flow=[0.1, 0, 0])  # type: ignore[arg-type]
-    assert listed.flow == (0.1, 0.0, 0.0)
-    assert hash(listed) == hash(PhysicsParams(flow=(0.1, 0.0, 0.0)))
+    assert hash(PhysicsParams(dt=2.0)) == hash(PhysicsParams(dt=2.0))
+    assert "flow" not in {f.name for f in dataclasses.fields(PhysicsParams)}
 
 
 # ------------------------------------------------------------------ actions
@@ -273,8 +269,13 @@ def test_without_noise_the_step_is_deterministic_and_exact() -> None:
 
 
 def test_background_flow_adds_drift() -> None:
-    params = PhysicsParams(brownian=False, flow=(0.1, 0.0, -0.2), dt=2.0)
-    out = run([50.0] * 3, [0.0] * 3, 1.0, [NOOP_ACTION], [90.0] * 3, params=params)
+    params = PhysicsParams(brownian=False, dt=2.0)
+
+    def uniform(p: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(np.array([0.1, 0.0, -0.2]), p.shape)
+
+    out = run([50.0] * 3, [0.0] * 3, 1.0, [NOOP_ACTION], [90.0] * 3, params=params,
+              flow=uniform)
     np.testing.assert_allclose(out.position, [[50.2, 50.0, 49.6]])
     np.testing.assert_allclose(out.velocity, 0.0)  # the flow carries the robot; v is its own
 

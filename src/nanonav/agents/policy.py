@@ -202,10 +202,15 @@ class LearnedController:
         cost, direction = self.fields.read(rows, pos)
         return guidance_values(cost, direction, self.fields.start_cost[rows], pos, percept.goal)
 
+    def observe(self, percept: Percept) -> NDArray[np.float32]:
+        """The network's input for ``percept``: the observation its training env gives, over
+        what the robots know now (a grown known scene floods its cost field again)."""
+        self._take_in(percept)
+        return self.observer.percept(percept, self.physics.v_max, self._guidance(percept))
+
     def act(self, percept: Percept) -> NDArray[np.int64]:
         nav = self.navigator
-        self._take_in(percept)
-        obs = self.observer.percept(percept, self.physics.v_max, self._guidance(percept))
+        obs = self.observe(percept)
         with torch.inference_mode(), _threads(nav.threads):
             q = nav.network(torch.as_tensor(obs)).numpy()
         reach = self.sensing.range_mm
