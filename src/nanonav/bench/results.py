@@ -54,8 +54,9 @@ def load_results(out: str | os.PathLike[str]) -> Results:
         if r.get("config_id") == manifest["config_id"] and base <= r["scene_seed"] < base + episodes
     ]
     phys = dict(manifest.get("physics", {}))
-    if "flow" in phys:
-        phys["flow"] = tuple(phys["flow"])
+    if any(phys.pop("flow", ())):  # a field of old manifests, always zero in a suite
+        raise ValueError(f"{out}: its physics has a uniform flow, which nanonav no longer has "
+                         "(a flow is a scene's)")
     physics = PhysicsParams(**phys)
     best = metrics.best_lengths(rows)
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
