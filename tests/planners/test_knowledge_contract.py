@@ -16,7 +16,7 @@ from nanonav.world.knowledge import View
 from nanonav.world.movers import Mover, OscillateMotion
 from nanonav.world.scenes import Scene, Sphere
 from nanonav.world.sensing import Perception, Sensing
-from nanonav.world.simulator import SceneEntry, SlotTable, Simulator
+from nanonav.world.simulator import SceneEntry, Simulator, SlotTable
 
 #: A straight flight along +x; the hidden sphere lies behind the start, beyond the 20 mm
 #: sensors from everywhere on the way, and the movers swing in a far corner.
