@@ -27,7 +27,7 @@ from nanonav.planners import make_planner, solve, warm_up
 from nanonav.planners.astar import AStarConfig
 from nanonav.planners.dstar import DStarLite
 from nanonav.planners.sipp import SippConfig, SippGrid
-from nanonav.world.conditions import ConditionsSpec, generate_with
+from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.knowledge import view
 from nanonav.world.physics import PhysicsParams

@@ -24,7 +24,7 @@ import numpy as np
 
 from nanonav.env import NanoNavEnv, NanoNavVectorEnv
 from nanonav.world import ScenarioSpec, generate
-from nanonav.world.conditions import ConditionsSpec, generate_with
+from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 from reference import reference_line
 
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from nanonav.planners import fly_swarm, make_planner, warm_up
 from nanonav.planners.swarm import swarm_summary
-from nanonav.world.conditions import ConditionsSpec, generate_with
+from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 from nanonav.world.generators import ScenarioSpec
 from nanonav.world.seeds import EVAL_SEED_OFFSET
 

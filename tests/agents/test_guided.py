@@ -13,7 +13,7 @@ from nanonav.agents.curriculum import CONDITION_MENU, Curriculum, CurriculumConf
 from nanonav.agents.dqn import resolve_device
 from nanonav.agents.networks import IDQNNet, NetworkConfig, build_network
 from nanonav.env.observations import ObservationConfig, observation_layout
-from nanonav.world.conditions import ConditionsSpec
+from nanonav.world.conditions.draw import ConditionsSpec
 from nanonav.world.generators import EVAL_SEED_OFFSET, ScenarioSpec
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Sensing
@@ -147,7 +147,7 @@ def test_a_shipped_guided_navigator_observes_what_its_training_env_observed(name
     planning time exactly the input it was trained on."""
     from nanonav.env import NanoNavEnv
     from nanonav.planners import make_planner
-    from nanonav.world.conditions import generate_with
+    from nanonav.world.conditions.draw import generate_with
     from nanonav.world.physics import PhysicsParams
     from nanonav.world.sensing import Perception
     from nanonav.world.simulator import SceneEntry, Simulator

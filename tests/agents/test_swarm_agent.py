@@ -149,7 +149,7 @@ def test_a_swarm_training_run_fine_tunes_and_its_model_flies_a_swarm(tmp_path):
     from nanonav.agents.planner import LearnedPlanner
     from nanonav.agents.train import Budget, config_from_preset, train
     from nanonav.planners.flight import fly_swarm
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 
     cfg = config_from_preset("swarm", "idqn", 0)
     assert cfg.init_from == "gidqn"
@@ -208,11 +208,11 @@ def test_a_shipped_swarm_navigator_observes_what_its_training_env_observed():
     (its own cost field, its swarm-mates as tokens) equals its sub-env's in the training env."""
     from nanonav.env import NanoNavVectorEnv
     from nanonav.planners import make_planner
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
+    from nanonav.world.conditions.robots import robot_scene
     from nanonav.world.physics import PhysicsParams
     from nanonav.world.sensing import Perception, Sensing
     from nanonav.world.simulator import SceneEntry, Simulator
-    from nanonav.world.swarm import robot_scene
 
     nav = make_planner("sgidqn")
     k = nav.env_settings.swarm_size

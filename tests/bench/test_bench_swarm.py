@@ -108,7 +108,7 @@ def test_a_row_is_its_swarm_flight(tiny_run) -> None:
         assert row[key] == s[key]
     assert row["flown_mm"] == pytest.approx(s["flown_mm"])
     astar = make_planner("astar")
-    from nanonav.world.swarm import robot_scene
+    from nanonav.world.conditions.robots import robot_scene
 
     ref = sum(astar.plan(robot_scene(scene, k)).length_mm for k in range(8))
     assert astar_length_sum(cell, row["scene_seed"]) == pytest.approx(ref)

@@ -13,9 +13,9 @@ import pytest
 import nanonav.env  # noqa: F401  (registers the env)
 from nanonav.env import NanoNavEnv
 from nanonav.env.observations import ObservationConfig
-from nanonav.world.conditions import ConditionsSpec
+from nanonav.world.conditions.draw import ConditionsSpec
+from nanonav.world.conditions.movers import LinearMotion, Mover
 from nanonav.world.generators import ScenarioSpec
-from nanonav.world.movers import LinearMotion, Mover
 from nanonav.world.scenes import Scene
 
 SMALL = ScenarioSpec(size=50.0, kind="mixed", difficulty="simple")

@@ -16,10 +16,10 @@ from nanonav.env.observations import (
     observation_layout,
 )
 from nanonav.env.rewards import ShapedRewardConfig
-from nanonav.world.conditions import ConditionsSpec
+from nanonav.world.conditions.draw import ConditionsSpec
+from nanonav.world.conditions.movers import LinearMotion, Mover
 from nanonav.world.costfield import CostField
 from nanonav.world.generators import ScenarioSpec
-from nanonav.world.movers import LinearMotion, Mover
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Box, Scene
 from nanonav.world.sensing import SensedBodies

@@ -9,7 +9,7 @@ from nanonav.env import NanoNavVectorEnv
 from nanonav.env.config import EnvConfig
 from nanonav.env.observations import ObservationConfig, ObservationError, observation_layout
 from nanonav.env.scenes import EnvConfigError
-from nanonav.world.conditions import ConditionsSpec
+from nanonav.world.conditions.draw import ConditionsSpec
 from nanonav.world.generators import ScenarioSpec
 from nanonav.world.physics import ACTION_DIRECTIONS, PhysicsParams
 from nanonav.world.scenes import from_dict
@@ -140,8 +140,8 @@ def test_swarm_sub_envs_repeat_with_the_seed() -> None:
 
 
 def test_flow_at_points_reads_each_rows_scene_there() -> None:
-    from nanonav.world.conditions import generate_with
-    from nanonav.world.flows import flow_velocity
+    from nanonav.world.conditions.draw import generate_with
+    from nanonav.world.conditions.flows import flow_velocity
 
     scene = generate_with(ScenarioSpec(size=50.0, difficulty="simple", seed=4),
                           ConditionsSpec(flow="abc", flow_speed=0.5, robots=2))

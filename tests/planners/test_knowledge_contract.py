@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from nanonav.planners import available_planners, fly, make_planner
+from nanonav.world.conditions.movers import Mover, OscillateMotion
 from nanonav.world.knowledge import View
-from nanonav.world.movers import Mover, OscillateMotion
 from nanonav.world.scenes import Scene, Sphere
 from nanonav.world.sensing import Perception, Sensing
 from nanonav.world.simulator import SceneEntry, Simulator, SlotTable

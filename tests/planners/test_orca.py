@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from nanonav.planners import fly_swarm, make_planner, solve
 from nanonav.planners.orca import orca_half_spaces
 from nanonav.planners.swarm import swarm_summary
-from nanonav.world.movers import closest_approach
+from nanonav.world.conditions.movers import closest_approach
 from nanonav.world.scenes import from_dict
 
 TAU, DT = 10.0, 1.0
@@ -165,7 +165,7 @@ def test_a_pair_stopped_at_contact_distance_moves_on() -> None:
     next velocity moved sideways or away, which cost more than standing still, and both timed
     out untouched. Aiming at the preferred velocity projected into the half-spaces (ORCA's
     own objective) they slide past each other and every robot arrives."""
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
     from nanonav.world.generators import ScenarioSpec
 
     scene = generate_with(ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
@@ -182,7 +182,7 @@ def test_turning_away_from_a_robot_does_not_turn_into_an_obstacle() -> None:
     sphere (the half-spaces know only robots, and at 0.7 mm/s the drive cannot stop within a
     step): candidates that end a step nearer an obstacle than the margin plus the distance
     needed to stop are no longer permitted while another is."""
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
     from nanonav.world.generators import ScenarioSpec
     from nanonav.world.seeds import run_seed
 

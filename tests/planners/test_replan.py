@@ -12,7 +12,7 @@ from nanonav.planners import make_planner, solve
 from nanonav.planners.dstar import DStarLite
 from nanonav.planners.flight import TrackerConfig
 from nanonav.planners.replanning import ReplanConfig
-from nanonav.world.flows import UniformFlow
+from nanonav.world.conditions.flows import UniformFlow
 from nanonav.world.scenes import Box, Scene
 from nanonav.world.sensing import Sensing
 
@@ -91,7 +91,7 @@ def test_full_knowledge_routes_with_the_current() -> None:
     start towards the goal, both near a wall. At ``map`` (flow unknown) replan flies the
     straight line by the wall; at ``full`` its travel-time costs send it out into the faster
     current, and it arrives sooner."""
-    from nanonav.world.flows import PoiseuilleFlow
+    from nanonav.world.conditions.flows import PoiseuilleFlow
 
     scene = Scene(size=(80.0, 40.0, 20.0), spheres=(), boxes=(), start=(5.0, 4.0, 10.0),
                   goal=(75.0, 4.0, 10.0), flow=PoiseuilleFlow("x", "slit", 1.2, "y"))

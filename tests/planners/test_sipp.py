@@ -10,7 +10,7 @@ import pytest
 from nanonav.planners import make_planner, solve
 from nanonav.planners.astar import AStarConfig
 from nanonav.planners.sipp import SippConfig, SippGrid
-from nanonav.world.movers import LinearMotion, Mover, mover_position
+from nanonav.world.conditions.movers import LinearMotion, Mover, mover_position
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Sensing

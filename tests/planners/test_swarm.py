@@ -12,9 +12,9 @@ import pytest
 from nanonav.cli import main
 from nanonav.planners import fly_swarm, make_planner, solve
 from nanonav.planners.swarm import swarm_summary
+from nanonav.world.conditions.robots import robot_scene
 from nanonav.world.scenes import SceneError, from_dict
 from nanonav.world.seeds import swarm_seed
-from nanonav.world.swarm import robot_scene
 
 
 def swarm_dict(robots, *, size: float = 40.0, radius: float = 0.5, **extra) -> dict:
@@ -162,7 +162,7 @@ def test_prioritized_never_collides_where_independent_does(robots) -> None:
 
 def test_prioritized_clears_a_crowded_generated_swarm() -> None:
     """32 robots in a 50 mm scene: independent flights touch; prioritized ones reach, untouched."""
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
     from nanonav.world.generators import ScenarioSpec
 
     scene = generate_with(ScenarioSpec(size=50.0, kind="sphere", difficulty="simple",
@@ -197,7 +197,7 @@ def test_prioritized_settings_are_checked() -> None:
 def test_prioritized_retries_a_robot_boxed_in_at_its_start() -> None:
     """On this 32-robot scene robot 29's first search finds nothing (earlier robots' plans
     reserve its start); it waits and plans again instead of holding to the step limit."""
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
     from nanonav.world.generators import ScenarioSpec
 
     scene = generate_with(ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
@@ -236,7 +236,7 @@ def test_prioritized_later_robots_plan_again_when_an_earlier_plan_changes() -> N
     later robot's plan, made against the old one, and they touched: later plans are now
     checked against every new earlier plan, and the swarm comes home untouched."""
     from nanonav.planners.swarm import swarm_summary
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
     from nanonav.world.generators import ScenarioSpec
     from nanonav.world.seeds import EVAL_SEED_OFFSET, run_seed
 

@@ -16,7 +16,7 @@ from nanonav.viz.html import (
     frame_times,
     write_view,
 )
-from nanonav.world.flows import cell_centres
+from nanonav.world.conditions.flows import cell_centres
 from nanonav.world.geometry import clearance
 from nanonav.world.scenes import Box, Scene, Sphere
 

@@ -41,9 +41,9 @@ def test_render_rgb_shape_and_content():
 def test_plot_scene_draws_flow_arrows_mover_tracks_and_the_swarm():
     from dataclasses import replace
 
-    from nanonav.world.flows import TaylorGreenFlow
-    from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
-    from nanonav.world.scenes import Robot
+    from nanonav.world.conditions.flows import TaylorGreenFlow
+    from nanonav.world.conditions.movers import LinearMotion, Mover, OscillateMotion
+    from nanonav.world.conditions.robots import Robot
 
     mover = Mover((10.0, 4.0, 15.0), 1.5, LinearMotion((0.5, 0.2, 0.0)))
     gate = Mover((10.0, 15.0, 5.0), 1.0, OscillateMotion((0.0, 0.0, 3.0), 10.0))

@@ -7,9 +7,9 @@ import pytest
 
 from nanonav.env.observations import grid_directions
 from nanonav.world import geometry, kernels
-from nanonav.world.flows import FLOW_DTYPE
+from nanonav.world.conditions.flows import FLOW_DTYPE
+from nanonav.world.conditions.movers import MOVER_DTYPE
 from nanonav.world.geometry import Obstacles, fibonacci_directions, pack_obstacles
-from nanonav.world.movers import MOVER_DTYPE
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.physics import step as physics_step
 from nanonav.world.simulator import StepConstants

@@ -38,7 +38,7 @@ def test_local_view_never_holds_an_obstacle_beyond_the_range_of_every_visited_po
 
 
 def test_map_view_keeps_obstacles_and_drops_flow_and_movers():
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 
     scene = generate_with(ScenarioSpec(size=100.0, kind="mixed", difficulty="simple", seed=2),
                           ConditionsSpec(flow="abc", flow_speed=0.6, movers=3))

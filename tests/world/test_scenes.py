@@ -403,7 +403,7 @@ def test_a_workspace_larger_than_the_limit_is_refused(size: Any) -> None:
 
 
 def test_an_episode_budget_that_would_never_end_is_refused() -> None:
-    from nanonav.world.scenes import MAX_LIMIT_LENGTHS
+    from nanonav.world.conditions.limits import MAX_LIMIT_LENGTHS
 
     data = {**GOOD, "format": "nanonav.scene/2", "limits": {"step_lengths": 1e300}}
     assert "must be <= 100" in rejects(data, "limits.step_lengths")

@@ -15,8 +15,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scene_cases import edit, rejects
 
-from nanonav.world.flows import ABC_DEFAULTS, ABCFlow, PoiseuilleFlow, TaylorGreenFlow, UniformFlow
-from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
+from nanonav.world.conditions.flows import (
+    ABC_DEFAULTS,
+    ABCFlow,
+    PoiseuilleFlow,
+    TaylorGreenFlow,
+    UniformFlow,
+)
+from nanonav.world.conditions.movers import LinearMotion, Mover, OscillateMotion
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import (
     CONDITION_KEYS,

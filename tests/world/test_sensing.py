@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nanonav.world.movers import LinearMotion, Mover
+from nanonav.world.conditions.movers import LinearMotion, Mover
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Box, Scene, Sphere
 from nanonav.world.sensing import (

@@ -144,8 +144,8 @@ def test_candidate_velocities_are_the_physics_clamp_of_every_action(seed):
 def _conditioned(rng: np.random.Generator, flow_type: str) -> Scene:
     from dataclasses import replace
 
-    from nanonav.world.flows import ABCFlow, PoiseuilleFlow, TaylorGreenFlow, UniformFlow
-    from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
+    from nanonav.world.conditions.flows import ABCFlow, PoiseuilleFlow, TaylorGreenFlow, UniformFlow
+    from nanonav.world.conditions.movers import LinearMotion, Mover, OscillateMotion
 
     base = _random_scene(rng)
     flow = {"uniform": UniformFlow(tuple(rng.uniform(-0.5, 0.5, 3))),
@@ -177,7 +177,7 @@ def test_compiled_simulator_equals_the_reference_with_flow_and_movers(seed, flow
 def test_a_robot_without_command_drifts_exactly_u_dt_per_step_in_uniform_flow():
     from dataclasses import replace
 
-    from nanonav.world.flows import UniformFlow
+    from nanonav.world.conditions.flows import UniformFlow
 
     u = (0.3, -0.2, 0.1)
     scene = replace(Scene((100.0,) * 3, (), (), (50.0,) * 3, (90.0,) * 3), flow=UniformFlow(u))
@@ -193,7 +193,7 @@ def test_a_robot_without_command_drifts_exactly_u_dt_per_step_in_uniform_flow():
 def test_a_mover_that_sweeps_through_a_resting_robot_ends_its_episode_in_collision():
     from dataclasses import replace
 
-    from nanonav.world.movers import LinearMotion, Mover
+    from nanonav.world.conditions.movers import LinearMotion, Mover
     from nanonav.world.physics import Event
 
     # A 1 mm sphere at 40 mm/s crosses the robot's position within one step (no tunnelling).
@@ -209,7 +209,7 @@ def test_a_mover_that_sweeps_through_a_resting_robot_ends_its_episode_in_collisi
 def test_scene_limits_set_the_step_and_energy_budget_of_its_robots():
     from dataclasses import replace
 
-    from nanonav.world.scenes import Limits
+    from nanonav.world.conditions.limits import Limits
 
     scene = Scene((100.0,) * 3, (), (), (50.0,) * 3, (90.0,) * 3)
     long = replace(scene, limits=Limits(10, 10))

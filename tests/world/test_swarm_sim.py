@@ -8,10 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nanonav.world import kernels
+from nanonav.world.conditions.robots import robot_contacts, robot_scene
 from nanonav.world.physics import ACTION_DIRECTIONS, Event, PhysicsParams
 from nanonav.world.scenes import from_dict
 from nanonav.world.simulator import SceneEntry, Simulator, SimulatorError
-from nanonav.world.swarm import robot_contacts, robot_scene
 
 PLUS_X = int(np.flatnonzero((ACTION_DIRECTIONS == [1, 0, 0]).all(axis=1))[0])
 MINUS_X = int(np.flatnonzero((ACTION_DIRECTIONS == [-1, 0, 0]).all(axis=1))[0])

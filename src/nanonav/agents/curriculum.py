@@ -31,22 +31,20 @@ from typing import Any
 
 import numpy as np
 
-from nanonav.world.conditions import ConditionsSpec, generate_with
+from nanonav.world.conditions.draw import ConditionsSpec, generate_with
+from nanonav.world.conditions.menu import pick
 from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpec, generate
 from nanonav.world.scenes import Scene
 
-#: The conditions domain randomisation draws from, uniformly (strengths in units of v_max).
-#: They bracket the robust suite's (uniform 0.5, ABC 0.6, Taylor-Green 0.8, Poiseuille 0.8,
-#: 6 movers at 0.3, 3 gates, Pe 20) from below and above.
-CONDITION_MENU: tuple[ConditionsSpec, ...] = (
-    *(ConditionsSpec(flow=f, flow_speed=v)
-      for f in ("uniform", "abc", "taylor_green", "poiseuille") for v in (0.3, 0.6, 0.9)),
-    ConditionsSpec(movers=3, mover_speed=0.3), ConditionsSpec(movers=6, mover_speed=0.3),
-    ConditionsSpec(movers=8, mover_speed=0.5),
-    ConditionsSpec(gates=1), ConditionsSpec(gates=3),
-    ConditionsSpec(disturbance_pe=10.0), ConditionsSpec(disturbance_pe=20.0),
-    ConditionsSpec(disturbance_pe=50.0),
-)
+#: The conditions domain randomisation draws from, uniformly (strengths in units of v_max):
+#: its subset of the named conditions (:data:`nanonav.world.conditions.menu.CONDITIONS`). They
+#: bracket the robust suite's from below and above. The order is the draw's (training seeds
+#: reproduce their scenes only in it).
+CONDITION_MENU: tuple[ConditionsSpec, ...] = tuple(c.spec for c in pick((
+    *(f"{flow} {v}" for flow in ("uniform", "ABC", "Taylor-Green", "Poiseuille pipe")
+      for v in (0.3, 0.6, 0.9)),
+    "3 movers 0.3", "6 movers 0.3", "8 movers 0.5", "1 gate", "3 gates",
+    "disturbance Pe 10", "disturbance Pe 20", "disturbance Pe 50")))
 
 
 @dataclass(frozen=True)

@@ -119,7 +119,7 @@ class Cell:
         """The cell's :class:`~nanonav.world.conditions.ConditionsSpec` (None: calm)."""
         if not self.conditions:
             return None
-        from nanonav.world.conditions import ConditionsSpec
+        from nanonav.world.conditions.draw import ConditionsSpec
 
         return ConditionsSpec(**dict(self.conditions))
 

@@ -35,9 +35,9 @@ from typing import Any
 from nanonav.bench.grid import Cell, PlannerEntry
 from nanonav.bench.rows import failed_fields, row_head
 from nanonav.bench.work import Task, planner_for, scene_for, scene_or_error
+from nanonav.world.conditions.robots import robot_scene, swarm_robots
 from nanonav.world.scenes import Scene
 from nanonav.world.seeds import run_seed
-from nanonav.world.swarm import robot_scene, swarm_robots
 
 #: The unscored swarm every navigator flies once per process before it is timed (a training
 #: seed, never an evaluation scene): swarm-only start-up (robot contact kernels) is not timed.

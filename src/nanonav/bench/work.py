@@ -67,7 +67,7 @@ def scene_for(cell: Cell, scene_seed: int) -> Scene:
     cond = cell.conditions_spec()
     if cond is None:
         return generators.generate(cell.spec(scene_seed))
-    from nanonav.world.conditions import generate_with
+    from nanonav.world.conditions.draw import generate_with
 
     return generate_with(cell.spec(scene_seed), cond)
 

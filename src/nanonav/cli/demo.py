@@ -14,8 +14,8 @@ from nanonav.world.physics import PhysicsParams
 DEMO_PLANNERS = ("astar", "rrtstar", "apf", "greedy", "dqn", "idqn", "gdqn", "gidqn")
 #: The swarm navigators the demo flies on its swarm (independent: the uncoordinated baseline).
 DEMO_SWARM = ("independent", "prioritized", "orca", "sgidqn")
-#: Robots of the demo's swarm.
-DEMO_ROBOTS = 8
+#: The demo's swarm: a named condition (pairs that cross head-on).
+DEMO_SWARM_CONDITION = "8 robots swap"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -82,13 +82,14 @@ def _swarm(args: argparse.Namespace, out: Path, physics: PhysicsParams) -> None:
     """An 8-robot swap swarm (every pair crosses head-on) on a simple 100 mm sphere scene."""
     from nanonav.planners import available_planners, fly_swarm, make_planner
     from nanonav.planners.swarm import swarm_summary
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import generate_with
+    from nanonav.world.conditions.menu import CONDITIONS
 
     spec = ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
                         seed=EVAL_SEED_OFFSET + args.seed)
-    scene = generate_with(spec, ConditionsSpec(robots=DEMO_ROBOTS, robot_layout="swap"))
+    scene = generate_with(spec, CONDITIONS[DEMO_SWARM_CONDITION].spec)
     scene.save(out / "swarm.json")
-    print(f"\nswarm: {DEMO_ROBOTS} robots in swap pairs (each pair crosses head-on), sphere "
+    print(f"\nswarm: {len(scene.robots)} robots in swap pairs (each pair crosses head-on), sphere "
           f"simple 100 mm  (saved to {out / 'swarm.json'})")
     header = f"{'navigator':<12} {'reached':>8} {'touched':>8} {'makespan s':>11} {'flown mm':>9}"
     print(header)

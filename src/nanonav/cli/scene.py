@@ -16,8 +16,8 @@ from pathlib import Path
 from nanonav.cli import UsageError
 from nanonav.cli.options import GENERATE_SIZE, SEED, finite_number, integer
 from nanonav.world import ScenarioSpec, Scene, families, generate
-from nanonav.world.conditions import FLOWS, LAYOUTS, ConditionsSpec, apply_conditions
-from nanonav.world.flows import PROFILES, rms_speed
+from nanonav.world.conditions.draw import FLOWS, LAYOUTS, ConditionsSpec, apply_conditions
+from nanonav.world.conditions.flows import PROFILES, rms_speed
 from nanonav.world.generators import DIFFICULTIES
 from nanonav.world.physics import PhysicsParams
 

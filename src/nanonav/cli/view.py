@@ -60,8 +60,8 @@ def _selected(choice: str) -> list[str]:
 def _conditions(scene, end_s: float, dt: float):
     """The scene's flow as a callable and its movers' tracks over ``[0, end_s]``."""
     from nanonav.viz.html import MoverTrack
-    from nanonav.world.flows import flow_velocity
-    from nanonav.world.movers import mover_position
+    from nanonav.world.conditions.flows import flow_velocity
+    from nanonav.world.conditions.movers import mover_position
 
     flow = None
     if scene.flow is not None:

@@ -16,7 +16,7 @@ from nanonav.env.observations import check_kind as check_observation
 from nanonav.env.rewards import PaperRewardConfig, ShapedRewardConfig
 from nanonav.env.rewards import check_kind as check_reward
 from nanonav.env.scenes import EnvConfigError
-from nanonav.world.conditions import ConditionsSpec
+from nanonav.world.conditions.draw import ConditionsSpec
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.simulator import BACKENDS
 

@@ -29,13 +29,13 @@ from nanonav.env import rewards as rew_mod
 from nanonav.env.config import EnvConfig
 from nanonav.env.scenes import EnvConfigError, SceneEntry, SceneSource
 from nanonav.world.cache import IdentityCache
+from nanonav.world.conditions.robots import robot_scene, swarm_robots
 from nanonav.world.costfield import RowFields
 from nanonav.world.geometry import obstacle_distance, wall_distance
 from nanonav.world.physics import Event
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept, Readings, SensedBodies, SensorSuite
 from nanonav.world.simulator import Simulator, SimulatorError
-from nanonav.world.swarm import robot_scene, swarm_robots
 
 _REASON = np.array([Event(e).reason for e in range(len(Event))], dtype=object)
 _NONE, _GOAL, _STEP_LIMIT = int(Event.NONE), int(Event.GOAL), int(Event.STEP_LIMIT)

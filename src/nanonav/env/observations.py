@@ -59,6 +59,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from nanonav.world.conditions.movers import surface_distance
 from nanonav.world.geometry import Obstacles, clearance, fibonacci_directions, ray_cast
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.sensing import SensedBodies
@@ -408,7 +409,7 @@ def mover_tokens(position: NDArray[np.float64], velocity: NDArray[np.float64],
         return out.reshape(len(p), -1)
     movers = movers.within(p, sensing_range)
     rel = movers.centers - p[:, None, :]
-    surface = np.linalg.norm(rel, axis=2) - movers.radii
+    surface = surface_distance(p, movers.centers, movers.radii)
     seen = movers.radii > 0
     order = np.argsort(np.where(seen, surface, np.inf), axis=1, kind="stable")[:, :count]
     rows = np.arange(len(p))[:, None]

@@ -32,7 +32,7 @@ from dataclasses import replace
 import numpy as np
 
 from nanonav.world.cache import IdentityCache
-from nanonav.world.conditions import ConditionsSpec, generate_with
+from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpec, generate
 from nanonav.world.scenes import Scene
 from nanonav.world.simulator import SceneEntry

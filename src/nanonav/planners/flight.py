@@ -47,13 +47,13 @@ from nanonav.planners.api import (
 )
 from nanonav.planners.paths import count_waypoints
 from nanonav.world import kernels
+from nanonav.world.conditions.robots import robot_scene, swarm_robots
 from nanonav.world.geometry import path_length
 from nanonav.world.physics import Event, PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.seeds import noise_rng, swarm_seed
 from nanonav.world.sensing import DEFAULT_SENSING, Percept, Perception, Sensing, SensorSuite
 from nanonav.world.simulator import SceneEntry, Simulator
-from nanonav.world.swarm import robot_scene, swarm_robots
 
 FloatArray = NDArray[np.float64]
 
@@ -353,14 +353,14 @@ def fly_swarm(
     """Fly the swarm of ``scene`` (its ``robots``; a scene without them is a swarm of one) and
     return one :class:`Outcome` per robot, in the order of ``robots``.
 
-    Each robot plans (or decides) on its own problem (:func:`~nanonav.world.swarm.robot_scene`:
-    its start and goal, the other robots unseen), which is what ``independent`` means; the
-    robots then fly in one simulator in lockstep, where they can touch
-    (:meth:`~nanonav.world.simulator.Simulator.start_swarm`). Robot ``k``'s seed is
-    :func:`~nanonav.world.seeds.swarm_seed` of ``seed``. The trajectories are time-aligned:
-    point t of every robot's is where it was after physics step t, from t = 0 to the step that
-    ended its episode. ``plan.info`` carries ``robot`` (k) and ``robot_contact`` (the robot it
-    touched, or None)."""
+    Each robot plans (or decides) on its own problem
+    (:func:`~nanonav.world.conditions.robots.robot_scene`: its start and goal, the other robots
+    unseen), which is what ``independent`` means; the robots then fly in one simulator in lockstep,
+    where they can touch (:meth:`~nanonav.world.simulator.Simulator.start_swarm`). Robot ``k``'s
+    seed is :func:`~nanonav.world.seeds.swarm_seed` of ``seed``. The trajectories are time-aligned:
+    point t of every robot's is where it was after physics step t, from t = 0 to the step that ended
+    its episode. ``plan.info`` carries ``robot`` (k) and ``robot_contact`` (the robot it touched,
+    or None)."""
     params = physics if physics is not None else PhysicsParams()
     robots = swarm_robots(scene)
     scenes = [robot_scene(scene, k) for k in range(len(robots))]

@@ -36,7 +36,7 @@ from nanonav.planners.astar import AStarConfig, AStarPlanner
 from nanonav.planners.dstar import DStarLite, IncrementalGrid
 from nanonav.planners.flight import TrackerConfig
 from nanonav.planners.replanning import ReplanConfig, ReplanController, SceneGrid
-from nanonav.world.flows import flow_velocity
+from nanonav.world.conditions.flows import flow_velocity
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Sensing

@@ -2,14 +2,14 @@
 
 **Safe intervals** (Phillips & Likhachev, "SIPP", ICRA 2011). Time is cut into bins of
 ``bin_s`` seconds from the moment of planning. A grid node (A*'s inflated grid of the static
-obstacles, :class:`~nanonav.planners.replanning.SceneGrid`) is *unsafe* in a bin when some
-mover's centre, at the bin's middle, is closer to it than the mover's radius, plus the
-robot's radius, ``d_safe``, half a grid diagonal, ``slack_mm`` (what the tracker may lag) and
-the mover's travel in half a bin. The maximal runs of safe bins are the node's safe intervals;
-beyond the horizon (``horizon_s``) every node counts as safe (the robot plans again long
-before). A node's intervals are computed the first time the search reaches it, from the
-movers' positions at every bin (:func:`nanonav.world.movers.mover_position`), culled by each
-mover's bounding box over chunks of 16 bins.
+obstacles, :class:`~nanonav.planners.replanning.SceneGrid`) is *unsafe* in a bin when some mover's
+centre, at the bin's middle, is closer to it than the mover's radius, plus the robot's radius,
+``d_safe``, half a grid diagonal, ``slack_mm`` (what the tracker may lag) and the mover's travel in
+half a bin. The maximal runs of safe bins are the node's safe intervals; beyond the horizon
+(``horizon_s``) every node counts as safe (the robot plans again long before). A node's intervals
+are computed the first time the search reaches it, from the movers' positions at every bin
+(:func:`nanonav.world.conditions.movers.mover_position`), culled by each mover's bounding box over
+chunks of 16 bins.
 
 **Search.** A state is a (node, safe interval) pair, its cost the earliest arrival time.
 Moving to a neighbour takes ``length / (speed_fraction v_max)``; the robot may wait in its
@@ -43,7 +43,7 @@ from nanonav.planners.astar import AStarConfig
 from nanonav.planners.dstar import _moves
 from nanonav.planners.flight import _velocity_cost
 from nanonav.planners.replanning import SceneGrid
-from nanonav.world.movers import LinearMotion, mover_position
+from nanonav.world.conditions.movers import LinearMotion, mover_position
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept, Sensing, SensorSuite

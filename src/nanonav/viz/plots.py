@@ -21,9 +21,9 @@ from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from numpy.typing import ArrayLike, NDArray
 
+from nanonav.world.conditions.flows import cell_centres, flow_velocity
+from nanonav.world.conditions.movers import mover_position
 from nanonav.world.files import atomic_write_bytes
-from nanonav.world.flows import cell_centres, flow_velocity
-from nanonav.world.movers import mover_position
 from nanonav.world.scenes import Scene, scene_physics
 
 PathsArg = Mapping[str, ArrayLike] | Sequence[ArrayLike] | None

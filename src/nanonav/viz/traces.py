@@ -15,7 +15,8 @@ import plotly.graph_objects as go
 from numpy.typing import NDArray
 
 from nanonav.viz.flights import Flight, FlowField, MoverTrack, ViewConfig, decimate, sample_at
-from nanonav.world.flows import cell_centres
+from nanonav.world.conditions.flows import cell_centres
+from nanonav.world.conditions.movers import surface_distance
 from nanonav.world.geometry import clearance
 from nanonav.world.scenes import Scene
 
@@ -87,7 +88,7 @@ def _clearance(points: NDArray[np.float64], times: NDArray[np.float64], scene: S
     d = clearance(points, scene.obstacles(), scene.size_array)
     for m in movers:
         c = m.centers[sample_at(times, m.dt, len(m.centers))]
-        d = np.minimum(d, np.linalg.norm(points - c, axis=1) - m.radius)
+        d = np.minimum(d, surface_distance(points, c[:, None, :], m.radius)[:, 0])
     return d
 
 

@@ -29,9 +29,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from nanonav.world.conditions.limits import Limits
 from nanonav.world.generators import ScenarioSpec, clear_of, make_scene, register_family
 from nanonav.world.geometry import Obstacles, path_length, segment_hits
-from nanonav.world.scenes import Limits, Scene
+from nanonav.world.scenes import Scene
 
 Vec = np.ndarray
 BoxList = list[tuple[Vec, Vec]]

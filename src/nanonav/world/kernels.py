@@ -27,9 +27,9 @@ from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.world import geometry
-from nanonav.world.flows import flow_at
+from nanonav.world.conditions.flows import flow_at
+from nanonav.world.conditions.movers import mover_at, mover_step_hit
 from nanonav.world.geometry import Obstacles
-from nanonav.world.movers import mover_at, mover_step_hit
 from nanonav.world.physics import ACTION_DIRECTIONS
 
 INF = np.inf
@@ -213,18 +213,18 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, ste
     """Fly robots ``rows[lo:hi]`` through one decision: ``interval`` physics steps of the
     action ``actions[n]`` for robot ``rows[n]``.
 
-    Same physics as :func:`nanonav.world.physics.step` (clip to v_max, drift, noise, energy,
-    goal on the segment, out of bounds, exact segment collision; later checks override
-    earlier ones in that order), plus the bookkeeping (steps, path length, near-obstacle
-    count, minimum clearance) and the step limit (event 5, a truncation). ``consts[0]`` holds
-    the physics constants by name (a :class:`nanonav.world.simulator.StepConstants` record).
-    Each slot's flow field (``flows[si]``, :data:`nanonav.world.flows.FLOW_DTYPE`) adds its
-    velocity at the step's start point to the drift; its movers (``movers[si, :n_movers[si]]``,
-    :data:`nanonav.world.movers.MOVER_DTYPE`) are tested exactly against the step's segment
-    (a contact is a collision); ``noise_std[i]`` is robot i's per-axis noise (mm per step).
-    Per-row outputs (``event``, ``infeasible``, ``taken``, ``trace``) are indexed like
-    ``rows``; ``trace`` ``(len(rows), interval, 3)`` receives the position after each step (an
-    empty array: not recorded).
+    Same physics as :func:`nanonav.world.physics.step` (clip to v_max, drift, noise, energy, goal on
+    the segment, out of bounds, exact segment collision; later checks override earlier ones in that
+    order), plus the bookkeeping (steps, path length, near-obstacle count, minimum clearance) and
+    the step limit (event 5, a truncation). ``consts[0]`` holds the physics constants by name (a
+    :class:`nanonav.world.simulator.StepConstants` record). Each slot's flow field (``flows[si]``,
+    :data:`nanonav.world.conditions.flows.FLOW_DTYPE`) adds its velocity at the step's start point
+    to the drift; its movers (``movers[si, :n_movers[si]]``,
+    :data:`nanonav.world.conditions.movers.MOVER_DTYPE`) are tested exactly against the step's
+    segment (a contact is a collision); ``noise_std[i]`` is robot i's per-axis noise (mm per step).
+    Per-row outputs (``event``, ``infeasible``, ``taken``, ``trace``) are indexed like ``rows``;
+    ``trace`` ``(len(rows), interval, 3)`` receives the position after each step (an empty array:
+    not recorded).
     """
     c = consts[0]
     record = trace.shape[0] > 0
@@ -540,11 +540,11 @@ def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, 
 @njit(cache=True)
 def robot_contacts(group, start, end, radius, out):
     """Robot-robot contacts of one physics step into ``out`` (M,): for robot i flying
-    ``start[i] -> end[i]``, the lowest index j of a robot of the same ``group`` (group -1:
-    alone) whose centre comes closer than ``2 * radius[i]`` during the step, -1 for none.
-    Both move linearly, so the distance is the minimum of a quadratic, computed in the same
-    operation order as :func:`nanonav.world.movers.closest_approach` (the NumPy reference is
-    :func:`nanonav.world.swarm.robot_contacts`). O(M^2) pairs, each culled first by the
+    ``start[i] -> end[i]``, the lowest index j of a robot of the same ``group`` (group -1: alone)
+    whose centre comes closer than ``2 * radius[i]`` during the step, -1 for none. Both move
+    linearly, so the distance is the minimum of a quadratic, computed in the same operation order as
+    :func:`nanonav.world.conditions.movers.closest_approach` (the NumPy reference is
+    :func:`nanonav.world.conditions.robots.robot_contacts`). O(M^2) pairs, each culled first by the
     triangle bound |a_i - a_j| - |step_i| - |step_j| (a pair that far apart cannot touch)."""
     m = start.shape[0]
     seg = np.empty(m)

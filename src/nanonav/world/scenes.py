@@ -5,14 +5,14 @@ obstacles, a start and a goal. Files are validated on read; every rejection is a
 :class:`SceneError` whose one-line message names the offending field, e.g.
 ``obstacles[3].radius: must be > 0``.
 
-Format ``/2`` adds the *conditions* of docs/design.md: ``flow`` (:mod:`nanonav.world.flows`),
-``noise``, ``movers`` (:mod:`nanonav.world.movers`), ``robots``, ``robot_radius`` and
-``limits``. Their defaults are the calm world of ``/1`` (no flow, no extra noise, nothing
-moving, one point robot, the default budgets), a ``/1`` file means what it always meant, and
-a ``/1`` file carrying any of these keys is refused (unknown field). A scene is written as
-``/1`` when all its conditions are calm and as ``/2`` otherwise, each condition only when it
-differs from calm; so every file this module writes reads back to an equal scene and is
-written again byte for byte.
+Format ``/2`` adds the *conditions* of docs/design.md: ``flow``
+(:mod:`nanonav.world.conditions.flows`), ``noise``, ``movers``
+(:mod:`nanonav.world.conditions.movers`), ``robots``, ``robot_radius`` and ``limits``. Their
+defaults are the calm world of ``/1`` (no flow, no extra noise, nothing moving, one point robot, the
+default budgets), a ``/1`` file means what it always meant, and a ``/1`` file carrying any of these
+keys is refused (unknown field). A scene is written as ``/1`` when all its conditions are calm and
+as ``/2`` otherwise, each condition only when it differs from calm; so every file this module writes
+reads back to an equal scene and is written again byte for byte.
 """
 
 from __future__ import annotations
@@ -26,38 +26,30 @@ from typing import Any
 
 import numpy as np
 
+from nanonav.world.conditions import flows, limits, movers, noise, robots
+from nanonav.world.conditions.flows import FlowSpec
+from nanonav.world.conditions.limits import DEFAULT_LIMITS, Limits
+from nanonav.world.conditions.movers import Mover
+from nanonav.world.conditions.noise import CALM as CALM_NOISE
+from nanonav.world.conditions.noise import Noise
+from nanonav.world.conditions.robots import Robot
 from nanonav.world.files import atomic_write_text
-from nanonav.world.flows import (
-    ABC_DEFAULTS,
-    AXES,
-    PROFILES,
-    ABCFlow,
-    FlowSpec,
-    PoiseuilleFlow,
-    TaylorGreenFlow,
-    UniformFlow,
-    flow_to_dict,
-)
 from nanonav.world.geometry import Obstacles, obstacle_distance, wall_distance
-from nanonav.world.movers import LinearMotion, Motion, Mover, OscillateMotion, mover_to_dict
 from nanonav.world.physics import D_SAFE, PhysicsParams
+from nanonav.world.validate import SceneError, keys, number, vec3
 
 FORMAT = "nanonav.scene/1"
 FORMAT_V2 = "nanonav.scene/2"
+#: The ``/2`` condition kinds, each the module that reads, writes and checks its keys, in the
+#: file's key order (:mod:`nanonav.world.conditions`).
+CONDITIONS = (flows, noise, movers, robots, limits)
 #: The keys that only a ``/2`` file may carry.
-CONDITION_KEYS = ("flow", "noise", "movers", "robots", "robot_radius", "limits")
+CONDITION_KEYS = tuple(key for kind in CONDITIONS for key in kind.KEYS)
 #: Largest workspace side a scene file may have, mm. Step limits and grids grow with the size
 #: (a 1e9 mm scene flew toward a step limit of 4e9); the paper's scenes are 50-200 mm.
 MAX_SIZE_MM = 1000.0
-#: Largest episode budget a scene may ask for, in workspace lengths (``limits``): with
-#: MAX_SIZE_MM it bounds every flight to 1e5 steps.
-MAX_LIMIT_LENGTHS = 100.0
 #: Deepest nesting of objects and lists in a scene file (the format needs 5).
 MAX_DEPTH = 32
-
-
-class SceneError(ValueError):
-    """A scene (file or value) breaks a validation rule; the message names the field."""
 
 
 @dataclass(frozen=True)
@@ -70,35 +62,6 @@ class Sphere:
 class Box:
     min: tuple[float, float, float]
     max: tuple[float, float, float]
-
-
-@dataclass(frozen=True)
-class Noise:
-    """Extra disturbance: ``disturbance_D`` (mm^2/s) is added to the thermal diffusion
-    (quoted as the Peclet number v_max * 1 mm / D)."""
-
-    disturbance_D: float = 0.0  # the file's key, as docs/design.md spells it
-
-
-@dataclass(frozen=True)
-class Limits:
-    """The episode's budget in workspace lengths L (None: the physics' default).
-
-    Attributes:
-        step_lengths: step limit ceil(step_lengths * L / (v_max dt)) (default 4).
-        energy_lengths: a full energy budget drives energy_lengths * L at v_max (default 3).
-    """
-
-    step_lengths: float | None = None
-    energy_lengths: float | None = None
-
-
-@dataclass(frozen=True)
-class Robot:
-    """One robot of a swarm scene: its start and goal (mm)."""
-
-    start: tuple[float, float, float]
-    goal: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -128,11 +91,11 @@ class Scene:
     goal: tuple[float, float, float]
     meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
     flow: FlowSpec | None = None
-    noise: Noise = Noise()
+    noise: Noise = CALM_NOISE
     movers: tuple[Mover, ...] = ()
     robots: tuple[Robot, ...] = ()
     robot_radius: float = 0.0
-    limits: Limits = Limits()
+    limits: Limits = DEFAULT_LIMITS
 
     @property
     def is_calm(self) -> bool:
@@ -291,55 +254,11 @@ def _resolve(value: Any, name: str, depth: int) -> Any:
     return value
 
 
-def _number(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise SceneError(f"{name}: must be a number, got {type(value).__name__}")
-    try:
-        number = float(value)
-    except OverflowError:  # an integer literal too large for a float
-        number = math.inf
-    if not math.isfinite(number):
-        shown = f"a {_digits(value)}-digit number" if isinstance(value, int) else value
-        raise SceneError(f"{name}: must be finite, got {shown}")
-    return number
-
-
-def _digits(n: int) -> int:
-    """Decimal digits of ``n`` (also past Python's 4300-digit ``str`` limit)."""
-    try:
-        return len(str(abs(n)))
-    except ValueError:
-        return int(abs(n).bit_length() * math.log10(2)) + 1
-
-
-def _vec3(value: Any, name: str) -> tuple[float, float, float]:
-    if not isinstance(value, list) or len(value) != 3:
-        raise SceneError(f"{name}: must be a list of 3 numbers [x, y, z]")
-    x, y, z = (_number(v, f"{name}[{i}]") for i, v in enumerate(value))
-    return (x, y, z)
-
-
-def _keys(
-    obj: Any, name: str, required: set[str], optional: frozenset[str] = frozenset()
-) -> None:
-    """Check an object's keys: every required one present, nothing unknown (typos fail)."""
-    prefix = f"{name}." if name else ""
-    if not isinstance(obj, dict):
-        raise SceneError(f"{name or 'scene'}: must be an object, got {type(obj).__name__}")
-    for key in sorted(required):
-        if key not in obj:
-            raise SceneError(f"{prefix}{key}: missing required field")
-    unknown = sorted(set(obj) - required - optional, key=str)
-    if unknown:
-        allowed = ", ".join(sorted(required | optional))
-        raise SceneError(f"{prefix}{unknown[0]}: unknown field (allowed: {allowed})")
-
-
 def _size(raw: Any) -> tuple[float, float, float]:
     if isinstance(raw, list):
-        size = _vec3(raw, "size")
+        size = vec3(raw, "size")
     else:
-        s = _number(raw, "size")
+        s = number(raw, "size")
         size = (s, s, s)
     for i, s in enumerate(size):
         where = f"size[{i}]" if isinstance(raw, list) else "size"
@@ -355,16 +274,16 @@ def _obstacle(ob: Any, name: str) -> Sphere | Box:
         raise SceneError(f"{name}: must be an object, got {type(ob).__name__}")
     kind = ob.get("type")
     if kind == "sphere":
-        _keys(ob, name, {"type", "center", "radius"})
-        center = _vec3(ob["center"], f"{name}.center")
-        radius = _number(ob["radius"], f"{name}.radius")
+        keys(ob, name, {"type", "center", "radius"})
+        center = vec3(ob["center"], f"{name}.center")
+        radius = number(ob["radius"], f"{name}.radius")
         if radius <= 0:
             raise SceneError(f"{name}.radius: must be > 0, got {radius}")
         return Sphere(center, radius)
     if kind == "box":
-        _keys(ob, name, {"type", "min", "max"})
-        lo = _vec3(ob["min"], f"{name}.min")
-        hi = _vec3(ob["max"], f"{name}.max")
+        keys(ob, name, {"type", "min", "max"})
+        lo = vec3(ob["min"], f"{name}.min")
+        hi = vec3(ob["max"], f"{name}.max")
         for k in range(3):
             if hi[k] <= lo[k]:
                 raise SceneError(
@@ -394,7 +313,7 @@ def from_dict(data: Any) -> Scene:
                 raise SceneError(
                     f"{key}: unknown field in a {FORMAT!r} file (conditions need {FORMAT_V2!r})"
                 )
-    _keys(data, "", {"format", "size", "obstacles", "start", "goal"},
+    keys(data, "", {"format", "size", "obstacles", "start", "goal"},
           frozenset({"meta", *CONDITION_KEYS}))
     size = _size(data["size"])
     if not isinstance(data["obstacles"], list):
@@ -402,8 +321,8 @@ def from_dict(data: Any) -> Scene:
     parsed = [_obstacle(ob, f"obstacles[{i}]") for i, ob in enumerate(data["obstacles"])]
     spheres = tuple(o for o in parsed if isinstance(o, Sphere))
     boxes = tuple(o for o in parsed if isinstance(o, Box))
-    start = _vec3(data["start"], "start")
-    goal = _vec3(data["goal"], "goal")
+    start = vec3(data["start"], "start")
+    goal = vec3(data["goal"], "goal")
     meta = data.get("meta", {})
     if not isinstance(meta, dict):
         raise SceneError(f"meta: must be an object, got {type(meta).__name__}")
@@ -432,180 +351,28 @@ def from_dict(data: Any) -> Scene:
 
 
 def _conditions_to_dict(scene: Scene) -> dict[str, Any]:
-    """The ``/2`` keys of a scene, each only where it differs from calm."""
+    """The ``/2`` keys of a scene, each only where it differs from calm (in the file's order,
+    each written by the module that owns it)."""
     out: dict[str, Any] = {}
-    if scene.flow is not None:
-        out["flow"] = flow_to_dict(scene.flow)
-    if scene.noise != Noise():
-        out["noise"] = {"disturbance_D": scene.noise.disturbance_D}
-    if scene.movers:
-        out["movers"] = [mover_to_dict(m) for m in scene.movers]
-    if scene.robots:
-        out["robots"] = [{"start": list(r.start), "goal": list(r.goal)} for r in scene.robots]
-    if scene.robot_radius != 0.0:
-        out["robot_radius"] = scene.robot_radius
-    if scene.limits != Limits():
-        lim = scene.limits
-        out["limits"] = {k: v for k, v in (("step_lengths", lim.step_lengths),
-                                            ("energy_lengths", lim.energy_lengths))
-                         if v is not None}
+    for kind in CONDITIONS:
+        out.update(kind.write(scene))
     return out
 
 
-def _bounded(value: Any, name: str, *, low: float = 0.0, strict: bool = True,
-             high: float = math.inf) -> float:
-    """A finite number > low (``strict``) or >= low, and <= high."""
-    x = _number(value, name)
-    if x < low or (strict and x == low):
-        raise SceneError(f"{name}: must be {'>' if strict else '>='} {low:g}, got {x}")
-    if x > high:
-        raise SceneError(f"{name}: must be <= {high:g}, got {x:g}")
-    return x
-
-
-def _choice(value: Any, name: str, options: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in options:
-        allowed = ", ".join(repr(o) for o in options)
-        raise SceneError(f"{name}: must be one of {allowed}, got {value!r}")
-    return value
-
-
-def _list(value: Any, name: str) -> list[Any]:
-    if not isinstance(value, list):
-        raise SceneError(f"{name}: must be a list, got {type(value).__name__}")
-    if not value:
-        raise SceneError(f"{name}: must not be empty (leave the key out instead)")
-    return value
-
-
-def _flow(raw: Any) -> FlowSpec:
-    if not isinstance(raw, dict):
-        raise SceneError(f"flow: must be an object, got {type(raw).__name__}")
-    kind = _choice(raw.get("type"), "flow.type", ("uniform", "poiseuille", "taylor_green", "abc"))
-    if kind == "uniform":
-        _keys(raw, "flow", {"type", "velocity"})
-        return UniformFlow(_vec3(raw["velocity"], "flow.velocity"))
-    if kind == "poiseuille":
-        _keys(raw, "flow", {"type", "axis", "profile", "max_speed"}, frozenset({"normal"}))
-        axis = _choice(raw["axis"], "flow.axis", AXES)
-        profile = _choice(raw["profile"], "flow.profile", PROFILES)
-        speed = _number(raw["max_speed"], "flow.max_speed")
-        normal = None
-        if profile == "pipe" and "normal" in raw:
-            raise SceneError("flow.normal: only a slit has a wall normal (remove it for a pipe)")
-        if profile == "slit":
-            if "normal" not in raw:
-                raise SceneError("flow.normal: missing required field (the slit's wall-normal "
-                                 "axis, 'x', 'y' or 'z')")
-            normal = _choice(raw["normal"], "flow.normal", AXES)
-            if normal == axis:
-                raise SceneError(f"flow.normal: must differ from flow.axis ({axis!r})")
-        return PoiseuilleFlow(axis, profile, speed, normal)
-    optional = frozenset({"A", "B", "C"}) if kind == "abc" else frozenset()
-    _keys(raw, "flow", {"type", "speed", "wavelength"}, optional)
-    speed = _bounded(raw["speed"], "flow.speed", strict=False)
-    wavelength = _bounded(raw["wavelength"], "flow.wavelength")
-    if kind == "taylor_green":
-        return TaylorGreenFlow(speed, wavelength)
-    a, b, c = (_number(raw.get(k, d), f"flow.{k}") for k, d in zip("ABC", ABC_DEFAULTS,
-                                                                  strict=True))
-    if a == b == c == 0.0:
-        raise SceneError("flow.A: A, B and C must not all be 0")
-    return ABCFlow(speed, wavelength, a, b, c)
-
-
-def _motion(raw: Any, name: str) -> Motion:
-    if not isinstance(raw, dict):
-        raise SceneError(f"{name}: must be an object, got {type(raw).__name__}")
-    kind = _choice(raw.get("type"), f"{name}.type", ("linear", "oscillate"))
-    if kind == "linear":
-        _keys(raw, name, {"type", "velocity"})
-        return LinearMotion(_vec3(raw["velocity"], f"{name}.velocity"))
-    _keys(raw, name, {"type", "amplitude", "period"}, frozenset({"phase"}))
-    return OscillateMotion(_vec3(raw["amplitude"], f"{name}.amplitude"),
-                           _bounded(raw["period"], f"{name}.period"),
-                           _number(raw.get("phase", 0.0), f"{name}.phase"))
-
-
-def _mover(raw: Any, name: str, size: tuple[float, float, float]) -> Mover:
-    if not isinstance(raw, dict):
-        raise SceneError(f"{name}: must be an object, got {type(raw).__name__}")
-    _keys(raw, name, {"type", "center", "radius", "motion"})
-    _choice(raw["type"], f"{name}.type", ("sphere",))
-    center = _vec3(raw["center"], f"{name}.center")
-    radius = _bounded(raw["radius"], f"{name}.radius")
-    motion = _motion(raw["motion"], f"{name}.motion")
-    if isinstance(motion, LinearMotion):  # it reflects off the walls: it must fit between them
-        if 2.0 * radius > min(size):
-            raise SceneError(f"{name}.radius: a linear mover must fit the workspace "
-                             f"(radius <= {0.5 * min(size):g} mm), got {radius}")
-        if any(not radius <= c <= s - radius for c, s in zip(center, size, strict=True)):
-            raise SceneError(f"{name}.center: a linear mover's sphere must lie inside the "
-                             f"workspace (each coordinate in [radius, L - radius]), got "
-                             f"{list(center)}")
-    elif any(not 0.0 <= c <= s for c, s in zip(center, size, strict=True)):
-        raise SceneError(f"{name}.center: must lie inside the workspace, got {list(center)}")
-    return Mover(center, radius, motion)
-
-
-def _robot(raw: Any, name: str) -> Robot:
-    _keys(raw, name, {"start", "goal"})
-    return Robot(_vec3(raw["start"], f"{name}.start"), _vec3(raw["goal"], f"{name}.goal"))
-
-
 def _conditions(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, Any]:
-    """Parse the ``/2`` keys present in ``data`` into :class:`Scene` keyword arguments."""
+    """The :class:`Scene` keyword arguments of the ``/2`` keys present in ``data``, each read
+    by the module that owns it."""
     out: dict[str, Any] = {}
-    if "flow" in data:
-        out["flow"] = _flow(data["flow"])
-    if "noise" in data:
-        _keys(data["noise"], "noise", {"disturbance_D"})
-        out["noise"] = Noise(_bounded(data["noise"]["disturbance_D"], "noise.disturbance_D",
-                                      strict=False))
-    if "movers" in data:
-        out["movers"] = tuple(_mover(m, f"movers[{i}]", size)
-                              for i, m in enumerate(_list(data["movers"], "movers")))
-    if "robots" in data:
-        out["robots"] = tuple(_robot(r, f"robots[{i}]")
-                              for i, r in enumerate(_list(data["robots"], "robots")))
-    if "robot_radius" in data:
-        out["robot_radius"] = _bounded(data["robot_radius"], "robot_radius", strict=False)
-    if "limits" in data:
-        raw = data["limits"]
-        _keys(raw, "limits", set(), frozenset({"step_lengths", "energy_lengths"}))
-        out["limits"] = Limits(*(_bounded(raw[k], f"limits.{k}", high=MAX_LIMIT_LENGTHS)
-                                 if k in raw else None
-                                 for k in ("step_lengths", "energy_lengths")))
+    for kind in CONDITIONS:
+        out.update(kind.read(data, size))
     return out
 
 
 def _check_placement(scene: Scene) -> None:
-    """The swarm's first robot is the top-level start/goal; starts (and goals) keep
-    2 robot_radius + d_safe apart; at t = 0 every mover keeps d_safe (beyond contact) from
-    every start and goal."""
-    robots = scene.robots
-    if robots and (robots[0].start != scene.start or robots[0].goal != scene.goal):
-        end = "start" if robots[0].start != scene.start else "goal"
-        raise SceneError(f"robots[0].{end}: must equal the top-level {end} (the first robot's)")
-    gap = 2.0 * scene.robot_radius + D_SAFE
-    for end in ("start", "goal"):
-        points = np.array([getattr(r, end) for r in robots]).reshape(-1, 3)
-        for i in range(1, len(points)):
-            dist = np.linalg.norm(points[:i] - points[i], axis=1)
-            j = int(np.argmin(dist))
-            if dist[j] < gap:
-                raise SceneError(f"robots[{i}].{end}: {dist[j]:.3g} mm from robots[{j}].{end}, "
-                                 f"must be at least 2 * robot_radius + d_safe = {gap:g} mm")
-    ends = [("start", scene.start), ("goal", scene.goal)]
-    ends += [(f"robots[{i}].{e}", getattr(r, e)) for i, r in enumerate(robots) for e in
-             ("start", "goal")]
-    for i, m in enumerate(scene.movers):
-        reach = m.radius + scene.robot_radius
-        for name, point in ends:
-            clearance = float(np.linalg.norm(np.subtract(point, m.center))) - reach
-            if clearance < D_SAFE:
-                raise SceneError(f"movers[{i}].center: at t = 0 the mover is {clearance:.3g} mm "
-                                 f"from {name}, must be at least d_safe = {D_SAFE:g} mm")
+    """The rules across fields once the scene exists: the swarm's robots' placement, then the
+    movers' clearance from every start and goal at t = 0."""
+    robots.check(scene)
+    movers.check(scene)
 
 
 def scene_physics(scene: Scene, base: PhysicsParams | None = None) -> PhysicsParams:
@@ -613,8 +380,8 @@ def scene_physics(scene: Scene, base: PhysicsParams | None = None) -> PhysicsPar
     scene's ``limits`` as ``step_limit_lengths``/``budget_lengths`` where given and its
     ``noise.disturbance_D`` added to ``disturbance_d`` (a robustness study's own disturbance in
     ``base`` stacks on the scene's). The flow field and movers are not physics parameters: the
-    simulator reads them from the scene (:func:`nanonav.world.flows.flow_record`,
-    :func:`nanonav.world.movers.pack_movers`)."""
+    simulator reads them from the scene (:func:`nanonav.world.conditions.flows.flow_record`,
+    :func:`nanonav.world.conditions.movers.pack_movers`)."""
     base = PhysicsParams() if base is None else base
     lim = scene.limits
     return replace(

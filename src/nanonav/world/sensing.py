@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from nanonav.world.conditions.movers import surface_distance
 from nanonav.world.geometry import FAR, Obstacles, pack_obstacles
 from nanonav.world.knowledge import DEFAULT_LEVEL, DEFAULT_SENSE_RANGE, LEVELS, View, view
 
@@ -92,8 +93,7 @@ class SensedBodies(NamedTuple):
         """These bodies with those whose surface is ``reach`` (mm) or more from each robot's
         position ``(N, 3)`` replaced by unused entries (far away, radius 0, still): what a
         range sensor of that reach reports."""
-        rel = self.centers - np.asarray(positions, dtype=np.float64)[:, None, :]
-        seen = (np.linalg.norm(rel, axis=2) - self.radii < reach) & (self.radii > 0)
+        seen = (surface_distance(positions, self.centers, self.radii) < reach) & (self.radii > 0)
         return SensedBodies(np.where(seen[..., None], self.centers, FAR),
                             np.where(seen, self.radii, 0.0),
                             np.where(seen[..., None], self.velocity, 0.0))

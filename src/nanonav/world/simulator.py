@@ -45,14 +45,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.world import kernels
-from nanonav.world.flows import FLOW_DTYPE, flow_record, flow_velocities, flow_velocity
+from nanonav.world.conditions.flows import FLOW_DTYPE, flow_record, flow_velocities, flow_velocity
+from nanonav.world.conditions.movers import MOVER_DTYPE, mover_hits, mover_positions, pack_movers
+from nanonav.world.conditions.robots import robot_contacts, swarm_robots
 from nanonav.world.geometry import FAR, Obstacles, obstacle_distance, wall_distance
-from nanonav.world.movers import MOVER_DTYPE, mover_hits, mover_positions, pack_movers
 from nanonav.world.physics import N_ACTIONS, Event, PhysicsParams
 from nanonav.world.physics import step as physics_step
 from nanonav.world.scenes import Scene, scene_physics
 from nanonav.world.sensing import Readings, SensedBodies
-from nanonav.world.swarm import robot_contacts, swarm_robots
 
 #: Physics steps of noise drawn at a time per robot.
 NOISE_BLOCK = 256

@@ -8,10 +8,10 @@ import pytest
 
 from nanonav.agents.filters import Anticipation, Decision
 from nanonav.agents.filters.swarm import ROBOT_MARGIN_MM
-from nanonav.world.flows import UniformFlow
+from nanonav.world.conditions.flows import UniformFlow
+from nanonav.world.conditions.robots import robot_scene
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import from_dict
-from nanonav.world.swarm import robot_scene
 
 PH = PhysicsParams()
 

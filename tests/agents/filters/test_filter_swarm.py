@@ -8,9 +8,9 @@ import pytest
 
 from nanonav.agents.filters import Decision, KeepRight, encounters
 from nanonav.planners.orca import right_of
+from nanonav.world.conditions.robots import robot_scene
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import from_dict
-from nanonav.world.swarm import robot_scene
 
 PH = PhysicsParams()
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from nanonav.agents.filters.decision import Decision
 from nanonav.agents.filters.swarm import ROBOT_MARGIN_MM
+from nanonav.world.conditions.movers import surface_distance
 from nanonav.world.sensing import SensedBodies, SensorSuite
 
 #: What anticipation predicts with.
@@ -48,6 +49,6 @@ class Anticipation:
         decision.bodies = SensedBodies(*(np.concatenate([a, b], axis=1)
                                          for a, b in zip(movers, grown, strict=True)))
         if decision.sensed is not None and grown.radii.shape[1]:
-            gap = np.linalg.norm(grown.centers - p.position[:, None], axis=2) - grown.radii
+            gap = surface_distance(p.position, grown.centers, grown.radii)
             decision.sensed = np.minimum(decision.sensed,
                                          np.where(grown.radii > 0, gap, np.inf).min(axis=1))

@@ -27,9 +27,9 @@ from numba import njit
 from numpy.typing import NDArray
 
 from nanonav.agents.filters.decision import Decision
+from nanonav.world.conditions.movers import surface_distance, surface_gap
 from nanonav.world.geometry import obstacle_distance, wall_distance
 from nanonav.world.kernels import clamp_command, point_distance, wall_gap
-from nanonav.world.movers import surface_gap
 from nanonav.world.physics import N_ACTIONS, PhysicsParams, clamp_velocity
 from nanonav.world.sensing import NO_SENSORS, KnownMap, SensedBodies, SensorSuite
 
@@ -108,7 +108,7 @@ def slack_reference(look: Lookahead, known: KnownMap, idx: NDArray[np.integer],
                 d[i] = np.inf
             d[i] = np.minimum(d[i], wall_distance(p[i], known.sizes[f]))
         at = bodies.centers + bodies.velocity * ((k + 1) * ph.dt)  # (M, K, 3)
-        gaps = np.linalg.norm(p[:, :, None, :] - at[:, None], axis=-1) - bodies.radii[:, None]
+        gaps = surface_distance(p, at[:, None], bodies.radii[:, None])
         d = np.minimum(d, gaps.min(axis=-1, initial=np.inf))
         out = np.minimum(out, d - need)
     return out

@@ -10,19 +10,15 @@ from nanonav.bench.grid import Cell, PlannerEntry, Suite
 from nanonav.bench.results import Results
 from nanonav.bench.suites.lineups import classical, guided, learned
 from nanonav.bench.tables import Table, label, num, raw_fields, renders, success_text
+from nanonav.world.conditions.menu import pick
 
-#: The robust suite's conditions (issue 11), each ``(label, ConditionsSpec fields)``. Flow
+#: The robust suite's conditions (issue 11), each ``(label, ConditionsSpec fields)``: its
+#: subset of the named conditions (:data:`nanonav.world.conditions.menu.CONDITIONS`). Flow
 #: strengths are in units of v_max; uniform and Poiseuille flow run across the start-goal line.
-ROBUST_CONDITIONS: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = (
-    ("calm", ()),
-    ("uniform 0.5", (("flow", "uniform"), ("flow_speed", 0.5))),
-    ("ABC 0.6", (("flow", "abc"), ("flow_speed", 0.6))),
-    ("Taylor-Green 0.8", (("flow", "taylor_green"), ("flow_speed", 0.8))),
-    ("Poiseuille pipe 0.8", (("flow", "poiseuille"), ("flow_speed", 0.8))),
-    ("disturbance Pe 20", (("disturbance_pe", 20.0),)),
-    ("6 movers 0.3", (("movers", 6), ("mover_speed", 0.3))),
-    ("3 gates", (("gates", 3),)),
-)
+ROBUST_CONDITIONS: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = tuple(
+    (c.label, c.fields) for c in pick((
+        "calm", "uniform 0.5", "ABC 0.6", "Taylor-Green 0.8", "Poiseuille pipe 0.8",
+        "disturbance Pe 20", "6 movers 0.3", "3 gates")))
 
 
 #: Conditions the robust suite also flies at ``full`` knowledge.

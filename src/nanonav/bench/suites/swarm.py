@@ -12,14 +12,14 @@ from nanonav.bench.grid import Cell, PlannerEntry, Suite
 from nanonav.bench.results import Results
 from nanonav.bench.swarm import aggregate_swarm
 from nanonav.bench.tables import NA, Table, finite, label, num, pct, renders
+from nanonav.world.conditions.menu import pick
 
-#: The swarm suite's swarm sizes, flows (``(label, ConditionsSpec fields)``) and the scenes of
+#: The swarm suite's swarm sizes, flows (``(label, ConditionsSpec fields)``, its subset of the
+#: named conditions) and the scenes of
 #: its 128-robot cells (fewer than the rest: they are by far the costliest to fly).
 SWARM_ROBOTS = (2, 8, 32, 128)
-SWARM_FLOWS: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = (
-    ("calm", ()),
-    ("ABC 0.3", (("flow", "abc"), ("flow_speed", 0.3))),
-)
+SWARM_FLOWS: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = tuple(
+    (c.label, c.fields) for c in pick(("calm", "ABC 0.3")))
 SWARM_LARGE_EPISODES = 20
 
 

@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from nanonav.world import ScenarioSpec, generate
-from nanonav.world.conditions import ConditionsSpec, apply_conditions, generate_with
+from nanonav.world.conditions.draw import ConditionsSpec, apply_conditions, generate_with
+from nanonav.world.conditions.flows import ABCFlow, PoiseuilleFlow, TaylorGreenFlow, UniformFlow
+from nanonav.world.conditions.limits import Limits
+from nanonav.world.conditions.movers import LinearMotion, OscillateMotion
 from nanonav.world.families import MAZE_LIMITS
-from nanonav.world.flows import ABCFlow, PoiseuilleFlow, TaylorGreenFlow, UniformFlow
 from nanonav.world.generators import GenerationError, is_feasible
-from nanonav.world.movers import LinearMotion, OscillateMotion
 from nanonav.world.physics import PhysicsParams
-from nanonav.world.scenes import D_SAFE, FORMAT, FORMAT_V2, Limits, Scene, scene_physics, to_dict
+from nanonav.world.scenes import D_SAFE, FORMAT, FORMAT_V2, Scene, scene_physics, to_dict
 
 VMAX = PhysicsParams().v_max
 FULL = ConditionsSpec(flow="abc", flow_speed=0.6, wavelength=50.0, movers=6, mover_speed=0.3,

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nanonav.world.flows import (
+from nanonav.world.conditions.flows import (
     ABC_DEFAULTS,
     ABCFlow,
     FlowSpec,

@@ -32,8 +32,10 @@ compiled forms for one mover (``inline='always'``, for the simulator's kernel), 
 reflections one by one; :func:`mover_hits_compiled` runs them for a batch. Records
 (:data:`MOVER_DTYPE`, named fields) are packed per scene slot by :func:`pack_movers`.
 
-The dataclasses are plain values; the rules a scene's movers must meet are checked where
-scenes are read and written (:mod:`nanonav.world.scenes`).
+The module owns the scene file's ``movers`` key: :func:`read` parses it with the one-line,
+field-naming rules of :mod:`nanonav.world.validate`, :func:`write` writes it back and
+:func:`check` tests the placement rule once the scene exists (at t = 0 no mover within
+``d_safe`` of a start or goal beyond contact).
 """
 
 from __future__ import annotations
@@ -46,6 +48,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
+
+from nanonav.world.physics import D_SAFE
+from nanonav.world.validate import SceneError, bounded, choice, keys, nonempty_list, number, vec3
 
 Vec3 = tuple[float, float, float]
 
@@ -81,6 +86,77 @@ class Mover:
     radius: float
     motion: Motion
     type: ClassVar[str] = "sphere"
+
+
+# ------------------------------------------------------------------ the file's ``movers`` key
+
+#: The scene-file keys this module reads and writes.
+KEYS = ("movers",)
+
+
+def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, Any]:
+    """The :class:`~nanonav.world.scenes.Scene` fields of ``data``'s ``movers`` key in a
+    workspace of ``size`` (mm; none when absent)."""
+    if "movers" not in data:
+        return {}
+    return {"movers": tuple(mover_from_dict(m, f"movers[{i}]", size)
+                            for i, m in enumerate(nonempty_list(data["movers"], "movers")))}
+
+
+def write(scene: Any) -> dict[str, Any]:
+    """The ``movers`` key of ``scene`` (none without movers)."""
+    return {"movers": [mover_to_dict(m) for m in scene.movers]} if scene.movers else {}
+
+
+def check(scene: Any) -> None:
+    """At t = 0 every mover keeps ``d_safe`` (beyond contact with a robot of ``robot_radius``)
+    from every start and goal, the swarm's robots' included."""
+    ends = [("start", scene.start), ("goal", scene.goal)]
+    ends += [(f"robots[{i}].{e}", getattr(r, e)) for i, r in enumerate(scene.robots) for e in
+             ("start", "goal")]
+    for i, m in enumerate(scene.movers):
+        reach = m.radius + scene.robot_radius
+        for name, point in ends:
+            clearance = float(surface_distance(point, [m.center], [reach])[0])
+            if clearance < D_SAFE:
+                raise SceneError(f"movers[{i}].center: at t = 0 the mover is {clearance:.3g} mm "
+                                 f"from {name}, must be at least d_safe = {D_SAFE:g} mm")
+
+
+def motion_from_dict(raw: Any, name: str) -> Motion:
+    """A motion law from its scene-file object (``name``: its field path)."""
+    if not isinstance(raw, dict):
+        raise SceneError(f"{name}: must be an object, got {type(raw).__name__}")
+    kind = choice(raw.get("type"), f"{name}.type", ("linear", "oscillate"))
+    if kind == "linear":
+        keys(raw, name, {"type", "velocity"})
+        return LinearMotion(vec3(raw["velocity"], f"{name}.velocity"))
+    keys(raw, name, {"type", "amplitude", "period"}, frozenset({"phase"}))
+    return OscillateMotion(vec3(raw["amplitude"], f"{name}.amplitude"),
+                           bounded(raw["period"], f"{name}.period"),
+                           number(raw.get("phase", 0.0), f"{name}.phase"))
+
+
+def mover_from_dict(raw: Any, name: str, size: tuple[float, float, float]) -> Mover:
+    """A mover from its scene-file object in a workspace of ``size`` (mm)."""
+    if not isinstance(raw, dict):
+        raise SceneError(f"{name}: must be an object, got {type(raw).__name__}")
+    keys(raw, name, {"type", "center", "radius", "motion"})
+    choice(raw["type"], f"{name}.type", ("sphere",))
+    center = vec3(raw["center"], f"{name}.center")
+    radius = bounded(raw["radius"], f"{name}.radius")
+    motion = motion_from_dict(raw["motion"], f"{name}.motion")
+    if isinstance(motion, LinearMotion):  # it reflects off the walls: it must fit between them
+        if 2.0 * radius > min(size):
+            raise SceneError(f"{name}.radius: a linear mover must fit the workspace "
+                             f"(radius <= {0.5 * min(size):g} mm), got {radius}")
+        if any(not radius <= c <= s - radius for c, s in zip(center, size, strict=True)):
+            raise SceneError(f"{name}.center: a linear mover's sphere must lie inside the "
+                             f"workspace (each coordinate in [radius, L - radius]), got "
+                             f"{list(center)}")
+    elif any(not 0.0 <= c <= s for c, s in zip(center, size, strict=True)):
+        raise SceneError(f"{name}.center: must lie inside the workspace, got {list(center)}")
+    return Mover(center, radius, motion)
 
 
 def mover_to_dict(mover: Mover) -> dict[str, Any]:

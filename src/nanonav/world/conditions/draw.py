@@ -35,8 +35,9 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from nanonav.world.flows import (
+from nanonav.world.conditions.flows import (
     AXES,
+    FLOW_TYPES,
     PROFILES,
     ABCFlow,
     FlowSpec,
@@ -44,6 +45,9 @@ from nanonav.world.flows import (
     TaylorGreenFlow,
     UniformFlow,
 )
+from nanonav.world.conditions.movers import LinearMotion, Mover, OscillateMotion
+from nanonav.world.conditions.noise import Noise
+from nanonav.world.conditions.robots import Robot
 from nanonav.world.generators import (
     GENERATOR_VERSION,
     GenerationError,
@@ -53,11 +57,11 @@ from nanonav.world.generators import (
     is_feasible,
     sample_endpoints,
 )
-from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
 from nanonav.world.physics import D_SAFE, PhysicsParams
-from nanonav.world.scenes import Noise, Robot, Scene
+from nanonav.world.scenes import Scene
 
-FLOWS = ("none", "uniform", "poiseuille", "taylor_green", "abc")
+#: The flows a generated scene may get: none, or one of the scene format's flow types.
+FLOWS = ("none", *FLOW_TYPES)
 #: How swarm robots' endpoints are placed (``ConditionsSpec.robot_layout``).
 LAYOUTS = ("random", "swap")
 #: The child stream of a scene seed that conditions draw from (the family draws from the

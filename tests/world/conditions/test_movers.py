@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nanonav.world.movers import (
+from nanonav.world.conditions.movers import (
     LinearMotion,
     Mover,
     OscillateMotion,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nanonav.cli import main
-from nanonav.world.conditions import ConditionsSpec, generate_with
+from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 from nanonav.world.generators import ScenarioSpec
 from nanonav.world.scenes import Scene
 

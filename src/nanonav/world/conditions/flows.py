@@ -30,9 +30,9 @@ of the same formulas for one point, ``inline='always'`` so the simulator's numba
 it per robot per physics step; it reads a :data:`FLOW_DTYPE` record (named fields, precomputed
 by :func:`flow_record`), one per scene slot (:func:`pack_flows`).
 
-The dataclasses are plain values; the rules a scene's flow must meet (``flow.speed: must be
->= 0``, ...) are checked where scenes are read and written, :mod:`nanonav.world.scenes`
-(``Scene.validate()`` checks a scene built in Python).
+The module owns the scene file's ``flow`` key: :func:`read` parses it with the one-line,
+field-naming rules of :mod:`nanonav.world.validate` (``flow.speed: must be >= 0``), :func:`write`
+writes it back (``Scene.validate()`` runs both on a scene built in Python).
 """
 
 from __future__ import annotations
@@ -45,6 +45,8 @@ from typing import Any, ClassVar
 import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
+
+from nanonav.world.validate import SceneError, bounded, choice, keys, number, vec3
 
 #: Axis names of the file format and their indices.
 AXES: tuple[str, str, str] = ("x", "y", "z")
@@ -104,9 +106,65 @@ class ABCFlow:
 
 
 FlowSpec = UniformFlow | PoiseuilleFlow | TaylorGreenFlow | ABCFlow
+#: The flow types, by the file's ``type`` name: the one list every reader, generator and
+#: option takes its choices from.
 FLOW_TYPES: dict[str, type] = {
     cls.type: cls for cls in (UniformFlow, PoiseuilleFlow, TaylorGreenFlow, ABCFlow)
 }
+
+# ------------------------------------------------------------------ the file's ``flow`` key
+
+#: The scene-file keys this module reads and writes.
+KEYS = ("flow",)
+
+
+def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, Any]:
+    """The :class:`~nanonav.world.scenes.Scene` fields of ``data``'s ``flow`` key (none when
+    absent)."""
+    return {"flow": flow_from_dict(data["flow"])} if "flow" in data else {}
+
+
+def write(scene: Any) -> dict[str, Any]:
+    """The ``flow`` key of ``scene`` (none in still fluid)."""
+    return {"flow": flow_to_dict(scene.flow)} if scene.flow is not None else {}
+
+
+
+def flow_from_dict(raw: Any) -> FlowSpec:
+    """A flow from its scene-file object; :class:`SceneError` naming the field otherwise."""
+    if not isinstance(raw, dict):
+        raise SceneError(f"flow: must be an object, got {type(raw).__name__}")
+    kind = choice(raw.get("type"), "flow.type", tuple(FLOW_TYPES))
+    if kind == "uniform":
+        keys(raw, "flow", {"type", "velocity"})
+        return UniformFlow(vec3(raw["velocity"], "flow.velocity"))
+    if kind == "poiseuille":
+        keys(raw, "flow", {"type", "axis", "profile", "max_speed"}, frozenset({"normal"}))
+        axis = choice(raw["axis"], "flow.axis", AXES)
+        profile = choice(raw["profile"], "flow.profile", PROFILES)
+        speed = number(raw["max_speed"], "flow.max_speed")
+        normal = None
+        if profile == "pipe" and "normal" in raw:
+            raise SceneError("flow.normal: only a slit has a wall normal (remove it for a pipe)")
+        if profile == "slit":
+            if "normal" not in raw:
+                raise SceneError("flow.normal: missing required field (the slit's wall-normal "
+                                 "axis, 'x', 'y' or 'z')")
+            normal = choice(raw["normal"], "flow.normal", AXES)
+            if normal == axis:
+                raise SceneError(f"flow.normal: must differ from flow.axis ({axis!r})")
+        return PoiseuilleFlow(axis, profile, speed, normal)
+    optional = frozenset({"A", "B", "C"}) if kind == "abc" else frozenset()
+    keys(raw, "flow", {"type", "speed", "wavelength"}, optional)
+    speed = bounded(raw["speed"], "flow.speed", strict=False)
+    wavelength = bounded(raw["wavelength"], "flow.wavelength")
+    if kind == "taylor_green":
+        return TaylorGreenFlow(speed, wavelength)
+    a, b, c = (number(raw.get(k, d), f"flow.{k}") for k, d in zip("ABC", ABC_DEFAULTS,
+                                                                 strict=True))
+    if a == b == c == 0.0:
+        raise SceneError("flow.A: A, B and C must not all be 0")
+    return ABCFlow(speed, wavelength, a, b, c)
 
 
 def flow_to_dict(spec: FlowSpec) -> dict[str, Any]:
