@@ -76,6 +76,16 @@ def test_bad_options_exit_2_with_one_line(scene_file: Path, tmp_path: Path, caps
     assert not (tmp_path / "v.html").exists()
 
 
+@pytest.mark.parametrize("points", ["2", "3", "4"])
+def test_a_tiny_point_budget_draws_the_ends(scene_file: Path, tmp_path: Path, points) -> None:
+    out = tmp_path / "v.html"
+    assert main(["view", str(scene_file), "--planner", "astar", "--max-points", points,
+                 "-o", str(out)]) == 0
+    flown = [t for t in _spec(out)["data"] if t.get("meta", {}).get("role") == "flown"]
+    x = _decode(flown[0]["x"])
+    assert 2 <= len(x) <= int(points)
+
+
 def test_output_folder_and_missing_scene_exit_2(scene_file: Path, tmp_path: Path,
                                                 capsys) -> None:
     assert main(["view", str(scene_file), "--planner", "astar", "-o", str(tmp_path)]) == 2

@@ -75,9 +75,35 @@ def test_decimate_a_pause_is_not_a_turn():
     assert len(idx) <= 40
 
 
-def test_decimate_rejects_a_budget_below_two():
-    with pytest.raises(ValueError, match="budget"):
-        decimate(np.zeros((10, 3)), 1)
+@pytest.mark.parametrize("budget", [1, 2, 3, 4, 5])
+def test_decimate_any_small_budget_keeps_the_ends_and_the_sharpest_turns(budget):
+    rng = np.random.default_rng(budget)
+    p = rng.normal(size=(1000, 3))  # every point a turn
+    p[600] = [50.0, 50.0, 50.0]  # the sharpest spike of all
+    idx = decimate(p, budget)
+    assert 1 <= len(idx) <= budget
+    assert np.all(np.diff(idx) > 0) and idx.dtype == np.int64
+    assert idx[0] == 0
+    if budget >= 2:
+        assert idx[-1] == len(p) - 1
+    if budget >= 3:
+        assert 600 in idx
+
+
+@pytest.mark.parametrize("budget", [1, 2, 3, 7, 800])
+def test_decimate_bounds_large_inputs(budget):
+    rng = np.random.default_rng(1)
+    for p in (rng.normal(size=(200_000, 3)), _line([0, 0, 0], [1, 1, 1], 200_000)):
+        idx = decimate(p, budget)
+        assert len(idx) <= budget
+        assert idx[0] == 0 and (budget == 1 or idx[-1] == len(p) - 1)
+    assert len(decimate(p, budget)) == budget  # a straight line fills its budget evenly
+
+
+def test_decimate_rejects_a_budget_below_one():
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ValueError, match="budget"):
+            decimate(np.zeros((10, 3)), bad)
 
 
 # ------------------------------------------------------------------ the figure

@@ -116,31 +116,38 @@ class ViewConfig:
 
 
 def decimate(points: ArrayLike, budget: int, turn_deg: float = 15.0) -> NDArray[np.int64]:
-    """Indices (sorted) of at most ``budget`` points that keep the shape of a polyline.
+    """Indices (sorted, unique) of at most ``budget`` points that keep the shape of a polyline.
 
-    Kept: the first and last point; the turning points (direction change above ``turn_deg``
-    degrees; the sharpest ones if there are more than ``budget // 2``); and every k-th point,
-    k the smallest stride that fits the rest of the budget. A path already within the budget is
-    returned whole.
+    Kept, in this order while the budget lasts: the first point (a budget of 1 keeps it
+    alone), the last; the turning points (direction change above ``turn_deg`` degrees), the
+    sharpest first, at most half the budget; and evenly spaced points filling the rest. A path
+    already within the budget is returned whole. Any ``budget >= 1`` works: a swarm of many
+    robots shares one navigator's budget, so a robot may get only a few points.
     """
     p = np.asarray(points, dtype=np.float64)
     n = len(p)
-    if budget < 2:
-        raise ValueError(f"budget: must be >= 2 points, got {budget}")
+    if isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 1:
+        raise ValueError(f"budget: must be an integer >= 1 point, got {budget!r}")
     if n <= budget:
-        return np.arange(n)
-    seg = np.diff(p, axis=0)
-    length = np.linalg.norm(seg, axis=1)
-    unit = seg / np.maximum(length, 1e-12)[:, None]
-    cos = np.einsum("ij,ij->i", unit[:-1], unit[1:]).clip(-1.0, 1.0)
-    angle = np.degrees(np.arccos(cos))
-    angle[(length[:-1] < 1e-12) | (length[1:] < 1e-12)] = 0.0  # a pause is not a turn
-    turns = np.flatnonzero(angle > turn_deg) + 1
-    if len(turns) > budget // 2:
-        turns = turns[np.argsort(-angle[turns - 1], kind="stable")[: budget // 2]]
-    stride = math.ceil(n / (budget - len(turns) - 2))
-    keep = np.union1d(np.arange(0, n, stride), turns)
-    return np.union1d(keep, [0, n - 1]).astype(np.int64)
+        return np.arange(n, dtype=np.int64)
+    if budget == 1:
+        return np.zeros(1, dtype=np.int64)
+    room = int(budget) - 2  # what the two ends leave
+    turns = np.zeros(0, dtype=np.int64)
+    if room > 0:
+        seg = np.diff(p, axis=0)
+        length = np.linalg.norm(seg, axis=1)
+        unit = seg / np.maximum(length, 1e-12)[:, None]
+        cos = np.einsum("ij,ij->i", unit[:-1], unit[1:]).clip(-1.0, 1.0)
+        angle = np.degrees(np.arccos(cos))
+        angle[(length[:-1] < 1e-12) | (length[1:] < 1e-12)] = 0.0  # a pause is not a turn
+        turns = np.flatnonzero(angle > turn_deg) + 1
+        cap = min(room, max(1, int(budget) // 2))
+        if len(turns) > cap:
+            turns = turns[np.argsort(-angle[turns - 1], kind="stable")[:cap]]
+    even = room - len(turns)  # evenly spaced interior points for the rest
+    spaced = np.rint(np.linspace(0, n - 1, even + 2)).astype(np.int64)
+    return np.union1d(np.union1d(spaced, turns), [0, n - 1]).astype(np.int64)
 
 
 # ------------------------------------------------------------------ time

@@ -12,11 +12,11 @@ are all part of plotly.js, and the whole of plotly.js (about 4.7 MB) is embedded
 (``include_plotlyjs=True``), so a view opens offline and fetches nothing. No hand-written WebGL.
 
 Large inputs stay small: flown paths are decimated for display (:func:`decimate`: the first and
-last point, the points where the path turns by more than ``turn_deg``, and every k-th point, k
-chosen so each robot keeps at most ``max_points_per_robot`` points and each navigator trace at
-most ``max_points_per_trace``), the animation has at most ``max_frames`` frames (evenly spaced
-in time, each robot shown at its nearest physics step), and arrays are written as float32
-typed arrays. The exact trajectories are not changed; only the picture is thinned.
+last point, the sharpest points where the path turns by more than ``turn_deg``, and evenly
+spaced points, so each robot keeps at most ``max_points_per_robot`` points and each navigator
+trace at most ``max_points_per_trace``), the animation has at most ``max_frames`` frames
+(evenly spaced in time, each robot shown at its nearest physics step), and arrays are written
+as float32 typed arrays. The exact trajectories are not changed; only the picture is thinned.
 
 This module imports only :mod:`nanonav.world`: flights come in as data (:class:`Flight`), so
 any floor above can draw what it flew.
