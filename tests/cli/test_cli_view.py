@@ -135,3 +135,23 @@ def test_a_swarm_scene_flies_and_draws_every_robot(tmp_path: Path, capsys) -> No
     ends = [o.execution.trajectory[-1, 0] for o in fly_swarm(make_planner("orca"), scene, 0)]
     x = _decode(flown[1]["x"])
     assert all(np.isclose(x, e, atol=1e-4).any() for e in ends)  # each robot's last point
+
+
+def test_a_sampled_swarm_and_a_large_page_are_said_on_stderr(tmp_path: Path, capsys,
+                                                              monkeypatch) -> None:
+    import nanonav.viz.html as html
+    from nanonav.viz.flights import ViewConfig
+
+    scene_path, out = tmp_path / "swarm.json", tmp_path / "v.html"
+    assert main(["scene", "generate", "--size", "50", "--kind", "sphere", "--difficulty",
+                 "simple", "--seed", "2", "--robots", "3", "-o", str(scene_path)]) == 0
+    monkeypatch.setattr(ViewConfig, "robots_per_navigator", property(lambda self: 2))
+    monkeypatch.setattr(html, "PAGE_WARN_BYTES", 1000)
+    capsys.readouterr()
+    assert main(["view", str(scene_path), "--planner", "independent", "-o", str(out)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("nanonav view: note: independent: drawing 2 of its 3 robots")
+    assert err[1].startswith("nanonav view: warning: the page is ")
+    assert len(err) == 2
+    (flown,) = [t for t in _spec(out)["data"] if t.get("meta", {}).get("role") == "flown"]
+    assert flown["meta"]["robots"] == 3 and flown["meta"]["drawn"] == 2

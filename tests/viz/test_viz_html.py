@@ -289,3 +289,89 @@ def test_hover_reads_out_position_time_speed_and_clearance():
                      "clearance %{customdata[3]", "robot %{customdata[0]}"):
             assert part in tpl, (trace.name, part)
     assert all(t.hoverinfo == "skip" for t in _by_role(fig, "obstacles"))
+
+
+# ------------------------------------------------------------------ large inputs stay bounded
+
+
+def test_a_swarm_larger_than_the_page_is_sampled_and_said():
+    # 6000 robots share the default 20,000-point trace: 3 points each made decimate divide
+    # by zero; now 1000 of them are drawn, evenly sampled, and the view says so.
+    rng = np.random.default_rng(5)
+    flights = [Flight("swarm", _walk(rng, 12), robot=i, outcome="goal" if i % 3 else "timeout")
+               for i in range(6000)]
+    cfg = ViewConfig()
+    view = build_view(SCENE, flights, config=cfg)
+    (flown,) = _by_role(view, "flown")
+    assert flown.meta["robots"] == 6000 and flown.meta["drawn"] == cfg.max_robots
+    assert flown.name == "swarm (4000/6000 at goal, 1000 drawn)"
+    assert np.isfinite(np.asarray(flown.x, dtype=float)).sum() <= cfg.max_points_per_trace
+    drawn = set(np.asarray(flown.customdata, dtype=float)[:, 0][np.isfinite(
+        np.asarray(flown.x, dtype=float))].astype(int))
+    assert len(drawn) == 1000 and 0 in drawn and 5999 in drawn
+    assert all(len(f["data"][0]["x"]) == 1000 for f in view.frames)
+    assert view.notes == ("swarm: drawing 1000 of its 6000 robots, evenly sampled (a page "
+                          "draws at most 1000 per navigator); the legend counts them all",)
+
+
+def test_robots_drawn_are_capped_by_the_trace_budget_too():
+    flights = [Flight("s", _line([3, 3, 3], [37, 37, 37], 50), robot=i) for i in range(80)]
+    view = build_view(SCENE, flights, config=ViewConfig(max_points_per_trace=60))
+    (flown,) = _by_role(view, "flown")
+    assert flown.meta["drawn"] == 30  # two points (its ends) for every drawn robot
+    assert np.isfinite(np.asarray(flown.x, dtype=float)).sum() <= 60
+
+
+def _crowded(n_spheres: int, n_boxes: int) -> Scene:
+    rng = np.random.default_rng(n_spheres)
+    spheres = tuple(Sphere(tuple(c), float(r)) for c, r in
+                    zip(rng.uniform(8, 92, (n_spheres, 3)), rng.uniform(0.2, 0.6, n_spheres),
+                        strict=True))
+    boxes = tuple(Box(tuple(c), tuple(c + s)) for c, s in
+                  zip(rng.uniform(8, 90, (n_boxes, 3)), rng.uniform(0.3, 1.2, n_boxes),
+                      strict=True))
+    return Scene(size=(100.0, 100.0, 100.0), spheres=spheres, boxes=boxes,
+                 start=(2.0, 2.0, 2.0), goal=(98.0, 98.0, 98.0))
+
+
+def _mesh_vertices(view) -> int:
+    return sum(len(t.x) for t in _by_role(view, "obstacles"))
+
+
+def test_many_obstacles_give_a_bounded_page(tmp_path):
+    cfg = ViewConfig(max_obstacle_vertices=20_000)
+    flight = [Flight("a", _line([2, 2, 2], [98, 98, 98], 400))]
+    sizes = []
+    for n in (3000, 6000):
+        scene = _crowded(n, n // 3)
+        view = build_view(scene, flight, config=cfg)
+        assert _mesh_vertices(view) <= cfg.max_obstacle_vertices
+        spheres, boxes = _by_role(view, "obstacles")
+        shown = int(spheres.name.split(" ")[1][1:]) + int(boxes.name.split(" ")[1][1:])
+        assert spheres.name.endswith(f"of {n}, largest)")
+        assert boxes.name.endswith(f"of {n // 3}, largest)")
+        assert view.notes == (f"drawing the {shown} largest of the scene's {n + n // 3} "
+                              "obstacles (the page holds at most 20000 obstacle mesh "
+                              "vertices); the flights and the hover's clearance count them all",)
+        sizes.append(write_view(view, tmp_path / f"{n}.html").stat().st_size)
+    assert abs(sizes[1] - sizes[0]) < 0.1 * 1e6  # twice the obstacles, the same page
+
+
+def test_obstacles_are_drawn_coarser_before_any_is_left_out():
+    scene = _crowded(400, 100)
+    view = build_view(scene, config=ViewConfig(max_obstacle_vertices=20_000))
+    spheres, boxes = _by_role(view, "obstacles")
+    assert spheres.name == "spheres (400)" and boxes.name == "boxes (100)"
+    assert _mesh_vertices(view) <= 20_000 and not view.notes
+    assert len(spheres.x) == 400 * 45  # 9 segments round (9 x 5 vertices), not the default 16
+
+
+def test_many_movers_are_drawn_coarser_within_the_vertex_budget():
+    rng = np.random.default_rng(2)
+    movers = [MoverTrack(_walk(rng, 201), 1.0, name=f"m{i}") for i in range(100)]
+    cfg = ViewConfig(max_mover_vertices=500_000)
+    view = build_view(SCENE, movers=movers, config=cfg)
+    (mesh,) = _by_role(view, "mover")
+    per_frame = len(view.frames[0]["data"][0]["x"])
+    assert per_frame == len(mesh.x) and per_frame * len(view.frames) <= 500_000
+    assert per_frame >= 100 * 12  # every mover drawn

@@ -78,7 +78,7 @@ def _conditions(scene, end_s: float, dt: float):
 def run(args: argparse.Namespace) -> int:
     from nanonav.planners import make_planner, warm_up
     from nanonav.planners.flight import fly_swarm
-    from nanonav.viz.html import Flight, ViewConfig, build_view, write_view
+    from nanonav.viz.html import PAGE_WARN_BYTES, Flight, ViewConfig, build_view, write_view
     from nanonav.world import PhysicsParams, Scene
 
     out = Path(args.out)
@@ -87,6 +87,10 @@ def run(args: argparse.Namespace) -> int:
                          f"{str(out / 'view.html')!r}")
     scene = Scene.load(args.scene)
     names = _selected(args.planner)
+    # Every setting is checked before the flights, which may take minutes.
+    cfg = ViewConfig(max_frames=args.max_frames, max_points_per_robot=args.max_points,
+                     title=f"nanonav view: {Path(args.scene).name}, {scene.n_obstacles} "
+                     f"obstacles, seed {args.seed}, knowledge {args.knowledge}")
     physics = PhysicsParams()
     warm_up()
     flights = []
@@ -112,12 +116,17 @@ def run(args: argparse.Namespace) -> int:
               f"{name:<9} {reached}/{len(outcomes)} robots reached the goal")
     end = max((f.duration_s for f in flights), default=0.0)
     flow, movers = _conditions(scene, end, physics.dt)
-    cfg = ViewConfig(max_frames=args.max_frames, max_points_per_robot=args.max_points,
-                     title=f"nanonav view: {Path(args.scene).name}, {scene.n_obstacles} "
-                     f"obstacles, seed {args.seed}, knowledge {args.knowledge}")
     view = build_view(scene, flights, movers=movers, flow=flow, config=cfg)
+    for note in view.notes:
+        print(f"nanonav view: note: {note}", file=sys.stderr)
     path = write_view(view, out)
+    size = path.stat().st_size
     n_nav = len({f.navigator for f in flights})
-    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, {n_nav} navigators; "
+    print(f"wrote {path} ({size / 1e6:.1f} MB, {n_nav} navigators; "
           "open it in a browser, nothing is fetched)")
+    if size > PAGE_WARN_BYTES:
+        print(f"nanonav view: warning: the page is {size / 1e6:.1f} MB, over about "
+              f"{PAGE_WARN_BYTES / 1e6:.0f} MB: a browser may be slow to open it (fewer "
+              "navigators, a lower --max-frames or --max-points make it smaller)",
+              file=sys.stderr)
     return 0

@@ -16,6 +16,8 @@ from numpy.typing import ArrayLike, NDArray
 
 #: A background flow: ``(n, 3)`` positions (mm) -> ``(n, 3)`` velocities (mm/s).
 FlowField = Callable[[NDArray[np.float64]], ArrayLike]
+#: The coarsest sphere mesh (segments round it: 4 makes an octahedron).
+MIN_SPHERE_RES = 4
 
 
 def _points(value: ArrayLike, name: str, *, allow_empty: bool = False) -> NDArray[np.float64]:
@@ -94,6 +96,15 @@ class ViewConfig:
         frame_ms: milliseconds per frame when playing.
         flow_grid: flow arrows per axis (a ``flow_grid ** 3`` grid of cell centres).
         sphere_res: mesh segments round each sphere (more is rounder and larger).
+        max_robots: most robots drawn per navigator (path and marker); a larger swarm is
+            drawn as an evenly spaced sample of its robots (robot 0 always), and
+            ``max_points_per_trace // 2`` caps it too, so every drawn robot keeps its ends.
+        max_obstacle_vertices: most mesh vertices of the static obstacles. Spheres are drawn
+            coarser (down to :data:`MIN_SPHERE_RES` segments) to fit; when even that does
+            not fit, the largest obstacles that fit are drawn and the view says so.
+        max_mover_vertices: most mesh vertices of the movers summed over the frames (each
+            frame carries every mover's mesh); movers are drawn coarser to fit, down to
+            :data:`MIN_SPHERE_RES` segments, and never left out.
         title: the figure title (default: the scene's kind, size and obstacle count).
     """
 
@@ -104,15 +115,35 @@ class ViewConfig:
     frame_ms: int = 80
     flow_grid: int = 6
     sphere_res: int = 16
+    max_robots: int = 1000
+    max_obstacle_vertices: int = 100_000
+    max_mover_vertices: int = 1_000_000
     title: str | None = None
 
     def __post_init__(self) -> None:
-        for name in ("max_points_per_robot", "max_points_per_trace", "max_frames", "frame_ms",
-                     "flow_grid", "sphere_res"):
+        for name, low in (("max_points_per_robot", 2), ("max_points_per_trace", 2),
+                          ("max_frames", 2), ("frame_ms", 2), ("flow_grid", 2),
+                          ("sphere_res", MIN_SPHERE_RES), ("max_robots", 1),
+                          ("max_obstacle_vertices", 1), ("max_mover_vertices", 1)):
             v = getattr(self, name)
-            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 2):
-                raise ValueError(f"ViewConfig.{name}: must be an integer >= 2, got {v!r}")
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= low):
+                raise ValueError(f"ViewConfig.{name}: must be an integer >= {low}, got {v!r}")
         _positive(self.turn_deg, "ViewConfig.turn_deg")
+
+    @property
+    def robots_per_navigator(self) -> int:
+        """Most robots drawn per navigator: ``max_robots``, and no more than the trace's point
+        budget can give two points each (its ends)."""
+        return min(self.max_robots, self.max_points_per_trace // 2)
+
+
+def sample_robots(flights: Sequence[Flight], limit: int) -> list[Flight]:
+    """At most ``limit`` of one navigator's flights, evenly spaced over its robots in order
+    (the first always drawn): what the page draws of a swarm too large for it."""
+    if len(flights) <= limit:
+        return list(flights)
+    pick = np.rint(np.linspace(0, len(flights) - 1, limit)).astype(np.int64)
+    return [flights[i] for i in np.unique(pick)]
 
 
 def decimate(points: ArrayLike, budget: int, turn_deg: float = 15.0) -> NDArray[np.int64]:

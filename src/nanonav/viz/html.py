@@ -35,12 +35,14 @@ import plotly.io as pio
 from numpy.typing import NDArray
 
 from nanonav.viz.flights import (
+    MIN_SPHERE_RES,
     Flight,
     FlowField,
     MoverTrack,
     ViewConfig,
     decimate,
     frame_times,
+    sample_robots,
 )
 from nanonav.viz.traces import (
     COLORS,
@@ -54,6 +56,7 @@ from nanonav.viz.traces import (
     obstacle_traces,
     plan_trace,
     robot_states,
+    sphere_vertices,
 )
 from nanonav.world.files import atomic_write_text
 from nanonav.world.scenes import Scene
@@ -70,6 +73,8 @@ INTERRUPTED_ANIMATION_JS = ("window.addEventListener('unhandledrejection', funct
                             "{ if (e.reason === undefined) e.preventDefault(); });")
 #: The id of the plot's ``<div>`` in a written view (the browser tests look it up).
 DIV_ID = "nanonav-view"
+#: Pages larger than this (bytes) open slowly in a browser; ``nanonav view`` warns on stderr.
+PAGE_WARN_BYTES = 20_000_000
 
 
 # ------------------------------------------------------------------ the figure
@@ -137,6 +142,9 @@ class View:
 
     figure: go.Figure
     frames: tuple[dict, ...] = ()
+    #: What the page leaves out and a reader must be told (a sampled swarm, obstacles too
+    #: many to draw); ``nanonav view`` prints them on stderr.
+    notes: tuple[str, ...] = ()
 
     def trace(self, role: str) -> list[go.BaseTraceType]:
         """The traces whose ``meta.role`` is ``role``, in drawing order."""
@@ -189,15 +197,20 @@ def build_view(scene: Scene, flights: Sequence[Flight] = (), *,
     for f in flights:
         groups.setdefault(f.navigator, []).append(f)
     times = frame_times(flights, movers, cfg.max_frames)
-    traces: list[go.BaseTraceType] = [*obstacle_traces(scene, cfg.sphere_res),
-                                      *endpoint_traces(scene)]
+    obstacles, notes = obstacle_traces(scene, cfg.sphere_res, cfg.max_obstacle_vertices)
+    traces: list[go.BaseTraceType] = [*obstacles, *endpoint_traces(scene)]
     if flow is not None and (cone := flow_trace(scene, flow, cfg.flow_grid)) is not None:
         traces.append(cone)
     moving: list[int] = []  # indices of the traces that frames update
     states = []
-    for i, (nav, group) in enumerate(groups.items()):
+    for i, (nav, everyone) in enumerate(groups.items()):
         color = COLORS[i % len(COLORS)]
-        traces.append(flown_trace(nav, group, scene, movers, cfg, color))
+        group = sample_robots(everyone, cfg.robots_per_navigator)
+        if len(group) < len(everyone):
+            notes.append(f"{nav}: drawing {len(group)} of its {len(everyone)} robots, evenly "
+                         f"sampled (a page draws at most {cfg.robots_per_navigator} per "
+                         "navigator); the legend counts them all")
+        traces.append(flown_trace(nav, group, scene, movers, cfg, color, everyone))
         if (plan := plan_trace(nav, group, color)) is not None:
             traces.append(plan)
         pos, data = robot_states(group, times, scene, movers)
@@ -206,14 +219,17 @@ def build_view(scene: Scene, flights: Sequence[Flight] = (), *,
         states.append((pos, data))
     moved = None  # the movers' mesh vertices at each frame time
     if movers:
-        moved, faces = mover_verts(movers, times, cfg.sphere_res)
+        res = max([r for r in range(MIN_SPHERE_RES, cfg.sphere_res + 1)
+                   if len(movers) * sphere_vertices(r) * len(times) <= cfg.max_mover_vertices],
+                  default=MIN_SPHERE_RES)
+        moved, faces = mover_verts(movers, times, res)
         traces.append(mover_paths(movers))
         moving.append(len(traces))
         traces.append(mesh_trace(moved[0], faces, f"movers ({len(movers)})", "#7a7a7a", "mover",
                                  0.55))
     frames = _frames(states, moved, times, moving) if len(times) > 1 else ()
     layout = _layout(scene, cfg.title or _title(scene), times, cfg)
-    return View(go.Figure(data=traces, layout=layout), frames)
+    return View(go.Figure(data=traces, layout=layout), frames, tuple(notes))
 
 
 def view_html(view: View, *, include_plotlyjs: bool = True, full_html: bool = True,

@@ -14,7 +14,15 @@ import numpy as np
 import plotly.graph_objects as go
 from numpy.typing import NDArray
 
-from nanonav.viz.flights import Flight, FlowField, MoverTrack, ViewConfig, decimate, sample_at
+from nanonav.viz.flights import (
+    MIN_SPHERE_RES,
+    Flight,
+    FlowField,
+    MoverTrack,
+    ViewConfig,
+    decimate,
+    sample_at,
+)
 from nanonav.world.flows import cell_centres
 from nanonav.world.geometry import clearance
 from nanonav.world.scenes import Scene
@@ -64,27 +72,70 @@ def mesh_trace(verts, faces, name: str, color: str, role: str, opacity: float = 
                      hoverinfo="skip", showlegend=True, meta={"role": role})
 
 
-def obstacle_traces(scene: Scene, res: int) -> list[go.Mesh3d]:
+def sphere_vertices(res: int) -> int:
+    """Mesh vertices of one sphere drawn with ``res`` segments (:func:`_sphere_mesh`)."""
+    return res * (res // 2 + 1)
+
+
+def _largest(sizes: NDArray[np.float64], keep: int) -> NDArray[np.int64]:
+    """Indices (in scene order) of the ``keep`` largest of ``sizes`` (ties: the first)."""
+    return np.sort(np.argsort(-sizes, kind="stable")[:keep])
+
+
+def obstacle_traces(scene: Scene, res: int, max_vertices: int) -> tuple[list[go.Mesh3d],
+                                                                        list[str]]:
+    """One mesh trace per kind (spheres, boxes) and the notes a reader must see.
+
+    The meshes hold at most ``max_vertices`` vertices (the page's size grows with them):
+    spheres get the most segments up to ``res`` that fit, down to :data:`MIN_SPHERE_RES`;
+    if even that does not fit, the largest obstacles that fit are drawn (sphere radius, box
+    half-diagonal, in mm, compared across kinds), the legend says how many of how many, and a
+    note says so."""
+    centers = np.array([s.center for s in scene.spheres]).reshape(-1, 3)
+    radii = np.array([s.radius for s in scene.spheres], dtype=np.float64)
+    lo = np.array([b.min for b in scene.boxes]).reshape(-1, 3)
+    hi = np.array([b.max for b in scene.boxes]).reshape(-1, 3)
+    n_s, n_b = len(radii), len(lo)
+    notes: list[str] = []
+    fits = [r for r in range(res, MIN_SPHERE_RES - 1, -1)
+            if n_s * sphere_vertices(r) + 8 * n_b <= max_vertices]
+    res = fits[0] if fits else MIN_SPHERE_RES
+    keep_s, keep_b = np.arange(n_s), np.arange(n_b)
+    if not fits:  # the largest obstacles that fit at the coarsest mesh
+        sizes = np.concatenate([radii, 0.5 * np.linalg.norm(hi - lo, axis=1)])
+        cost = np.concatenate([np.full(n_s, sphere_vertices(res)), np.full(n_b, 8)])
+        order = np.argsort(-sizes, kind="stable")
+        taken = order[np.cumsum(cost[order]) <= max_vertices]
+        keep_s, keep_b = np.sort(taken[taken < n_s]), np.sort(taken[taken >= n_s] - n_s)
+        notes.append(f"drawing the {len(keep_s) + len(keep_b)} largest of the scene's "
+                     f"{n_s + n_b} obstacles (the page holds at most {max_vertices} obstacle "
+                     "mesh vertices); the flights and the hover's clearance count them all")
     out = []
-    if scene.spheres:
-        c = np.array([s.center for s in scene.spheres])
-        r = np.array([s.radius for s in scene.spheres])
-        out.append(mesh_trace(*_sphere_mesh(c, r, res), f"spheres ({len(r)})", "#4a7fb5",
-                         "obstacles"))
-    if scene.boxes:
-        lo = np.array([b.min for b in scene.boxes])
-        hi = np.array([b.max for b in scene.boxes])
-        out.append(mesh_trace(*_box_mesh(lo, hi), f"boxes ({len(lo)})", "#e0892b", "obstacles"))
-    return out
+    for kind, keep, total, mesh, color in (
+            ("spheres", keep_s, n_s, lambda k: _sphere_mesh(centers[k], radii[k], res),
+             "#4a7fb5"),
+            ("boxes", keep_b, n_b, lambda k: _box_mesh(lo[k], hi[k]), "#e0892b")):
+        if len(keep):
+            count = f"{len(keep)}" if len(keep) == total else f"{len(keep)} of {total}, largest"
+            out.append(mesh_trace(*mesh(keep), f"{kind} ({count})", color, "obstacles"))
+    return out, notes
 
 
 # ------------------------------------------------------------------ flights
 
 
+#: Point-obstacle pairs measured at once by :func:`_clearance` (its memory is a few arrays of
+#: this many float64: bounded however many obstacles a scene has).
+CLEARANCE_PAIRS = 2_000_000
+
+
 def _clearance(points: NDArray[np.float64], times: NDArray[np.float64], scene: Scene,
                movers: Sequence[MoverTrack]) -> NDArray[np.float64]:
     """Distance (mm) to the nearest obstacle surface, wall or mover (at that time)."""
-    d = clearance(points, scene.obstacles(), scene.size_array)
+    obstacles = scene.obstacles()
+    chunk = max(1, CLEARANCE_PAIRS // max(1, scene.n_obstacles))
+    d = np.concatenate([clearance(points[i:i + chunk], obstacles, scene.size_array)
+                        for i in range(0, len(points), chunk)] or [np.zeros(0)])
     for m in movers:
         c = m.centers[sample_at(times, m.dt, len(m.centers))]
         d = np.minimum(d, np.linalg.norm(points - c, axis=1) - m.radius)
@@ -97,13 +148,16 @@ def _speeds(f: Flight) -> NDArray[np.float64]:
     return np.concatenate([[0.0], step])
 
 
-def _legend_name(navigator: str, flights: Sequence[Flight]) -> str:
+def _legend_name(navigator: str, flights: Sequence[Flight], drawn: int) -> str:
+    """The navigator, how its robots ended (all of them) and, for a sampled swarm, how many
+    are drawn."""
+    shown = "" if drawn == len(flights) else f", {drawn} drawn"
     if len(flights) == 1:
         return f"{navigator} ({flights[0].outcome})" if flights[0].outcome else navigator
     if all(f.outcome for f in flights):
         done = sum(f.outcome == "goal" for f in flights)
-        return f"{navigator} ({done}/{len(flights)} at goal)"
-    return f"{navigator} ({len(flights)} robots)"
+        return f"{navigator} ({done}/{len(flights)} at goal{shown})"
+    return f"{navigator} ({len(flights)} robots{shown})"
 
 
 def _joined(parts: Sequence[NDArray[np.float64]]) -> NDArray[np.float32]:
@@ -114,7 +168,11 @@ def _joined(parts: Sequence[NDArray[np.float64]]) -> NDArray[np.float32]:
 
 
 def flown_trace(navigator: str, flights: Sequence[Flight], scene: Scene,
-                 movers: Sequence[MoverTrack], cfg: ViewConfig, color: str) -> go.Scatter3d:
+                movers: Sequence[MoverTrack], cfg: ViewConfig, color: str,
+                everyone: Sequence[Flight] | None = None) -> go.Scatter3d:
+    """The flown paths of a navigator's drawn ``flights`` in one trace; ``everyone``: all its
+    flights (the legend counts them), when only a sample is drawn."""
+    everyone = flights if everyone is None else everyone
     per_robot = max(2, min(cfg.max_points_per_robot, cfg.max_points_per_trace // len(flights)))
     xyz, data = [], []
     for f in flights:
@@ -126,9 +184,10 @@ def flown_trace(navigator: str, flights: Sequence[Flight], scene: Scene,
     p, cd = _joined(xyz), _joined(data)
     return go.Scatter3d(
         x=p[:, 0], y=p[:, 1], z=p[:, 2], customdata=cd, mode="lines", connectgaps=False,
-        line={"color": color, "width": 5}, name=_legend_name(navigator, flights),
+        line={"color": color, "width": 5}, name=_legend_name(navigator, everyone, len(flights)),
         legendgroup=navigator, hovertemplate=_HOVER,
-        meta={"role": "flown", "navigator": navigator, "robots": len(flights)},
+        meta={"role": "flown", "navigator": navigator, "robots": len(everyone),
+              "drawn": len(flights)},
     )
 
 
