@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import subprocess
 import sys
 import time
@@ -89,3 +90,57 @@ def test_an_unreachable_ray_cluster_is_one_line(tmp_path: Path) -> None:
     assert proc.stderr.count("\n") == 1, proc.stderr
     assert "--address: cannot reach Ray at '127.0.0.1:1' (Connection refused)" in proc.stderr
     assert time.perf_counter() - t < 60
+
+
+@pytest.mark.parametrize(("command", "option"), [
+    (["scene", "generate", "--size", "50", "-o"], "-o/--out"),
+    (["scene", "show", "{scene}", "-o"], "-o/--out"),
+    (["view", "{scene}", "--planner", "astar", "-o"], "-o/--out"),
+    (["plan", "{scene}", "--planner", "astar", "--plot"], "--plot"),
+])
+def test_an_output_that_is_a_fifo_is_refused_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: list[str], option: str
+) -> None:
+    scene = tmp_path / "s.json"
+    scene.write_text(json.dumps(GOOD))
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    (tmp_path / "link").symlink_to(fifo)
+    args = [a.replace("{scene}", str(scene)) for a in command]
+    for target in (fifo, tmp_path / "link"):
+        assert main([*args, str(target)]) == 2
+        out, err = capsys.readouterr()
+        assert out == ""  # refused before generating or flying anything
+        assert err.startswith(f"nanonav {args[0]}: error: {option}: cannot write "
+                              f"{str(target)!r} (it ")
+        assert "named pipe (FIFO)" in err and err.count("\n") == 1 and ".tmp" not in err
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert sorted(os.listdir(tmp_path)) == ["link", "pipe", "s.json"]
+
+
+def test_an_output_through_a_symlink_replaces_the_file_it_points_to(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    real = tmp_path / "real.json"
+    real.write_text("old")
+    link = tmp_path / "scene.json"
+    link.symlink_to(real)
+    assert main(["scene", "generate", "--size", "50", "-o", str(link)]) == 0
+    assert link.is_symlink() and json.loads(real.read_text())["format"] == "nanonav.scene/1"
+
+
+def test_a_write_that_fails_after_the_work_names_the_option_and_the_path(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import errno
+
+    def full(fd: int) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)
+    out = tmp_path / "s.json"
+    assert main(["scene", "generate", "--size", "50", "-o", str(out)]) == 2
+    err = _one_line_error(capsys)
+    assert err == (f"nanonav scene: error: -o/--out: cannot write {str(out)!r} (No space left "
+                   "on device)\n")
+    assert os.listdir(tmp_path) == []

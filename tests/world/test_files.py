@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 import subprocess
 import sys
 import textwrap
@@ -15,9 +17,11 @@ from nanonav.world.files import (
     LOCK_NAME,
     FolderLock,
     FolderLockedError,
+    OutputError,
     atomic_save,
     atomic_write_bytes,
     atomic_write_text,
+    check_writable,
 )
 
 
@@ -39,10 +43,69 @@ def test_atomic_write_fsyncs_the_file_and_the_folder(
 
 def test_atomic_write_to_a_folder_is_refused_and_leaves_nothing(tmp_path: Path) -> None:
     (tmp_path / "d").mkdir()
-    with pytest.raises(IsADirectoryError, match="is a folder"):
+    with pytest.raises(OutputError, match="is a folder"):
         atomic_write_text(tmp_path / "d", "x")
     assert os.listdir(tmp_path) == ["d"]
     assert os.listdir(tmp_path / "d") == []
+
+
+def test_a_fifo_is_refused_and_stays_a_fifo(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    for attempt in (lambda: atomic_write_text(fifo, "x"), lambda: check_writable(fifo)):
+        with pytest.raises(OutputError) as err:
+            attempt()
+        assert str(err.value) == (f"cannot write {str(fifo)!r} (it is a named pipe (FIFO); "
+                                  "only a regular file is replaced: give a file name)")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert os.listdir(tmp_path) == ["pipe"]  # no temp file left
+
+
+def test_a_symlink_is_followed_and_stays_a_link(tmp_path: Path) -> None:
+    real = tmp_path / "data" / "real.json"
+    real.parent.mkdir()
+    real.write_text("old")
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    assert check_writable(link) == real
+    atomic_write_text(link, "new")
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert real.read_text() == "new" and not real.is_symlink()
+    assert sorted(os.listdir(real.parent)) == ["real.json"]  # no temp file beside either
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    (tmp_path / "to_pipe").symlink_to(fifo)
+    with pytest.raises(OutputError, match=r"it links to .*pipe', a named pipe \(FIFO\)"):
+        atomic_write_text(tmp_path / "to_pipe", "x")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+
+
+def test_check_writable_names_the_path_and_leaves_nothing(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(OutputError, match=r"cannot write '.*file/sub/out.json' \(Not a"):
+        check_writable(tmp_path / "file" / "sub" / "out.json")
+    assert check_writable(tmp_path / "new" / "deeper" / "out.json")  # the writer makes them
+    assert sorted(os.listdir(tmp_path)) == ["file"]  # the probe removed, no folder made
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    with pytest.raises(OutputError, match=r"cannot write .*/a' .*symbolic links"):
+        check_writable(tmp_path / "a")
+
+
+def test_a_failed_write_names_the_target_not_the_temp_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    target = tmp_path / "out.json"
+    target.write_text("old")
+
+    def full(fd: int) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)
+    with pytest.raises(OutputError) as err:
+        atomic_write_text(target, "new")
+    assert str(err.value) == f"cannot write {str(target)!r} (No space left on device)"
+    assert target.read_text() == "old" and os.listdir(tmp_path) == ["out.json"]
 
 
 def test_atomic_save_streams_and_cleans_up_on_error(tmp_path: Path) -> None:

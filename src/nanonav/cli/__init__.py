@@ -9,10 +9,14 @@ failure exits 1 with one line (set ``NANONAV_DEBUG=1`` for the traceback).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+from nanonav.world.files import OutputError, check_writable
 
 #: Subcommand modules, in the order ``--help`` lists them. Missing ones are skipped, so a
 #: partial install still runs the rest.
@@ -21,6 +25,27 @@ SUBCOMMANDS = ("scene", "plan", "view", "train", "eval", "bench", "report", "dem
 
 class UsageError(ValueError):
     """Bad input from the user; the message names the argument and the fix."""
+
+
+def output_file(path: str, option: str) -> Path:
+    """``path`` for ``option`` (``-o/--out``, ``--plot``), checked before any long work as the
+    atomic writer will check it (:func:`nanonav.world.files.check_writable`): a refusal is
+    ``OPTION: cannot write 'PATH' (reason)``, exit 2."""
+    try:
+        check_writable(path)
+    except OutputError as exc:
+        raise UsageError(f"{option}: {exc}") from None
+    return Path(path)
+
+
+@contextlib.contextmanager
+def writing(option: str) -> Iterator[None]:
+    """A write for ``option``: its failure (a full disk, the folder gone) names the option
+    and the path the user gave, never the writer's temp file."""
+    try:
+        yield
+    except OutputError as exc:
+        raise UsageError(f"{option}: {exc}") from None
 
 
 #: OS errors that come from the paths a user gave (a read-only --out, -o naming a folder):

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from nanonav.cli import output_file, writing
 from nanonav.cli.options import BUDGET_S, SEED, SENSE_RANGE, TOLERANCE
 from nanonav.planners import (
     KNOWLEDGE,
@@ -233,6 +234,8 @@ def _plot(scene: Scene, name: str, outcomes: list[Outcome],
 def run(args: argparse.Namespace) -> int:
     if args.budget is not None and not args.budget > 0:
         raise ValueError(f"--budget: must be > 0 seconds, got {args.budget}")
+    if args.plot:
+        output_file(args.plot, "--plot")
     scene = Scene.load(args.scene)
     learned = _learned_options(args)
     names = _names(args.planner)
@@ -276,7 +279,8 @@ def run(args: argparse.Namespace) -> int:
             if "refused" in o.plan.info:
                 print(f"{o.plan.planner} refused: {o.plan.info['refused']}")
     if args.plot:
-        _plot(scene, args.scene, outcomes, swarm_rows, args.plot)
+        with writing("--plot"):
+            _plot(scene, args.scene, outcomes, swarm_rows, args.plot)
         if not args.json:
             print(f"wrote {args.plot}")
     return 0

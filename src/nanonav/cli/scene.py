@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
-from nanonav.cli import UsageError
+from nanonav.cli import output_file, writing
 from nanonav.cli.options import GENERATE_SIZE, SEED, finite_number, integer
 from nanonav.world import ScenarioSpec, Scene, families, generate
 from nanonav.world.conditions import FLOWS, LAYOUTS, ConditionsSpec, apply_conditions
@@ -109,12 +108,11 @@ def _summary(scene: Scene) -> str:
 
 
 def _generate(args: argparse.Namespace) -> int:
-    if Path(args.out).is_dir():
-        raise UsageError(f"-o/--out: {args.out!r} is a folder; give a file name, e.g. "
-                         f"{str(Path(args.out) / 'scene.json')!r}")
+    output_file(args.out, "-o/--out")
     spec = ScenarioSpec(size=args.size, kind=args.kind, difficulty=args.difficulty, seed=args.seed)
     scene = apply_conditions(generate(spec), _conditions(args), spec)
-    scene.save(args.out)
+    with writing("-o/--out"):
+        scene.save(args.out)
     print(
         f"wrote {args.out}: {spec.kind} {spec.difficulty} {spec.size:g} mm, "
         f"{scene.n_obstacles} obstacles, start-goal {scene.straight_distance:.1f} mm"
@@ -124,6 +122,8 @@ def _generate(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    if args.out:
+        output_file(args.out, "-o/--out")
     scene = Scene.load(args.scene)
     print(
         json.dumps(
@@ -144,6 +144,7 @@ def _show(args: argparse.Namespace) -> int:
 
         title = f"{scene.meta.get('kind', 'scene')} {scene.meta.get('difficulty', '')}".strip()
         fig = plot_scene(scene, title=title + _summary(scene), flow_arrows=args.flow_arrows)
-        save_figure(fig, args.out)
+        with writing("-o/--out"):
+            save_figure(fig, args.out)
         print(f"figure: {args.out}")
     return 0

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nanonav.cli import UsageError
+from nanonav.cli import UsageError, output_file, writing
 from nanonav.cli.options import BUDGET_S, SEED, integer
 from nanonav.planners.api import DEFAULT_KNOWLEDGE, KNOWLEDGE
 
@@ -81,10 +81,7 @@ def run(args: argparse.Namespace) -> int:
     from nanonav.viz.html import PAGE_WARN_BYTES, Flight, ViewConfig, build_view, write_view
     from nanonav.world import PhysicsParams, Scene
 
-    out = Path(args.out)
-    if out.is_dir():
-        raise UsageError(f"-o/--out: {str(out)!r} is a folder; give a file name such as "
-                         f"{str(out / 'view.html')!r}")
+    out = output_file(args.out, "-o/--out")
     scene = Scene.load(args.scene)
     names = _selected(args.planner)
     # Every setting is checked before the flights, which may take minutes.
@@ -119,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
     view = build_view(scene, flights, movers=movers, flow=flow, config=cfg)
     for note in view.notes:
         print(f"nanonav view: note: {note}", file=sys.stderr)
-    path = write_view(view, out)
+    with writing("-o/--out"):
+        path = write_view(view, out)
     size = path.stat().st_size
     n_nav = len({f.navigator for f in flights})
     print(f"wrote {path} ({size / 1e6:.1f} MB, {n_nav} navigators; "
