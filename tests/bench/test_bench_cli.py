@@ -38,3 +38,27 @@ def test_bench_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, mes
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_report_refuses_a_folder_a_benchmark_holds_and_writes_nothing(tmp_path, capsys,
+                                                                      tiny_suite):
+    import os
+
+    from nanonav.bench.run import run_suite
+    from nanonav.world.files import FolderLock
+
+    out = tmp_path / "r"
+    run_suite(tiny_suite, out, workers=1, progress=False)
+    before = sorted(os.listdir(out))
+    with FolderLock(out, "out"):  # as a running `nanonav bench --out r` holds it
+        assert main(["report", str(out), "--html"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1
+        assert (f"out: folder {str(out)!r} is in use by process {os.getpid()} " in err
+                and "wait for it to finish" in err)
+        assert sorted(os.listdir(out)) == before  # no report.md, report.html or tables
+    assert main(["report", str(out), "--html"]) == 0  # free again: it renders
+    assert (out / "report.md").exists() and (out / "report.html").exists()
+    assert main(["report", str(tmp_path / "none")]) == 2
+    assert "out: no results folder" in capsys.readouterr().err
+    assert not (tmp_path / "none").exists()

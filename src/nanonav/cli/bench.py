@@ -42,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
     from nanonav.bench.report import render
     from nanonav.bench.run import run_suite
     from nanonav.bench.suites import get_suite
+    from nanonav.world.files import FolderLock
 
     if args.episodes is not None and args.episodes < 1:
         raise ValueError(f"--episodes: must be >= 1, got {args.episodes}")
@@ -67,5 +68,6 @@ def run(args: argparse.Namespace) -> int:
     for cell, why in sorted(summary.missing_cells.items()):
         print(f"  missing cell {cell}: {why}")
     if not args.no_report:
-        print(f"report: {render(args.out)}")
+        with FolderLock(args.out, "out"):  # as `nanonav report` renders it
+            print(f"report: {render(args.out)}")
     return 0
