@@ -241,10 +241,76 @@ def test_a_planner_label_must_match_the_network(dqn_run: Path) -> None:
     from nanonav.agents.planner import LearnedPlanner  # registers dqn and idqn
     from nanonav.planners import make_planner
 
-    with pytest.raises(CheckpointError, match="holds a 'dqn' network, not 'idqn'"):
+    with pytest.raises(CheckpointError, match="holds a dqn network; idqn flies an idqn"):
         make_planner("idqn", checkpoint=str(dqn_run / "model.pt"))
     assert make_planner("dqn", checkpoint=str(dqn_run / "model.pt")).name == "dqn"
     assert LearnedPlanner.from_checkpoint(dqn_run / "model.pt").name == "dqn"  # no label
+
+
+def _shipped(name: str) -> Path:
+    from nanonav.agents.planner import shipped_model
+
+    path = shipped_model(name)
+    if not path.is_file():
+        pytest.skip(f"no shipped {name} model in this install")
+    return path
+
+
+@pytest.mark.parametrize(("planner", "model", "why"), [
+    ("sgidqn", "dqn", "holds a dqn network that reads no guidance or robots group; sgidqn "
+     "flies an idqn network that reads guidance and robots (fly it with --planner dqn, or "
+     "give an sgidqn checkpoint)"),
+    ("sgidqn", "gidqn", "holds an idqn network that reads no robots group; sgidqn flies an "
+     "idqn network that reads guidance and robots (fly it with --planner idqn or gidqn, or "),
+    ("gidqn", "idqn", "holds an idqn network that reads no guidance group; gidqn flies an "
+     "idqn network that reads guidance (fly it with --planner idqn, or give a gidqn"),
+    ("gdqn", "gidqn", "holds an idqn network; gdqn flies a dqn network that reads guidance "
+     "(fly it with --planner idqn or gidqn, or give a gdqn checkpoint)"),
+    ("dqn-paper", "dqn", "holds a dqn network of the 'sensor' observation; dqn-paper flies "
+     "a dqn network of the 'paper' observation"),
+    ("idqn", "gdqn", "holds a dqn network; idqn flies an idqn network (fly it with "
+     "--planner dqn or gdqn, or give an idqn checkpoint)"),
+])
+def test_a_navigator_refuses_a_network_it_does_not_fly(planner: str, model: str,
+                                                       why: str) -> None:
+    from nanonav.planners import make_planner
+
+    path = _shipped(model)
+    with pytest.raises(CheckpointError) as err:
+        make_planner(planner, checkpoint=str(path))
+    assert str(err.value).startswith(f"checkpoint {str(path)!r}: {why}")
+
+
+def test_what_a_navigator_needs_is_enough() -> None:
+    from nanonav.planners import make_planner
+
+    for planner, model in (("dqn", "gdqn"), ("gidqn", "sgidqn"), ("idqn", "idqn-paper")):
+        assert make_planner(planner, checkpoint=str(_shipped(model))).name == planner
+
+
+def _edited(src: Path, dst: Path, edit) -> Path:
+    payload = torch.load(src, map_location="cpu", weights_only=True)
+    config = json.loads(payload["config_json"])
+    edit(config)
+    payload["config_json"] = json.dumps(config)
+    torch.save(payload, dst)
+    return dst
+
+
+def test_a_relabelled_file_flies_under_its_network_not_its_label(tmp_path: Path) -> None:
+    from nanonav.agents.planner import LearnedPlanner
+    from nanonav.planners import make_planner
+
+    fake = _edited(_shipped("idqn"), tmp_path / "fake.pt",
+                   lambda c: c.update(algo="dqn"))  # an IDQN network labelled dqn
+    with pytest.raises(CheckpointError, match="holds an idqn network; dqn flies a dqn"):
+        make_planner("dqn", checkpoint=str(fake))
+    assert LearnedPlanner.from_checkpoint(fake).name == "idqn"  # eval's name: the network's
+    # A layout relabelled to claim guidance: the network would read the rays as guidance.
+    fake = _edited(_shipped("dqn"), tmp_path / "guided.pt",
+                   lambda c: c["layout"].update(guidance=c["layout"].pop("rays")))
+    with pytest.raises(CheckpointError, match="observation layout is not the one its env"):
+        make_planner("gdqn", checkpoint=str(fake))
 
 
 def test_an_empty_prioritized_buffer_restores() -> None:

@@ -67,9 +67,13 @@ def test_a_dqn_checkpoint_under_the_idqn_label_exits_2(tmp_path: Path,
         pytest.skip("no shipped dqn model in this install")
     scene = tmp_path / "s.json"
     scene.write_text(json.dumps(GOOD))
-    assert main(["plan", str(scene), "--planner", "idqn", "--checkpoint",
-                 str(shipped_model("dqn"))]) == 2
-    assert "holds a 'dqn' network, not 'idqn'" in _one_line_error(capsys)
+    for planner in ("idqn", "sgidqn", "gidqn"):
+        assert main(["plan", str(scene), "--planner", planner, "--checkpoint",
+                     str(shipped_model("dqn"))]) == 2
+        err = _one_line_error(capsys)
+        assert err.startswith(f"nanonav plan: error: --checkpoint: checkpoint "
+                              f"{str(shipped_model('dqn'))!r}: holds a dqn network")
+        assert f"{planner} flies an idqn network" in err
 
 
 def test_resume_without_a_checkpoint_exits_2(tmp_path: Path,

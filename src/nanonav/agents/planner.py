@@ -36,10 +36,10 @@ from nanonav.agents.acting import (
     prefer_route,
 )
 from nanonav.agents.checkpoints import CheckpointError, load_checkpoint
-from nanonav.agents.networks import NetworkConfig, build_network
-from nanonav.agents.settings import EnvSettings, layout_from_json
+from nanonav.agents.networks import DQNNet, NetworkConfig, build_network
+from nanonav.agents.settings import EnvSettings, layout_from_json, policy_layout
 from nanonav.env.core import Observer
-from nanonav.env.observations import MOVER_TOKEN, guidance_values
+from nanonav.env.observations import MOVER_TOKEN, guidance_values, observation_layout
 from nanonav.planners.api import register_planner
 from nanonav.planners.orca import right_of
 from nanonav.world.costfield import RowFields
@@ -80,6 +80,49 @@ ROUTE_CLEARANCE_MM = 6.0
 #: the same network on its own observation. Flown like ``gidqn``, its shield also keeping
 #: clear of the sensed robots going on at their velocity.
 SWARM_MODELS = {"sgidqn": "idqn"}
+
+
+#: What each registered navigator flies, whatever a checkpoint's ``algo`` label says: the type
+#: of the network its weights load into (strictly: every key and shape), the observation
+#: groups that network must read, and for the paper's faithful runs the paper's observation.
+NEEDS: dict[str, tuple[str, tuple[str, ...], str | None]] = {
+    "dqn": ("dqn", (), None), "idqn": ("idqn", (), None),
+    "dqn-paper": ("dqn", (), "paper"), "idqn-paper": ("idqn", (), "paper"),
+    "gdqn": ("dqn", ("guidance",), None), "gidqn": ("idqn", ("guidance",), None),
+    "sgidqn": ("idqn", ("guidance", "robots"), None),
+}
+
+
+def _check_fits(path: Path, name: str, arch: str, layout: dict[str, slice],
+                observation: str) -> None:
+    """Refuse a checkpoint whose network is not what navigator ``name`` flies (:data:`NEEDS`):
+    results must never carry one network under another's name."""
+    if name not in NEEDS:
+        return
+
+    def fits(n: str) -> bool:
+        want, groups, obs = NEEDS[n]
+        return want == arch and set(groups) <= set(layout) and obs in (None, observation)
+
+    if fits(name):
+        return
+    want, groups, obs = NEEDS[name]
+    lacks = [g for g in groups if g not in layout]
+    held = " and".join(([f" that reads no {' or '.join(lacks)} group"] if lacks else [])
+                       + ([f" of the {observation!r} observation"]
+                          if obs not in (None, observation) else []))
+    needs = (f" that reads {' and '.join(groups)}" if groups else "") + (
+        f" of the {obs!r} observation" if obs else "")
+    others = [n for n in NEEDS if fits(n)]
+    fly = f"fly it with --planner {' or '.join(others)}, or " if others else ""
+    raise CheckpointError(f"checkpoint {str(path)!r}: holds {_a(arch)} {arch} network{held}; "
+                          f"{name} flies {_a(want)} {want} network{needs} ({fly}give "
+                          f"{_a(name)} {name} checkpoint)")
+
+
+def _a(name: str) -> str:
+    """The article before a navigator's name read out letter by letter (an idqn, a dqn)."""
+    return "an" if name[:1] in ("i", "s") else "a"
 
 
 def shipped_model(name: str) -> Path:
@@ -158,19 +201,30 @@ class LearnedPlanner:
                         anticipate: bool = False) -> LearnedPlanner:
         """Load a model (``model.pt`` or a training ``checkpoint.pt``) or a shipped name."""
         path = resolve_checkpoint(spec)
-        ck = load_checkpoint(path, algo=name if name in SHIPPED else None)  # label = network
+        ck = load_checkpoint(path)
         try:
             cfg = ck.config
             net_cfg = NetworkConfig(**{k: tuple(v) if isinstance(v, list) else v
                                        for k, v in cfg["network"].items()})
             env = EnvSettings(**cfg["env"])
-            network = build_network(net_cfg, int(cfg["obs_dim"]), layout_from_json(cfg["layout"]))
-            network.load_state_dict(ck.model)
+            layout = layout_from_json(cfg["layout"])
+            network = build_network(net_cfg, int(cfg["obs_dim"]), layout)
+            network.load_state_dict(ck.model)  # strict: every key and shape of that network
+            made = env.env_config(float(cfg.get("gamma", 0.99)))
+            observed = observation_layout(made.observation, made.obs_config)
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             first = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
             raise CheckpointError(f"checkpoint {str(path)!r}: does not describe a usable "
                                   f"agent ({first})") from None
-        return LearnedPlanner(name or str(cfg.get("algo", "agent")), network, env,
+        arch = "dqn" if isinstance(network, DQNNet) else "idqn"
+        if (layout != policy_layout(observed, env.drop)
+                or int(cfg["obs_dim"]) != max(sl.stop for sl in observed.values())):
+            raise CheckpointError(f"checkpoint {str(path)!r}: its network's observation layout "
+                                  "is not the one its env settings observe (an edited or "
+                                  "damaged file; use the model.pt its training run wrote)")
+        if name is not None:
+            _check_fits(path, name, arch, layout, env.observation)
+        return LearnedPlanner(name or arch, network, env,
                               physics=physics, gamma=float(cfg.get("gamma", 0.99)),
                               shield=shield, tolerance=tolerance,
                               anticipate=anticipate)

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from nanonav.cli import output_file, writing
+from nanonav.cli import UsageError, output_file, writing
 from nanonav.cli.options import BUDGET_S, SEED, SENSE_RANGE, TOLERANCE
 from nanonav.planners import (
     KNOWLEDGE,
@@ -159,6 +159,11 @@ def _build(name: str, kwargs: dict[str, Any], many: bool):
                          "(only learned planners do)") from None
     except (ValueError, OSError) as exc:
         if not many:
+            if "checkpoint" in kwargs:  # a learned planner: torch is loaded already
+                from nanonav.agents.checkpoints import CheckpointError
+
+                if isinstance(exc, CheckpointError):
+                    raise UsageError(f"--checkpoint: {exc}") from None
             raise
         print(f"nanonav plan: skipping {name}: {exc}", file=sys.stderr)
         return None
