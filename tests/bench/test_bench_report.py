@@ -234,3 +234,22 @@ def test_each_table_quotes_its_own_printing():
     assert paper.published("Table 5", "mixed", "difficult", 100, "apf") is None
     assert paper.ablation_change("no_energy") == ("TAR", -36.2)
     assert paper.ablation_change("no_attention") is None
+
+
+def test_a_refusing_navigator_is_shown_as_refused_not_as_zero_success(tmp_path):
+    # A* cannot fly at local knowledge: it refuses every scene (no_path, info["refused"]).
+    # Its 0 successes are no result: no interval, no paper delta.
+    out = tmp_path / "local"
+    suite = get_suite("quick").with_options(episodes=1, planners=["astar"], knowledge="local")
+    run_suite(suite, out, workers=1, progress=False)
+    text = report.render(out).read_text()
+    _, rows = _md_table(text, "Table 5: mixed obstacles, 100 mm")
+    (difficult,) = [r for r in rows if r[0] == "difficult"]
+    assert difficult[2] == "refused"
+    assert all(c == "n/a" for c in difficult[3:])  # no paper delta, no figures of ours
+    _, cells = _md_table(text, "All cells")
+    assert cells and all(r[2] == "refused" for r in cells)
+    assert "[0.0, " not in text
+    with open(out / "tables" / "table5_mixed.csv") as fh:
+        (raw,) = [r for r in csv.DictReader(fh) if r["level"] == "difficult"]
+    assert raw["refused"] == "1" and not raw.get("delta_success_pp")

@@ -144,6 +144,14 @@ class CellStats:
     pfr: float
     cr: float
     min_clearance_mm: float
+    #: Episodes the navigator refused (a knowledge level it cannot use: ``info["refused"]``).
+    refused: int = 0
+
+    @property
+    def all_refused(self) -> bool:
+        """Whether the navigator refused every episode: it flew nothing, so it has no success
+        rate to show (its ``no_path`` rows are not failures of flying)."""
+        return self.n > 0 and self.refused == self.n
 
     @property
     def success_rate(self) -> float:
@@ -193,6 +201,7 @@ def aggregate(
         pfr=float((feas * steps).sum() / total) if total else math.nan,
         cr=float((near * steps).sum() / total) if total else math.nan,
         min_clearance_mm=min((c for c in clear if _finite(c)), default=math.nan),
+        refused=sum("refused" in (r.get("info") or {}) for r in rows),
     )
 
 

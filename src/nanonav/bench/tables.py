@@ -28,6 +28,8 @@ from nanonav.bench.results import Results
 from nanonav.bench.suites import KINDS, LEVELS, PLANNER_LABELS
 
 NA = "n/a"
+#: What a table shows for a navigator that refused every episode of a cell.
+REFUSED = "refused"
 
 
 @dataclass
@@ -83,6 +85,10 @@ def ms(seconds: float) -> str:
 
 
 def success_text(s: CellStats) -> str:
+    """Success % with its interval, or ``refused`` for a navigator that flew nothing (a 0%
+    with an interval and a paper delta would read as a result)."""
+    if s.all_refused:
+        return REFUSED
     return f"{pct(s.success_rate)} [{pct(s.success_lo)}, {pct(s.success_hi)}]"
 
 
@@ -141,7 +147,7 @@ def _raw(s: CellStats) -> dict[str, Any]:
         "planning_time_median_s": s.planning_time_median_s,
         "planning_time_p95_s": s.planning_time_p95_s, "nodes": s.nodes,
         "waypoints": s.waypoints, "pfr": s.pfr, "cr": s.cr,
-        "min_clearance_mm": s.min_clearance_mm,
+        "min_clearance_mm": s.min_clearance_mm, "refused": s.refused,
         **{f"reason_{k}": v for k, v in sorted(s.reasons.items())},
     }
 
@@ -170,7 +176,7 @@ def kinds_tables(res: Results, size: float = 100.0) -> list[Table]:
                 s = res.cell(key, p)
                 pub = published_figures.published(name, kind, level, size, p)
                 t.rows.append(_kind_row(res, s, pub, level, p))
-                cmp = _comparison(s, pub, p) if s else {}
+                cmp = _comparison(s, pub, p) if s and not s.all_refused else {}
                 t.raw.append({"level": level, "planner": p, **(_raw(s) if s else {}), **cmp})
         if any(r[2] not in ("missing", "no rows") for r in t.rows):
             t.notes.append(_definitions_note())
@@ -180,8 +186,8 @@ def kinds_tables(res: Results, size: float = 100.0) -> list[Table]:
 
 def _kind_row(res: Results, s: CellStats | None, pub: published_figures.Published | None,
               level: str, p: str) -> list[str]:
-    if s is None:
-        why = "missing" if p in res.missing else "no rows"
+    if s is None or s.all_refused:
+        why = REFUSED if s else "missing" if p in res.missing else "no rows"
         return [level, label(p), why] + [NA] * (len(KIND_HEADER) - 3)
     c = _comparison(s, pub, p)
     return [
@@ -219,8 +225,9 @@ def scales_tables(res: Results, kind: str = "mixed", level: str = "difficult") -
         key = f"{kind}/{level}/{size:g}"
         for p in res.planners:
             s = res.cell(key, p)
-            if s is None:
-                main.rows.append([f"{size:g}", label(p), "missing"] + [NA] * 8)
+            if s is None or s.all_refused:
+                main.rows.append([f"{size:g}", label(p), REFUSED if s else "missing"]
+                                 + [NA] * 8)
                 continue
             c = _comparison(s, published_figures.published("Table 6", kind, level, size, p), p)
             main.rows.append([
@@ -235,6 +242,8 @@ def scales_tables(res: Results, kind: str = "mixed", level: str = "difficult") -
         p_t, p_n = published_figures.reduction_rates(level, kind, size)
         for dq, iq in pairs:
             d, i = res.cell(key, dq), res.cell(key, iq)
+            if (d and d.all_refused) or (i and i.all_refused):
+                d = i = None  # a refusal planned nothing: no rate
             t_red = metrics.reduction_rate(i.planning_time_median_s, d.planning_time_median_s) \
                 if d and i else math.nan
             n_red = metrics.reduction_rate(i.waypoints, d.waypoints) if d and i else math.nan
