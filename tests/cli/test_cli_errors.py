@@ -148,3 +148,16 @@ def test_a_write_that_fails_after_the_work_names_the_option_and_the_path(
     assert err == (f"nanonav scene: error: -o/--out: cannot write {str(out)!r} (No space left "
                    "on device)\n")
     assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--kind", "nope"], "argument --kind: invalid choice: 'nope' (choose from 'fibre', "),
+    (["--difficulty", "hard"], "argument --difficulty: invalid choice: 'hard' (choose from "
+     "'simple', 'medium', 'difficult')"),
+    (["--size", "1"], "error: no scene was flown (size: 1 mm is too small"),
+])
+def test_eval_of_scenes_that_cannot_be_made_exits_2(capsys: pytest.CaptureFixture[str],
+                                                    args: list[str], needle: str) -> None:
+    # These divided by zero (exit 1): the cell made no rows and the summary averaged them.
+    assert main(["eval", "dqn", "--episodes", "1", *args]) == 2
+    assert needle in _one_line_error(capsys)

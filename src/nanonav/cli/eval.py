@@ -7,6 +7,7 @@ import json
 
 from nanonav.cli import UsageError
 from nanonav.cli.options import BATCH, EPISODES, GENERATE_SIZE, SEED, TOLERANCE
+from nanonav.world.generators import DIFFICULTIES, families
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,8 +18,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("checkpoint", help="model file (model.pt / checkpoint.pt) or a shipped "
                    "model name (dqn, idqn)")
     p.add_argument("--size", type=GENERATE_SIZE, default=100.0, help="workspace side L in mm")
-    p.add_argument("--kind", default="mixed", help="scene family")
-    p.add_argument("--difficulty", default="difficult", help="simple, medium or difficult")
+    p.add_argument("--kind", default="mixed", choices=families(), help="scene family")
+    p.add_argument("--difficulty", default="difficult", choices=tuple(DIFFICULTIES),
+                   help="obstacle count level")
     p.add_argument("--episodes", type=EPISODES, default=100, help="number of unseen scenes")
     p.add_argument("--seed", type=SEED, default=0, help="evaluation seed (picks the scenes)")
     p.add_argument("--batch", type=BATCH, default=200, help="scenes rolled out at once")
@@ -59,8 +61,11 @@ def _eval(args: argparse.Namespace) -> int:
                   episodes=args.episodes, seed_base=seeds[0], split=args.split,
                   figure_episodes=0, chunk=args.batch)
     with tempfile.TemporaryDirectory(prefix="nanonav-eval-") as out:
-        run_suite(suite, out, executor="local", workers=1, progress=False)
+        summary = run_suite(suite, out, executor="local", workers=1, progress=False)
         rows = RowLog(Path(out) / ROWS_FILE).load()
+    if not rows:  # nothing flew: say why rather than summarise nothing
+        why = "; ".join([*summary.missing_cells.values(), *summary.missing_planners.values()])
+        raise UsageError(f"no scene was flown ({why or 'no rows'})")
     setting = {"size": args.size, "kind": args.kind, "difficulty": args.difficulty,
                "seed": args.seed, "split": args.split, "checkpoint": args.checkpoint,
                "shield": not args.no_shield, "tolerance": tolerance}
