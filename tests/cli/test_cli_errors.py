@@ -161,3 +161,15 @@ def test_eval_of_scenes_that_cannot_be_made_exits_2(capsys: pytest.CaptureFixtur
     # These divided by zero (exit 1): the cell made no rows and the summary averaged them.
     assert main(["eval", "dqn", "--episodes", "1", *args]) == 2
     assert needle in _one_line_error(capsys)
+
+
+@pytest.mark.parametrize("choice", ["all,astar", "astar,all", " all , greedy"])
+def test_all_with_other_planner_names_is_refused_as_such(tmp_path: Path, choice: str,
+                                                         capsys: pytest.CaptureFixture[str]
+                                                         ) -> None:
+    scene = tmp_path / "s.json"
+    scene.write_text(json.dumps(GOOD))
+    assert main(["plan", str(scene), "--planner", choice]) == 2
+    err = _one_line_error(capsys)
+    assert err == ("nanonav plan: error: --planner: 'all' cannot be combined with other names "
+                   "(give all alone, or a comma-separated list of navigators)\n")

@@ -65,6 +65,7 @@ def test_view_draws_what_solve_flies(scene_file: Path, tmp_path: Path, capsys) -
 @pytest.mark.parametrize(("args", "needle"), [
     (["--planner", "nope"], "--planner: unknown planner 'nope'"),
     (["--planner", ","], "--planner: give at least one navigator"),
+    (["--planner", "all,astar"], "--planner: 'all' cannot be combined with other names"),
     (["--max-frames", "1"], "--max-frames"),
     (["--knowledge", "psychic"], "--knowledge"),
 ])

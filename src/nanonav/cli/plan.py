@@ -117,9 +117,12 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
 def _names(choice: str) -> list[str]:
     """The navigators ``--planner`` names: one, a comma-separated list, or ``all``."""
     known = available_planners()
-    if choice == "all":
-        return [n for n in _ORDER if n in known] + sorted(set(known) - set(_ORDER))
     names = [c.strip() for c in choice.split(",") if c.strip()]
+    if names == ["all"]:
+        return [n for n in _ORDER if n in known] + sorted(set(known) - set(_ORDER))
+    if "all" in names:
+        raise ValueError("--planner: 'all' cannot be combined with other names (give all "
+                         "alone, or a comma-separated list of navigators)")
     for name in names or [choice]:
         if name not in known:
             raise ValueError(f"--planner: unknown planner {name!r} "
@@ -244,7 +247,7 @@ def run(args: argparse.Namespace) -> int:
     scene = Scene.load(args.scene)
     learned = _learned_options(args)
     names = _names(args.planner)
-    many = len(names) > 1 or args.planner == "all"
+    many = len(names) > 1 or args.planner.strip() == "all"
     warm_up()  # numba's one-off start-up is not planning time
     rows: list[dict[str, Any]] = []
     outcomes: list[Outcome] = []

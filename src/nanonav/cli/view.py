@@ -50,13 +50,9 @@ def _selected(choice: str) -> list[str]:
     """The navigators named by ``--planner`` (``all``, or a comma-separated list)."""
     from nanonav.cli.plan import _names
 
-    parts = [c.strip() for c in choice.split(",") if c.strip()]
-    if not parts:
+    if not any(c.strip() for c in choice.split(",")):
         raise UsageError("--planner: give at least one navigator name, or all")
-    names: list[str] = []
-    for part in parts:
-        names += [n for n in _names(part) if n not in names]
-    return names
+    return _names(choice)
 
 
 def _conditions(scene, end_s: float, dt: float):
@@ -95,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             planner = make_planner(name)
         except (ValueError, OSError) as exc:
-            if args.planner != "all":
+            if args.planner.strip() != "all":
                 raise
             print(f"nanonav view: skipping {name}: {exc}", file=sys.stderr)
             continue
