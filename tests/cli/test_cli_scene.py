@@ -48,7 +48,9 @@ def test_show_draws_the_scene(tmp_path: Path, capsys) -> None:
 @pytest.mark.parametrize(
     ("args", "field"),
     [(["--flow", "vortex"], "--flow"), (["--flow-speed", "-1"], "--flow-speed"),
-     (["--movers", "1", "--mover-radius", "60"], "mover_radius"),
+     (["--movers", "1", "--mover-radius", "60"], "--mover-radius: 60 mm does not fit"),
+     (["--gates", "50"], "--gates: gate 0 of 50, centred 2% of the way along the start-goal"),
+     (["--gates", "1000"], "--gates: gate 0 of 1000"), (["--kind", "nope"], "--kind: unknown"),
      (["--robots", "0"], "--robots"), (["--disturbance-pe", "0"], "--disturbance-pe")],
 )
 def test_bad_conditions_exit_2_with_one_line(tmp_path: Path, capsys, args: list[str],

@@ -130,3 +130,18 @@ def test_impossible_placements_raise_a_generation_error() -> None:
         apply_conditions(scene, ConditionsSpec(movers=1, mover_radius=30.0), spec)
     with pytest.raises(GenerationError, match=r"^movers:"):
         apply_conditions(scene, ConditionsSpec(movers=1, mover_radius=24.0), spec)
+
+
+def test_more_gates_than_fit_on_the_line_raise_naming_gates() -> None:
+    # Gates sit at 1/(n+1) ... n/(n+1) of the start-goal line; with 50 the first one's centre
+    # was within d_safe of the start, and the scene's validator refused 'movers[0].center'.
+    spec = ScenarioSpec(size=100.0, seed=0)
+    scene = generate(spec)
+    reach = ConditionsSpec().gate_radius + scene.robot_radius + D_SAFE
+    most = int(scene.straight_distance / reach) - 1
+    fits = apply_conditions(scene, ConditionsSpec(gates=most), spec)
+    assert sum(m.motion.type == "oscillate" for m in fits.movers) == most
+    for n in (most + 1, 50, 1000):
+        with pytest.raises(GenerationError, match=rf"^gates: gate 0 of {n}, .* at most {most} "
+                           "gates of radius 5 mm fit"):
+            apply_conditions(scene, ConditionsSpec(gates=n), spec)

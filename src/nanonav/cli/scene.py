@@ -10,9 +10,10 @@ summary and, with ``-o``, draws it (obstacles, start/goal, flow arrows, mover tr
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 
-from nanonav.cli import output_file, writing
+from nanonav.cli import UsageError, output_file, writing
 from nanonav.cli.options import GENERATE_SIZE, SEED, finite_number, integer
 from nanonav.world import ScenarioSpec, Scene, families, generate
 from nanonav.world.conditions import FLOWS, LAYOUTS, ConditionsSpec, apply_conditions
@@ -107,10 +108,23 @@ def _summary(scene: Scene) -> str:
     return ", " + ", ".join(parts) if parts else ""
 
 
+#: Fields of the specs that are options of ``scene generate`` (``gate_radius`` is not one):
+#: a refusal naming one of them names the option instead.
+_OPTION_FIELDS = ({f.name for f in dataclasses.fields(ConditionsSpec)} - {"gate_radius"}
+                  | {"size", "kind", "difficulty", "seed"})
+
+
 def _generate(args: argparse.Namespace) -> int:
     output_file(args.out, "-o/--out")
-    spec = ScenarioSpec(size=args.size, kind=args.kind, difficulty=args.difficulty, seed=args.seed)
-    scene = apply_conditions(generate(spec), _conditions(args), spec)
+    try:
+        spec = ScenarioSpec(size=args.size, kind=args.kind, difficulty=args.difficulty,
+                            seed=args.seed)
+        scene = apply_conditions(generate(spec), _conditions(args), spec)
+    except ValueError as exc:  # 'gates: ...' is what --gates asked for
+        field, colon, rest = str(exc).partition(":")
+        if colon and field in _OPTION_FIELDS:
+            raise UsageError(f"--{field.replace('_', '-')}:{rest}") from None
+        raise
     with writing("-o/--out"):
         scene.save(args.out)
     print(

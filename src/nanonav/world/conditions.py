@@ -227,6 +227,16 @@ def _gates(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list
     out = []
     for i in range(n):
         centre = s + (i + 1) / (n + 1) * (g - s)
+        # The scene format's rule for a mover's centre (the validator's, exactly: a scene that
+        # was valid before this check still is): d_safe beyond contact from every end.
+        gap = np.linalg.norm(ends - np.array(_tuple(centre)), axis=1) - r - scene.robot_radius
+        if gap.min() < D_SAFE:
+            reach = r + scene.robot_radius + D_SAFE
+            most = max(int(np.linalg.norm(g - s) / reach) - 1, 0)
+            raise GenerationError(
+                f"gates: gate {i} of {n}, centred {(i + 1) / (n + 1):.0%} of the way along the "
+                f"start-goal line, is within its radius plus d_safe of a start or goal; at most "
+                f"{most} gates of radius {r:g} mm fit between this start and goal")
         swing = cond.gate_amplitude * _across(g - s, rng)
         for _ in range(_TRIES):
             phase = float(rng.uniform(0.0, 2.0 * math.pi))
