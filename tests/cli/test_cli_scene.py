@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from nanonav.cli import main
+from nanonav.world import ScenarioSpec
 from nanonav.world.scenes import FORMAT_V2, Scene, to_dict
 
 CONDITIONS = ["--flow", "abc", "--flow-speed", "0.6", "--wavelength", "50", "--movers", "6",
@@ -60,3 +61,38 @@ def test_bad_conditions_exit_2_with_one_line(tmp_path: Path, capsys, args: list[
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and field in err, err
     assert not out.exists()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--flow-speed", "0.5"], "--flow-speed: changes nothing without --flow (add it, or "
+     "leave this option out)"),
+    (["--flow", "abc"], "--flow-speed: --flow abc needs a speed > 0 in v_max units, e.g. "
+     "--flow-speed 0.3 (for still water leave --flow out)"),
+    (["--flow", "uniform", "--flow-speed", "0"], "--flow-speed: --flow uniform needs a speed"),
+    (["--flow", "uniform", "--flow-speed", "0.3", "--wavelength", "30"],
+     "--wavelength: changes nothing without --flow taylor_green or abc"),
+    (["--flow", "abc", "--flow-speed", "0.3", "--flow-profile", "slit"],
+     "--flow-profile: changes nothing without --flow poiseuille"),
+    (["--mover-speed", "0.5"], "--mover-speed: changes nothing without --movers"),
+    (["--gate-period", "10"], "--gate-period: changes nothing without --gates"),
+    (["--robot-layout", "swap"], "--robot-layout: changes nothing without --robots 2 or more"),
+])
+def test_a_condition_option_that_would_change_nothing_is_refused(
+        tmp_path: Path, capsys, args: list[str], message: str) -> None:
+    # --flow-speed without --flow was ignored and --flow abc alone wrote a speed-0 flow.
+    out = tmp_path / "x.json"
+    assert main(["scene", "generate", "--size", "50", *args, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"nanonav scene: error: {message}") and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_the_defaults_of_unset_condition_options_are_the_specs(tmp_path: Path) -> None:
+    from nanonav.world.conditions import ConditionsSpec, generate_with
+
+    out = tmp_path / "x.json"
+    assert main(["scene", "generate", "--size", "50", "--seed", "3", "--flow", "abc",
+                 "--flow-speed", "0.4", "--movers", "2", "--gates", "1", "-o", str(out)]) == 0
+    spec = ScenarioSpec(size=50.0, kind="mixed", difficulty="difficult", seed=3)
+    same = generate_with(spec, ConditionsSpec(flow="abc", flow_speed=0.4, movers=2, gates=1))
+    assert Scene.load(out) == same

@@ -49,41 +49,68 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _conditions_options(g: argparse.ArgumentParser) -> None:
     c = g.add_argument_group("conditions (scene format nanonav.scene/2; speeds in v_max units)")
-    c.add_argument("--flow", choices=FLOWS, default=_DEFAULT.flow, help="background flow field")
-    c.add_argument("--flow-speed", type=SPEED, default=_DEFAULT.flow_speed,
-                   help="flow strength S / v_max (uniform speed, Poiseuille centre line, RMS)")
-    c.add_argument("--wavelength", type=LENGTH, default=_DEFAULT.wavelength,
-                   help="Taylor-Green / ABC period, mm")
-    c.add_argument("--flow-profile", choices=PROFILES, default=_DEFAULT.flow_profile,
-                   help="Poiseuille channel")
+    d = _DEFAULT
+    c.add_argument("--flow", choices=FLOWS, default=d.flow,
+                   help="background flow field (needs --flow-speed)")
+    c.add_argument("--flow-speed", type=SPEED, default=None,
+                   help="flow strength S / v_max (uniform speed, Poiseuille centre line, RMS); "
+                   "required with --flow, > 0")
+    c.add_argument("--wavelength", type=LENGTH, default=None,
+                   help=f"Taylor-Green / ABC period, mm (default {d.wavelength:g})")
+    c.add_argument("--flow-profile", choices=PROFILES, default=None,
+                   help=f"Poiseuille channel (default {d.flow_profile})")
     c.add_argument("--movers", type=COUNT, default=0, help="linear wall-reflected spheres")
-    c.add_argument("--mover-speed", type=SPEED, default=_DEFAULT.mover_speed,
-                   help="mover speed / v_max")
-    c.add_argument("--mover-radius", type=LENGTH, default=_DEFAULT.mover_radius,
-                   help="mover radius, mm")
+    c.add_argument("--mover-speed", type=SPEED, default=None,
+                   help=f"mover speed / v_max (default {d.mover_speed:g})")
+    c.add_argument("--mover-radius", type=LENGTH, default=None,
+                   help=f"mover radius, mm (default {d.mover_radius:g})")
     c.add_argument("--gates", type=COUNT, default=0,
                    help="oscillating spheres on the start-goal line")
     c.add_argument("--gate-amplitude", type=finite_number(0.0, 10_000.0, unit="mm"),
-                   default=_DEFAULT.gate_amplitude, help="gate swing across the line, mm")
+                   default=None, help=f"gate swing across the line, mm (default "
+                   f"{d.gate_amplitude:g})")
     c.add_argument("--gate-period", type=finite_number(0.0, 1e6, lo_open=True, unit="s"),
-                   default=_DEFAULT.gate_period, help="gate period, s")
+                   default=None, help=f"gate period, s (default {d.gate_period:g})")
     c.add_argument("--disturbance-pe", type=finite_number(0.0, 1e12, lo_open=True),
                    default=None, help="add disturbance diffusion of this Peclet number")
     c.add_argument("--robots", type=integer(1, 1000), default=1, help="robots (>1: a swarm)")
     c.add_argument("--robot-radius", type=finite_number(0.0, 100.0, unit="mm"),
-                   default=_DEFAULT.robot_radius, help="swarm robot body radius, mm")
-    c.add_argument("--robot-layout", choices=LAYOUTS, default=_DEFAULT.robot_layout,
-                   help="swarm endpoints: random, or swap (pairs exchange places, crossing "
-                   "head-on)")
+                   default=None, help=f"swarm robot body radius, mm (default "
+                   f"{d.robot_radius:g})")
+    c.add_argument("--robot-layout", choices=LAYOUTS, default=None,
+                   help="swarm endpoints: random (the default), or swap (pairs exchange "
+                   "places, crossing head-on)")
+
+
+#: Options that set part of one condition: what must be on for them to change anything.
+_PARTS = {
+    "flow_speed": ("--flow", lambda a: a.flow != "none"),
+    "wavelength": ("--flow taylor_green or abc", lambda a: a.flow in ("taylor_green", "abc")),
+    "flow_profile": ("--flow poiseuille", lambda a: a.flow == "poiseuille"),
+    "mover_speed": ("--movers", lambda a: a.movers > 0),
+    "mover_radius": ("--movers", lambda a: a.movers > 0),
+    "gate_amplitude": ("--gates", lambda a: a.gates > 0),
+    "gate_period": ("--gates", lambda a: a.gates > 0),
+    "robot_radius": ("--robots 2 or more", lambda a: a.robots > 1),
+    "robot_layout": ("--robots 2 or more", lambda a: a.robots > 1),
+}
 
 
 def _conditions(args: argparse.Namespace) -> ConditionsSpec:
-    return ConditionsSpec(
-        flow=args.flow, flow_speed=args.flow_speed, wavelength=args.wavelength,
-        flow_profile=args.flow_profile, movers=args.movers, mover_speed=args.mover_speed,
-        mover_radius=args.mover_radius, gates=args.gates, gate_amplitude=args.gate_amplitude,
-        gate_period=args.gate_period, disturbance_pe=args.disturbance_pe, robots=args.robots,
-        robot_radius=args.robot_radius, robot_layout=args.robot_layout)
+    """The conditions the options ask for. An option that would change nothing (a flow speed
+    without a flow) is refused rather than ignored, and a flow needs a speed: a flow of speed
+    0 written to the file would be still water labelled as a flow."""
+    given = {name: getattr(args, name) for name in _PARTS if getattr(args, name) is not None}
+    for name in given:
+        owner, on = _PARTS[name]
+        if not on(args):
+            raise UsageError(f"--{name.replace('_', '-')}: changes nothing without {owner} "
+                             "(add it, or leave this option out)")
+    if args.flow != "none" and not given.get("flow_speed", 0.0) > 0.0:
+        raise UsageError(f"--flow-speed: --flow {args.flow} needs a speed > 0 in v_max units, "
+                         "e.g. --flow-speed 0.3 (for still water leave --flow out)")
+    return ConditionsSpec(flow=args.flow, movers=args.movers, gates=args.gates,
+                          disturbance_pe=args.disturbance_pe, robots=args.robots, **given)
 
 
 def _summary(scene: Scene) -> str:
