@@ -84,6 +84,29 @@ def test_truncated_checkpoint_and_foreign_formats(tmp_path: Path) -> None:
         load_checkpoint(tmp_path / "missing.pt")
 
 
+def test_an_unreadable_file_says_what_is_wrong_with_it(tmp_path: Path) -> None:
+    # These read 'not a loadable nanonav checkpoint: 101' (a text file), ': EOFError' (an
+    # empty one) and, for a JSON file, that it asked to build objects (it did not).
+    good = tmp_path / "good.pt"
+    save_checkpoint(good, Checkpoint({"algo": "dqn"}, {"w": torch.zeros(2)}))
+    files = {"text.pt": b"hello\n", "empty.pt": b"", "model.json": b'{"algo": "dqn"}\n',
+             "cut.pt": good.read_bytes()[: good.stat().st_size // 2]}
+    expected = {"text.pt": "not a torch checkpoint file (it begins 'hello\\n')",
+                "empty.pt": "the file is empty",
+                "model.json": "not a torch checkpoint file (it begins '{\"algo\": \"dq')",
+                "cut.pt": "a damaged or truncated torch archive (PytorchStreamReader failed"}
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(CheckpointError) as err:
+            load_checkpoint(tmp_path / name)
+        text = str(err.value)
+        assert text.startswith(f"checkpoint {str(tmp_path / name)!r}: {expected[name]}"), text
+        assert text.endswith("(a nanonav checkpoint is the model.pt or checkpoint.pt that "
+                             "`nanonav train` writes into its --out folder)")
+    with pytest.raises(CheckpointError, match="is a folder, not a file"):
+        load_checkpoint(tmp_path)
+
+
 def test_export_inference_drops_training_state(tmp_path: Path) -> None:
     from nanonav.agents.checkpoints import export_inference
 

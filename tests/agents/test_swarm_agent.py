@@ -250,11 +250,14 @@ def test_train_refuses_a_warm_start_it_cannot_use(tmp_path, capsys):
 
     assert main(["train", "--preset", "swarm", "--steps", "10", "--out", str(tmp_path / "a"),
                  "--init-from", str(tmp_path / "none.pt")]) == 2
-    assert "checkpoint: no such file" in capsys.readouterr().err
+    assert (f"--init-from: cannot start from {str(tmp_path / 'none.pt')!r}: no such file "
+            "(a nanonav checkpoint is the model.pt") in capsys.readouterr().err
     assert main(["train", "--preset", "swarm", "--algo", "dqn", "--steps", "10",
                  "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err.strip()
-    assert "init_from: 'gidqn' is a idqn model" in err and len(err.splitlines()) == 1
+    assert ("init_from (of preset swarm): 'gidqn' is a model trained with --algo idqn, and "
+            "this run trains --algo dqn" in err and len(err.splitlines()) == 1)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
 
 
 

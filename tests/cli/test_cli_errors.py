@@ -173,3 +173,19 @@ def test_all_with_other_planner_names_is_refused_as_such(tmp_path: Path, choice:
     err = _one_line_error(capsys)
     assert err == ("nanonav plan: error: --planner: 'all' cannot be combined with other names "
                    "(give all alone, or a comma-separated list of navigators)\n")
+
+
+def test_init_from_a_file_that_is_no_model_says_what_and_what_works(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = tmp_path / "notes.txt"
+    text.write_text("101 things\n")
+    out = tmp_path / "run"
+    assert main(["train", "--steps", "8", "--out", str(out), "--init-from", str(text)]) == 2
+    err = _one_line_error(capsys)
+    assert err.startswith(f"nanonav train: error: --init-from: cannot start from "
+                          f"{str(text)!r}: not a torch checkpoint file (it begins '101 th")
+    assert "model.pt or checkpoint.pt" in err and "shipped model name (dqn, idqn, gidqn" in err
+    assert main(["train", "--steps", "8", "--out", str(out), "--init-from", "dqn"]) == 2
+    assert ("--init-from: 'dqn' is a model trained with --algo dqn, and this run trains "
+            "--algo idqn" in _one_line_error(capsys))
+    assert not out.exists()  # refused before the run folder was made

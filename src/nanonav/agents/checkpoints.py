@@ -30,6 +30,31 @@ class CheckpointError(ValueError):
     """A checkpoint file cannot be used; the message says which file and why."""
 
 
+#: What a refusal of an unreadable file says would work instead.
+WHAT_WORKS = ("a nanonav checkpoint is the model.pt or checkpoint.pt that `nanonav train` "
+              "writes into its --out folder")
+#: A zip archive's first bytes (``torch.save``'s format) and a pickle's (the legacy format).
+_ZIP, _PICKLE = b"PK\x03\x04", b"\x80"
+
+
+def _unreadable(path: Path, exc: Exception) -> str:
+    """What is wrong with a file ``torch.load`` could not read, in words: empty, not a torch
+    file at all (JSON, text), a pickle asking for code, a damaged or truncated archive."""
+    with open(path, "rb") as fh:
+        head = fh.read(16)
+    if not head:
+        return "the file is empty (a write that never finished?)"
+    if not head.startswith((_ZIP, _PICKLE)):
+        text = head[:12].decode("utf-8", "replace")
+        return f"not a torch checkpoint file (it begins {text!r})"
+    reason = str(exc).strip()
+    if "weights_only" in reason or "Unsupported global" in reason:
+        return "it asks to build objects other than tensors (refused for safety)"
+    first = reason.splitlines()[0].split(". ")[0].rstrip(".")[:160] if reason else ""
+    kind = "archive" if head.startswith(_ZIP) else "pickle"
+    return f"a damaged or truncated torch {kind} ({first or type(exc).__name__})"
+
+
 @dataclass
 class Checkpoint:
     """The contents of a checkpoint.
@@ -74,17 +99,15 @@ def load_checkpoint(path: str | os.PathLike[str], *, algo: str | None = None) ->
     """
     path = Path(path)
     if not path.is_file():
-        raise CheckpointError(f"checkpoint: no such file {str(path)!r}")
+        what = "is a folder, not a file" if path.is_dir() else "no such file"
+        raise CheckpointError(f"checkpoint {str(path)!r}: {what} ({WHAT_WORKS})")
     try:
         with warnings.catch_warnings():  # foreign pickle protocols warn before failing
             warnings.simplefilter("ignore")
             payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # corrupt zip, truncated file, or a pickle asking for code
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        if "weights_only" in str(exc) or "Unsupported global" in str(exc):
-            first = "it asks to build objects other than tensors (refused for safety)"
-        raise CheckpointError(f"checkpoint {str(path)!r}: not a loadable nanonav checkpoint: "
-                              f"{first[:200]}") from None
+        raise CheckpointError(f"checkpoint {str(path)!r}: {_unreadable(path, exc)} "
+                              f"({WHAT_WORKS})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {str(path)!r}: not a nanonav agent checkpoint "
                               f"(expected format {FORMAT!r})")

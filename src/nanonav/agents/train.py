@@ -35,6 +35,7 @@ import torch
 
 from nanonav.agents.checkpoints import (
     Checkpoint,
+    CheckpointError,
     load_checkpoint,
     save_checkpoint,
     warm_start,
@@ -230,6 +231,36 @@ def config_from_preset(preset: str, algo: str, seed: int, **top: Any) -> TrainCo
 
 
 # ----------------------------------------------------------------------- env building
+
+
+def init_model(spec: str, algo: str, what: str = "init_from") -> Checkpoint:
+    """The trained model a run of ``algo`` starts from (``init_from``: a shipped name or a
+    file), or :class:`CheckpointError` naming ``what`` (``--init-from`` on the command line),
+    the model, what is wrong and what would work."""
+    from nanonav.agents.planner import (
+        GUIDED,
+        PAPER_MODELS,
+        SHIPPED,
+        SWARM_MODELS,
+        resolve_checkpoint,  # shipped names resolve there
+    )
+
+    names = ", ".join((*SHIPPED, *GUIDED, *SWARM_MODELS, *PAPER_MODELS))
+    try:
+        path = resolve_checkpoint(spec)
+        ck = load_checkpoint(path)
+    except CheckpointError as exc:
+        reason = str(exc).removeprefix("checkpoint: ")
+        reason = reason.removeprefix(f"checkpoint {str(spec)!r}: ")
+        raise CheckpointError(f"{what}: cannot start from {spec!r}: {reason}; or give a "
+                              f"shipped model name ({names})") from None
+    held = ck.config.get("algo") if isinstance(ck.config, dict) else None
+    if held != algo:
+        raise CheckpointError(f"{what}: {spec!r} is a model trained with --algo {held}, and "
+                              f"this run trains --algo {algo}: fine-tuning copies weights "
+                              f"between networks of one kind (train with --algo {held}, or "
+                              f"start from a model trained with --algo {algo})")
+    return ck
 
 
 def make_network(config: TrainConfig, obs_dim: int, layout: dict[str, slice],
@@ -461,13 +492,7 @@ class _Run:
         self._reset_window()
 
     def _warm_start(self, spec: str) -> None:
-        from nanonav.agents.planner import resolve_checkpoint  # shipped names resolve there
-
-        ck = load_checkpoint(resolve_checkpoint(spec))
-        if ck.config.get("algo") != self.config.algo:
-            raise ValueError(f"init_from: {spec!r} is a {ck.config.get('algo')} model; this run "
-                             f"trains {self.config.algo} (use the same --algo)")
-        warm_start(self.net, ck.model)
+        warm_start(self.net, init_model(spec, self.config.algo).model)
 
     @staticmethod
     def _check_fresh(out: Path) -> None:

@@ -72,6 +72,11 @@ def _train(args: argparse.Namespace) -> int:
     if args.print_config:
         print(json.dumps({"preset": args.preset, **config.to_dict()}, indent=2))
         return 0
+    if config.init_from is not None and not args.resume:  # before the run folder is made
+        from nanonav.agents.train import init_model
+
+        init_model(config.init_from, config.algo, "--init-from" if args.init_from else
+                   f"init_from (of preset {args.preset})")
     budget = Budget(steps=args.steps, minutes=args.minutes)
     result = train(config, budget, args.out, resume=args.resume, progress=not args.no_progress)
     print(json.dumps({"out": str(result.out), "transitions": result.transitions,
