@@ -156,3 +156,15 @@ def test_a_sampled_swarm_and_a_large_page_are_said_on_stderr(tmp_path: Path, cap
     assert len(err) == 2
     (flown,) = [t for t in _spec(out)["data"] if t.get("meta", {}).get("role") == "flown"]
     assert flown["meta"]["robots"] == 3 and flown["meta"]["drawn"] == 2
+
+
+def test_a_navigator_that_cannot_be_made_is_refused_before_any_flies(
+        scene_file: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    from nanonav.agents import planner as learned
+
+    monkeypatch.setattr(learned, "shipped_model", lambda name: tmp_path / f"{name}.pt")
+    out = tmp_path / "v.html"
+    assert main(["view", str(scene_file), "--planner", "astar,idqn", "-o", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # astar did not fly first
+    assert "no shipped 'idqn' model" in captured.err and not out.exists()

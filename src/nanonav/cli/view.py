@@ -85,16 +85,17 @@ def run(args: argparse.Namespace) -> int:
                      title=f"nanonav view: {Path(args.scene).name}, {scene.n_obstacles} "
                      f"obstacles, seed {args.seed}, knowledge {args.knowledge}")
     physics = PhysicsParams()
-    warm_up()
-    flights = []
+    planners = {}  # every navigator made (its model loaded) before the first one flies
     for name in names:
         try:
-            planner = make_planner(name)
+            planners[name] = make_planner(name)
         except (ValueError, OSError) as exc:
             if args.planner.strip() != "all":
                 raise
             print(f"nanonav view: skipping {name}: {exc}", file=sys.stderr)
-            continue
+    warm_up()
+    flights = []
+    for name, planner in planners.items():
         # One outcome per robot (a scene without robots is a swarm of one: as solve flies it).
         outcomes = fly_swarm(planner, scene, args.seed, physics=physics, budget=args.budget,
                              knowledge=args.knowledge)
