@@ -60,9 +60,11 @@ def fsync_dir(folder: str | os.PathLike[str]) -> None:
         os.close(fd)
 
 
-class OutputError(ValueError):
+class OutputError(OSError, ValueError):
     """A file cannot be written where asked: ``cannot write 'PATH' (reason)``, PATH as the
-    caller gave it (a command prefixes its option: ``-o/--out: cannot write ...``)."""
+    caller gave it (a command prefixes its option: ``-o/--out: cannot write ...``). An
+    ``OSError`` (what a failed write has always raised) and a ``ValueError`` (bad output
+    paths are bad input: the command line exits 2)."""
 
 
 def _what(mode: int) -> str | None:
