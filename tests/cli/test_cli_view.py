@@ -65,6 +65,7 @@ def test_view_draws_what_solve_flies(scene_file: Path, tmp_path: Path, capsys) -
 @pytest.mark.parametrize(("args", "needle"), [
     (["--planner", "nope"], "--planner: unknown planner 'nope'"),
     (["--planner", ","], "--planner: give at least one navigator"),
+    (["--planner", "all,astar"], "--planner: 'all' cannot be combined with other names"),
     (["--max-frames", "1"], "--max-frames"),
     (["--knowledge", "psychic"], "--knowledge"),
 ])
@@ -74,6 +75,16 @@ def test_bad_options_exit_2_with_one_line(scene_file: Path, tmp_path: Path, caps
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1
     assert not (tmp_path / "v.html").exists()
+
+
+@pytest.mark.parametrize("points", ["2", "3", "4"])
+def test_a_tiny_point_budget_draws_the_ends(scene_file: Path, tmp_path: Path, points) -> None:
+    out = tmp_path / "v.html"
+    assert main(["view", str(scene_file), "--planner", "astar", "--max-points", points,
+                 "-o", str(out)]) == 0
+    flown = [t for t in _spec(out)["data"] if t.get("meta", {}).get("role") == "flown"]
+    x = _decode(flown[0]["x"])
+    assert 2 <= len(x) <= int(points)
 
 
 def test_output_folder_and_missing_scene_exit_2(scene_file: Path, tmp_path: Path,
@@ -125,3 +136,35 @@ def test_a_swarm_scene_flies_and_draws_every_robot(tmp_path: Path, capsys) -> No
     ends = [o.execution.trajectory[-1, 0] for o in fly_swarm(make_planner("orca"), scene, 0)]
     x = _decode(flown[1]["x"])
     assert all(np.isclose(x, e, atol=1e-4).any() for e in ends)  # each robot's last point
+
+
+def test_a_sampled_swarm_and_a_large_page_are_said_on_stderr(tmp_path: Path, capsys,
+                                                              monkeypatch) -> None:
+    import nanonav.viz.html as html
+    from nanonav.viz.flights import ViewConfig
+
+    scene_path, out = tmp_path / "swarm.json", tmp_path / "v.html"
+    assert main(["scene", "generate", "--size", "50", "--kind", "sphere", "--difficulty",
+                 "simple", "--seed", "2", "--robots", "3", "-o", str(scene_path)]) == 0
+    monkeypatch.setattr(ViewConfig, "robots_per_navigator", property(lambda self: 2))
+    monkeypatch.setattr(html, "PAGE_WARN_BYTES", 1000)
+    capsys.readouterr()
+    assert main(["view", str(scene_path), "--planner", "independent", "-o", str(out)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("nanonav view: note: independent: drawing 2 of its 3 robots")
+    assert err[1].startswith("nanonav view: warning: the page is ")
+    assert len(err) == 2
+    (flown,) = [t for t in _spec(out)["data"] if t.get("meta", {}).get("role") == "flown"]
+    assert flown["meta"]["robots"] == 3 and flown["meta"]["drawn"] == 2
+
+
+def test_a_navigator_that_cannot_be_made_is_refused_before_any_flies(
+        scene_file: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    from nanonav.agents import models
+
+    monkeypatch.setattr(models, "shipped_model", lambda name: tmp_path / f"{name}.pt")
+    out = tmp_path / "v.html"
+    assert main(["view", str(scene_file), "--planner", "astar,idqn", "-o", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # astar did not fly first
+    assert "no shipped 'idqn' model" in captured.err and not out.exists()

@@ -23,6 +23,8 @@ from nanonav.bench.metrics import CellStats
 from nanonav.bench.results import Results
 
 NA = "n/a"
+#: What a table shows for a navigator that refused every episode of a cell.
+REFUSED = "refused"
 
 
 @dataclass
@@ -78,6 +80,10 @@ def ms(seconds: float) -> str:
 
 
 def success_text(s: CellStats) -> str:
+    """Success % with its interval, or ``refused`` for a navigator that flew nothing (a 0%
+    with an interval and a paper delta would read as a result)."""
+    if s.all_refused:
+        return REFUSED
     return f"{pct(s.success_rate)} [{pct(s.success_lo)}, {pct(s.success_hi)}]"
 
 
@@ -116,7 +122,7 @@ def raw_fields(s: CellStats) -> dict[str, Any]:
         "planning_time_median_s": s.planning_time_median_s,
         "planning_time_p95_s": s.planning_time_p95_s, "nodes": s.nodes,
         "waypoints": s.waypoints, "pfr": s.pfr, "cr": s.cr,
-        "min_clearance_mm": s.min_clearance_mm,
+        "min_clearance_mm": s.min_clearance_mm, "refused": s.refused,
         **{f"reason_{k}": v for k, v in sorted(s.reasons.items())},
     }
 

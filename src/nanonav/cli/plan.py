@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from nanonav.cli import UsageError, output_file, writing
 from nanonav.cli.options import BUDGET_S, SEED, TOLERANCE, add_sensing, sensing_of
 from nanonav.planners import (
     Outcome,
@@ -110,9 +111,12 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
 def _names(choice: str) -> list[str]:
     """The navigators ``--planner`` names: one, a comma-separated list, or ``all``."""
     known = available_planners()
-    if choice == "all":
-        return [n for n in _ORDER if n in known] + sorted(set(known) - set(_ORDER))
     names = [c.strip() for c in choice.split(",") if c.strip()]
+    if names == ["all"]:
+        return [n for n in _ORDER if n in known] + sorted(set(known) - set(_ORDER))
+    if "all" in names:
+        raise ValueError("--planner: 'all' cannot be combined with other names (give all "
+                         "alone, or a comma-separated list of navigators)")
     for name in names or [choice]:
         if name not in known:
             raise ValueError(f"--planner: unknown planner {name!r} "
@@ -152,6 +156,11 @@ def _build(name: str, kwargs: dict[str, Any], many: bool):
                          "(only learned planners do)") from None
     except (ValueError, OSError) as exc:
         if not many:
+            if "checkpoint" in kwargs:  # a learned planner: torch is loaded already
+                from nanonav.agents.checkpoints import CheckpointError
+
+                if isinstance(exc, CheckpointError):
+                    raise UsageError(f"--checkpoint: {exc}") from None
             raise
         print(f"nanonav plan: skipping {name}: {exc}", file=sys.stderr)
         return None
@@ -227,10 +236,12 @@ def _plot(scene: Scene, name: str, outcomes: list[Outcome],
 def run(args: argparse.Namespace) -> int:
     if args.budget is not None and not args.budget > 0:
         raise ValueError(f"--budget: must be > 0 seconds, got {args.budget}")
+    if args.plot:
+        output_file(args.plot, "--plot")
     scene = Scene.load(args.scene)
     learned = _learned_options(args)
     names = _names(args.planner)
-    many = len(names) > 1 or args.planner == "all"
+    many = len(names) > 1 or args.planner.strip() == "all"
     sensing = sensing_of(args)
     warm_up()  # numba's one-off start-up is not planning time
     rows: list[dict[str, Any]] = []
@@ -268,7 +279,8 @@ def run(args: argparse.Namespace) -> int:
             if "refused" in o.plan.info:
                 print(f"{o.plan.planner} refused: {o.plan.info['refused']}")
     if args.plot:
-        _plot(scene, args.scene, outcomes, swarm_rows, args.plot)
+        with writing("--plot"):
+            _plot(scene, args.scene, outcomes, swarm_rows, args.plot)
         if not args.json:
             print(f"wrote {args.plot}")
     return 0

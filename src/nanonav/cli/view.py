@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nanonav.cli import UsageError
+from nanonav.cli import UsageError, output_file, writing
 from nanonav.cli.options import BUDGET_S, SEED, add_sensing, integer, sensing_of
 
 MAX_FRAMES = integer(2, 2000, unit="frames")
@@ -48,13 +48,9 @@ def _selected(choice: str) -> list[str]:
     """The navigators named by ``--planner`` (``all``, or a comma-separated list)."""
     from nanonav.cli.plan import _names
 
-    parts = [c.strip() for c in choice.split(",") if c.strip()]
-    if not parts:
+    if not any(c.strip() for c in choice.split(",")):
         raise UsageError("--planner: give at least one navigator name, or all")
-    names: list[str] = []
-    for part in parts:
-        names += [n for n in _names(part) if n not in names]
-    return names
+    return _names(choice)
 
 
 def _conditions(scene, end_s: float, dt: float):
@@ -76,26 +72,28 @@ def _conditions(scene, end_s: float, dt: float):
 def run(args: argparse.Namespace) -> int:
     from nanonav.planners import make_planner, warm_up
     from nanonav.planners.flight import fly_swarm
-    from nanonav.viz.html import Flight, ViewConfig, build_view, write_view
+    from nanonav.viz.html import PAGE_WARN_BYTES, Flight, ViewConfig, build_view, write_view
     from nanonav.world import PhysicsParams, Scene
 
-    out = Path(args.out)
-    if out.is_dir():
-        raise UsageError(f"-o/--out: {str(out)!r} is a folder; give a file name such as "
-                         f"{str(out / 'view.html')!r}")
+    out = output_file(args.out, "-o/--out")
     scene = Scene.load(args.scene)
     names = _selected(args.planner)
+    # Every setting is checked before the flights, which may take minutes.
+    cfg = ViewConfig(max_frames=args.max_frames, max_points_per_robot=args.max_points,
+                     title=f"nanonav view: {Path(args.scene).name}, {scene.n_obstacles} "
+                     f"obstacles, seed {args.seed}, knowledge {args.knowledge}")
     physics = PhysicsParams()
-    warm_up()
-    flights = []
+    planners = {}  # every navigator made (its model loaded) before the first one flies
     for name in names:
         try:
-            planner = make_planner(name)
+            planners[name] = make_planner(name)
         except (ValueError, OSError) as exc:
-            if args.planner != "all":
+            if args.planner.strip() != "all":
                 raise
             print(f"nanonav view: skipping {name}: {exc}", file=sys.stderr)
-            continue
+    warm_up()
+    flights = []
+    for name, planner in planners.items():
         # One outcome per robot (a scene without robots is a swarm of one: as solve flies it).
         outcomes = fly_swarm(planner, scene, args.seed, physics=physics, budget=args.budget,
                              sensing=sensing_of(args))
@@ -110,12 +108,18 @@ def run(args: argparse.Namespace) -> int:
               f"{name:<9} {reached}/{len(outcomes)} robots reached the goal")
     end = max((f.duration_s for f in flights), default=0.0)
     flow, movers = _conditions(scene, end, physics.dt)
-    cfg = ViewConfig(max_frames=args.max_frames, max_points_per_robot=args.max_points,
-                     title=f"nanonav view: {Path(args.scene).name}, {scene.n_obstacles} "
-                     f"obstacles, seed {args.seed}, knowledge {args.knowledge}")
     view = build_view(scene, flights, movers=movers, flow=flow, config=cfg)
-    path = write_view(view, out)
+    for note in view.notes:
+        print(f"nanonav view: note: {note}", file=sys.stderr)
+    with writing("-o/--out"):
+        path = write_view(view, out)
+    size = path.stat().st_size
     n_nav = len({f.navigator for f in flights})
-    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, {n_nav} navigators; "
+    print(f"wrote {path} ({size / 1e6:.1f} MB, {n_nav} navigators; "
           "open it in a browser, nothing is fetched)")
+    if size > PAGE_WARN_BYTES:
+        print(f"nanonav view: warning: the page is {size / 1e6:.1f} MB, over about "
+              f"{PAGE_WARN_BYTES / 1e6:.0f} MB: a browser may be slow to open it (fewer "
+              "navigators, a lower --max-frames or --max-points make it smaller)",
+              file=sys.stderr)
     return 0

@@ -16,6 +16,8 @@ from numpy.typing import ArrayLike, NDArray
 
 #: A background flow: ``(n, 3)`` positions (mm) -> ``(n, 3)`` velocities (mm/s).
 FlowField = Callable[[NDArray[np.float64]], ArrayLike]
+#: The coarsest sphere mesh (segments round it: 4 makes an octahedron).
+MIN_SPHERE_RES = 4
 
 
 def _points(value: ArrayLike, name: str, *, allow_empty: bool = False) -> NDArray[np.float64]:
@@ -94,6 +96,15 @@ class ViewConfig:
         frame_ms: milliseconds per frame when playing.
         flow_grid: flow arrows per axis (a ``flow_grid ** 3`` grid of cell centres).
         sphere_res: mesh segments round each sphere (more is rounder and larger).
+        max_robots: most robots drawn per navigator (path and marker); a larger swarm is
+            drawn as an evenly spaced sample of its robots (robot 0 always), and
+            ``max_points_per_trace // 2`` caps it too, so every drawn robot keeps its ends.
+        max_obstacle_vertices: most mesh vertices of the static obstacles. Spheres are drawn
+            coarser (down to :data:`MIN_SPHERE_RES` segments) to fit; when even that does
+            not fit, the largest obstacles that fit are drawn and the view says so.
+        max_mover_vertices: most mesh vertices of the movers summed over the frames (each
+            frame carries every mover's mesh); movers are drawn coarser to fit, down to
+            :data:`MIN_SPHERE_RES` segments, and never left out.
         title: the figure title (default: the scene's kind, size and obstacle count).
     """
 
@@ -104,43 +115,70 @@ class ViewConfig:
     frame_ms: int = 80
     flow_grid: int = 6
     sphere_res: int = 16
+    max_robots: int = 1000
+    max_obstacle_vertices: int = 100_000
+    max_mover_vertices: int = 1_000_000
     title: str | None = None
 
     def __post_init__(self) -> None:
-        for name in ("max_points_per_robot", "max_points_per_trace", "max_frames", "frame_ms",
-                     "flow_grid", "sphere_res"):
+        for name, low in (("max_points_per_robot", 2), ("max_points_per_trace", 2),
+                          ("max_frames", 2), ("frame_ms", 2), ("flow_grid", 2),
+                          ("sphere_res", MIN_SPHERE_RES), ("max_robots", 1),
+                          ("max_obstacle_vertices", 1), ("max_mover_vertices", 1)):
             v = getattr(self, name)
-            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 2):
-                raise ValueError(f"ViewConfig.{name}: must be an integer >= 2, got {v!r}")
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= low):
+                raise ValueError(f"ViewConfig.{name}: must be an integer >= {low}, got {v!r}")
         _positive(self.turn_deg, "ViewConfig.turn_deg")
+
+    @property
+    def robots_per_navigator(self) -> int:
+        """Most robots drawn per navigator: ``max_robots``, and no more than the trace's point
+        budget can give two points each (its ends)."""
+        return min(self.max_robots, self.max_points_per_trace // 2)
+
+
+def sample_robots(flights: Sequence[Flight], limit: int) -> list[Flight]:
+    """At most ``limit`` of one navigator's flights, evenly spaced over its robots in order
+    (the first always drawn): what the page draws of a swarm too large for it."""
+    if len(flights) <= limit:
+        return list(flights)
+    pick = np.rint(np.linspace(0, len(flights) - 1, limit)).astype(np.int64)
+    return [flights[i] for i in np.unique(pick)]
 
 
 def decimate(points: ArrayLike, budget: int, turn_deg: float = 15.0) -> NDArray[np.int64]:
-    """Indices (sorted) of at most ``budget`` points that keep the shape of a polyline.
+    """Indices (sorted, unique) of at most ``budget`` points that keep the shape of a polyline.
 
-    Kept: the first and last point; the turning points (direction change above ``turn_deg``
-    degrees; the sharpest ones if there are more than ``budget // 2``); and every k-th point,
-    k the smallest stride that fits the rest of the budget. A path already within the budget is
-    returned whole.
+    Kept, in this order while the budget lasts: the first point (a budget of 1 keeps it
+    alone), the last; the turning points (direction change above ``turn_deg`` degrees), the
+    sharpest first, at most half the budget; and evenly spaced points filling the rest. A path
+    already within the budget is returned whole. Any ``budget >= 1`` works: a swarm of many
+    robots shares one navigator's budget, so a robot may get only a few points.
     """
     p = np.asarray(points, dtype=np.float64)
     n = len(p)
-    if budget < 2:
-        raise ValueError(f"budget: must be >= 2 points, got {budget}")
+    if isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 1:
+        raise ValueError(f"budget: must be an integer >= 1 point, got {budget!r}")
     if n <= budget:
-        return np.arange(n)
-    seg = np.diff(p, axis=0)
-    length = np.linalg.norm(seg, axis=1)
-    unit = seg / np.maximum(length, 1e-12)[:, None]
-    cos = np.einsum("ij,ij->i", unit[:-1], unit[1:]).clip(-1.0, 1.0)
-    angle = np.degrees(np.arccos(cos))
-    angle[(length[:-1] < 1e-12) | (length[1:] < 1e-12)] = 0.0  # a pause is not a turn
-    turns = np.flatnonzero(angle > turn_deg) + 1
-    if len(turns) > budget // 2:
-        turns = turns[np.argsort(-angle[turns - 1], kind="stable")[: budget // 2]]
-    stride = math.ceil(n / (budget - len(turns) - 2))
-    keep = np.union1d(np.arange(0, n, stride), turns)
-    return np.union1d(keep, [0, n - 1]).astype(np.int64)
+        return np.arange(n, dtype=np.int64)
+    if budget == 1:
+        return np.zeros(1, dtype=np.int64)
+    room = int(budget) - 2  # what the two ends leave
+    turns = np.zeros(0, dtype=np.int64)
+    if room > 0:
+        seg = np.diff(p, axis=0)
+        length = np.linalg.norm(seg, axis=1)
+        unit = seg / np.maximum(length, 1e-12)[:, None]
+        cos = np.einsum("ij,ij->i", unit[:-1], unit[1:]).clip(-1.0, 1.0)
+        angle = np.degrees(np.arccos(cos))
+        angle[(length[:-1] < 1e-12) | (length[1:] < 1e-12)] = 0.0  # a pause is not a turn
+        turns = np.flatnonzero(angle > turn_deg) + 1
+        cap = min(room, max(1, int(budget) // 2))
+        if len(turns) > cap:
+            turns = turns[np.argsort(-angle[turns - 1], kind="stable")[:cap]]
+    even = room - len(turns)  # evenly spaced interior points for the rest
+    spaced = np.rint(np.linspace(0, n - 1, even + 2)).astype(np.int64)
+    return np.union1d(np.union1d(spaced, turns), [0, n - 1]).astype(np.int64)
 
 
 # ------------------------------------------------------------------ time

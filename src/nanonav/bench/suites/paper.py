@@ -20,6 +20,7 @@ from nanonav.bench.results import Results
 from nanonav.bench.suites.lineups import classical, guided, learned
 from nanonav.bench.tables import (
     NA,
+    REFUSED,
     Table,
     definitions_note,
     delta,
@@ -110,7 +111,7 @@ def kinds_tables(res: Results, size: float = 100.0) -> list[Table]:
                 s = res.cell(key, p)
                 pub = published_figures.published(name, kind, level, size, p)
                 t.rows.append(_kind_row(res, s, pub, level, p))
-                cmp = _comparison(s, pub, p) if s else {}
+                cmp = _comparison(s, pub, p) if s and not s.all_refused else {}
                 t.raw.append({"level": level, "planner": p, **(raw_fields(s) if s else {}), **cmp})
         if any(r[2] not in ("missing", "no rows") for r in t.rows):
             t.notes.append(definitions_note())
@@ -120,8 +121,8 @@ def kinds_tables(res: Results, size: float = 100.0) -> list[Table]:
 
 def _kind_row(res: Results, s: CellStats | None, pub: published_figures.Published | None,
               level: str, p: str) -> list[str]:
-    if s is None:
-        why = "missing" if p in res.missing else "no rows"
+    if s is None or s.all_refused:
+        why = REFUSED if s else "missing" if p in res.missing else "no rows"
         return [level, label(p), why] + [NA] * (len(KIND_HEADER) - 3)
     c = _comparison(s, pub, p)
     return [
@@ -160,8 +161,9 @@ def scales_tables(res: Results, kind: str = "mixed", level: str = "difficult") -
         key = f"{kind}/{level}/{size:g}"
         for p in res.planners:
             s = res.cell(key, p)
-            if s is None:
-                main.rows.append([f"{size:g}", label(p), "missing"] + [NA] * 8)
+            if s is None or s.all_refused:
+                main.rows.append([f"{size:g}", label(p), REFUSED if s else "missing"]
+                                 + [NA] * 8)
                 continue
             c = _comparison(s, published_figures.published("Table 6", kind, level, size, p), p)
             main.rows.append([
@@ -176,6 +178,8 @@ def scales_tables(res: Results, kind: str = "mixed", level: str = "difficult") -
         p_t, p_n = published_figures.reduction_rates(level, kind, size)
         for dq, iq in pairs:
             d, i = res.cell(key, dq), res.cell(key, iq)
+            if (d and d.all_refused) or (i and i.all_refused):
+                d = i = None  # a refusal planned nothing: no rate
             t_red = metrics.reduction_rate(i.planning_time_median_s, d.planning_time_median_s) \
                 if d and i else math.nan
             n_red = metrics.reduction_rate(i.waypoints, d.waypoints) if d and i else math.nan
