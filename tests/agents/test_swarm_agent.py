@@ -149,7 +149,7 @@ def test_a_swarm_training_run_fine_tunes_and_its_model_flies_a_swarm(tmp_path):
     from nanonav.agents.planner import LearnedPlanner
     from nanonav.agents.train import Budget, config_from_preset, train
     from nanonav.planners.flight import fly_swarm
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 
     cfg = config_from_preset("swarm", "idqn", 0)
     assert cfg.init_from == "gidqn"
@@ -208,11 +208,11 @@ def test_a_shipped_swarm_navigator_observes_what_its_training_env_observed():
     (its own cost field, its swarm-mates as tokens) equals its sub-env's in the training env."""
     from nanonav.env import NanoNavVectorEnv
     from nanonav.planners import make_planner
-    from nanonav.world.conditions import ConditionsSpec, generate_with
+    from nanonav.world.conditions.draw import ConditionsSpec, generate_with
+    from nanonav.world.conditions.robots import robot_scene
     from nanonav.world.physics import PhysicsParams
     from nanonav.world.sensing import Perception, Sensing
     from nanonav.world.simulator import SceneEntry, Simulator
-    from nanonav.world.swarm import robot_scene
 
     nav = make_planner("sgidqn")
     k = nav.env_settings.swarm_size
@@ -249,8 +249,12 @@ def test_train_refuses_a_warm_start_it_cannot_use(tmp_path, capsys):
 
     assert main(["train", "--preset", "swarm", "--steps", "10", "--out", str(tmp_path / "a"),
                  "--init-from", str(tmp_path / "none.pt")]) == 2
-    assert "checkpoint: no such file" in capsys.readouterr().err
+    assert (f"--init-from: cannot start from {str(tmp_path / 'none.pt')!r}: no such file "
+            "(a nanonav checkpoint is the model.pt") in capsys.readouterr().err
     assert main(["train", "--preset", "swarm", "--algo", "dqn", "--steps", "10",
                  "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err.strip()
-    assert "init_from: 'gidqn' is a idqn model" in err and len(err.splitlines()) == 1
+    assert ("init_from (of preset swarm): 'gidqn' is a model trained with --algo idqn, and "
+            "this run trains --algo dqn" in err and len(err.splitlines()) == 1)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+

@@ -27,6 +27,47 @@ GUIDED = {"gidqn": "idqn", "gdqn": "dqn"}
 #: the same network on its own observation. Flown like ``gidqn``, its shield also keeping
 #: clear of the sensed robots going on at their velocity.
 SWARM_MODELS = {"sgidqn": "idqn"}
+#: What each registered navigator flies, whatever a checkpoint's ``algo`` label says: the type
+#: of the network its weights load into (strictly: every key and shape), the observation
+#: groups that network must read, and for the paper's faithful runs the paper's observation.
+NEEDS: dict[str, tuple[str, tuple[str, ...], str | None]] = {
+    "dqn": ("dqn", (), None), "idqn": ("idqn", (), None),
+    "dqn-paper": ("dqn", (), "paper"), "idqn-paper": ("idqn", (), "paper"),
+    "gdqn": ("dqn", ("guidance",), None), "gidqn": ("idqn", ("guidance",), None),
+    "sgidqn": ("idqn", ("guidance", "robots"), None),
+}
+
+
+def check_fits(path: Path, name: str, arch: str, layout: dict[str, slice],
+               observation: str) -> None:
+    """Refuse a checkpoint whose network is not what navigator ``name`` flies (:data:`NEEDS`):
+    results must never carry one network under another's name."""
+    if name not in NEEDS:
+        return
+
+    def fits(n: str) -> bool:
+        want, groups, obs = NEEDS[n]
+        return want == arch and set(groups) <= set(layout) and obs in (None, observation)
+
+    if fits(name):
+        return
+    want, groups, obs = NEEDS[name]
+    lacks = [g for g in groups if g not in layout]
+    held = " and".join(([f" that reads no {' or '.join(lacks)} group"] if lacks else [])
+                       + ([f" of the {observation!r} observation"]
+                          if obs not in (None, observation) else []))
+    needs = (f" that reads {' and '.join(groups)}" if groups else "") + (
+        f" of the {obs!r} observation" if obs else "")
+    others = [n for n in NEEDS if fits(n)]
+    fly = f"fly it with --planner {' or '.join(others)}, or " if others else ""
+    raise CheckpointError(f"checkpoint {str(path)!r}: holds {_a(arch)} {arch} network{held}; "
+                          f"{name} flies {_a(want)} {want} network{needs} ({fly}give "
+                          f"{_a(name)} {name} checkpoint)")
+
+
+def _a(name: str) -> str:
+    """The article before a navigator's name read out letter by letter (an idqn, a dqn)."""
+    return "an" if name[:1] in ("i", "s") else "a"
 
 
 def shipped_model(name: str) -> Path:

@@ -35,11 +35,11 @@ from nanonav.agents.filters import (
     RouteTieBreak,
     Shield,
 )
-from nanonav.agents.models import SHIPPED, resolve_checkpoint
-from nanonav.agents.networks import NetworkConfig, build_network
-from nanonav.agents.settings import EnvSettings, layout_from_json
+from nanonav.agents.models import check_fits, resolve_checkpoint
+from nanonav.agents.networks import DQNNet, NetworkConfig, build_network
+from nanonav.agents.settings import EnvSettings, layout_from_json, policy_layout
 from nanonav.env.core import Observer
-from nanonav.env.observations import guidance_values
+from nanonav.env.observations import guidance_values, observation_layout
 from nanonav.world.costfield import RowFields
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
@@ -98,21 +98,35 @@ class LearnedPlanner:
                         physics: PhysicsParams | None = None,
                         shield: bool = False, tolerance: float = 0.0,
                         anticipate: bool = False) -> LearnedPlanner:
-        """Load a model (``model.pt`` or a training ``checkpoint.pt``) or a shipped name."""
+        """Load a model (``model.pt`` or a training ``checkpoint.pt``) or a shipped name. The
+        file's network must load strictly (every key and shape) and observe what its settings
+        observe; under a registered ``name`` it must be the network that navigator flies
+        (:data:`~nanonav.agents.models.NEEDS`), whatever the file's label says."""
         path = resolve_checkpoint(spec)
-        ck = load_checkpoint(path, algo=name if name in SHIPPED else None)  # label = network
+        ck = load_checkpoint(path)
         try:
             cfg = ck.config
             net_cfg = NetworkConfig(**{k: tuple(v) if isinstance(v, list) else v
                                        for k, v in cfg["network"].items()})
             env = EnvSettings(**cfg["env"])
-            network = build_network(net_cfg, int(cfg["obs_dim"]), layout_from_json(cfg["layout"]))
-            network.load_state_dict(ck.model)
+            layout = layout_from_json(cfg["layout"])
+            network = build_network(net_cfg, int(cfg["obs_dim"]), layout)
+            network.load_state_dict(ck.model)  # strict: every key and shape of that network
+            made = env.env_config(float(cfg.get("gamma", 0.99)))
+            observed = observation_layout(made.observation, made.obs_config)
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             first = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
             raise CheckpointError(f"checkpoint {str(path)!r}: does not describe a usable "
                                   f"agent ({first})") from None
-        return LearnedPlanner(name or str(cfg.get("algo", "agent")), network, env,
+        arch = "dqn" if isinstance(network, DQNNet) else "idqn"
+        if (layout != policy_layout(observed, env.drop)
+                or int(cfg["obs_dim"]) != max(sl.stop for sl in observed.values())):
+            raise CheckpointError(f"checkpoint {str(path)!r}: its network's observation layout "
+                                  "is not the one its env settings observe (an edited or "
+                                  "damaged file; use the model.pt its training run wrote)")
+        if name is not None:
+            check_fits(path, name, arch, layout, env.observation)
+        return LearnedPlanner(name or arch, network, env,
                               physics=physics, gamma=float(cfg.get("gamma", 0.99)),
                               shield=shield, tolerance=tolerance,
                               anticipate=anticipate)

@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from nanonav.world import ScenarioSpec, generate
-from nanonav.world.conditions import ConditionsSpec, apply_conditions, generate_with
+from nanonav.world.conditions.draw import ConditionsSpec, apply_conditions, generate_with
+from nanonav.world.conditions.flows import ABCFlow, PoiseuilleFlow, TaylorGreenFlow, UniformFlow
+from nanonav.world.conditions.limits import Limits
+from nanonav.world.conditions.movers import LinearMotion, OscillateMotion
 from nanonav.world.families import MAZE_LIMITS
-from nanonav.world.flows import ABCFlow, PoiseuilleFlow, TaylorGreenFlow, UniformFlow
 from nanonav.world.generators import GenerationError, is_feasible
-from nanonav.world.movers import LinearMotion, OscillateMotion
 from nanonav.world.physics import PhysicsParams
-from nanonav.world.scenes import D_SAFE, FORMAT, FORMAT_V2, Limits, Scene, scene_physics, to_dict
+from nanonav.world.scenes import D_SAFE, FORMAT, FORMAT_V2, Scene, scene_physics, to_dict
 
 VMAX = PhysicsParams().v_max
 FULL = ConditionsSpec(flow="abc", flow_speed=0.6, wavelength=50.0, movers=6, mover_speed=0.3,
@@ -130,3 +131,18 @@ def test_impossible_placements_raise_a_generation_error() -> None:
         apply_conditions(scene, ConditionsSpec(movers=1, mover_radius=30.0), spec)
     with pytest.raises(GenerationError, match=r"^movers:"):
         apply_conditions(scene, ConditionsSpec(movers=1, mover_radius=24.0), spec)
+
+
+def test_more_gates_than_fit_on_the_line_raise_naming_gates() -> None:
+    # Gates sit at 1/(n+1) ... n/(n+1) of the start-goal line; with 50 the first one's centre
+    # was within d_safe of the start, and the scene's validator refused 'movers[0].center'.
+    spec = ScenarioSpec(size=100.0, seed=0)
+    scene = generate(spec)
+    reach = ConditionsSpec().gate_radius + scene.robot_radius + D_SAFE
+    most = int(scene.straight_distance / reach) - 1
+    fits = apply_conditions(scene, ConditionsSpec(gates=most), spec)
+    assert sum(m.motion.type == "oscillate" for m in fits.movers) == most
+    for n in (most + 1, 50, 1000):
+        with pytest.raises(GenerationError, match=rf"^gates: gate 0 of {n}, .* at most {most} "
+                           "gates of radius 5 mm fit"):
+            apply_conditions(scene, ConditionsSpec(gates=n), spec)

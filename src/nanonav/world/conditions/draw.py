@@ -35,8 +35,9 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from nanonav.world.flows import (
+from nanonav.world.conditions.flows import (
     AXES,
+    FLOW_TYPES,
     PROFILES,
     ABCFlow,
     FlowSpec,
@@ -44,6 +45,9 @@ from nanonav.world.flows import (
     TaylorGreenFlow,
     UniformFlow,
 )
+from nanonav.world.conditions.movers import LinearMotion, Mover, OscillateMotion
+from nanonav.world.conditions.noise import Noise
+from nanonav.world.conditions.robots import Robot
 from nanonav.world.generators import (
     GENERATOR_VERSION,
     GenerationError,
@@ -53,11 +57,11 @@ from nanonav.world.generators import (
     is_feasible,
     sample_endpoints,
 )
-from nanonav.world.movers import LinearMotion, Mover, OscillateMotion
 from nanonav.world.physics import D_SAFE, PhysicsParams
-from nanonav.world.scenes import Noise, Robot, Scene
+from nanonav.world.scenes import Scene
 
-FLOWS = ("none", "uniform", "poiseuille", "taylor_green", "abc")
+#: The flows a generated scene may get: none, or one of the scene format's flow types.
+FLOWS = ("none", *FLOW_TYPES)
 #: How swarm robots' endpoints are placed (``ConditionsSpec.robot_layout``).
 LAYOUTS = ("random", "swap")
 #: The child stream of a scene seed that conditions draw from (the family draws from the
@@ -227,6 +231,16 @@ def _gates(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list
     out = []
     for i in range(n):
         centre = s + (i + 1) / (n + 1) * (g - s)
+        # The scene format's rule for a mover's centre (the validator's, exactly: a scene that
+        # was valid before this check still is): d_safe beyond contact from every end.
+        gap = np.linalg.norm(ends - np.array(_tuple(centre)), axis=1) - r - scene.robot_radius
+        if gap.min() < D_SAFE:
+            reach = r + scene.robot_radius + D_SAFE
+            most = max(int(np.linalg.norm(g - s) / reach) - 1, 0)
+            raise GenerationError(
+                f"gates: gate {i} of {n}, centred {(i + 1) / (n + 1):.0%} of the way along the "
+                f"start-goal line, is within its radius plus d_safe of a start or goal; at most "
+                f"{most} gates of radius {r:g} mm fit between this start and goal")
         swing = cond.gate_amplitude * _across(g - s, rng)
         for _ in range(_TRIES):
             phase = float(rng.uniform(0.0, 2.0 * math.pi))
