@@ -160,7 +160,7 @@ def test_configs_without_the_new_keys_load_as_before() -> None:
     old = {k: v for k, v in full.items() if k not in IDQN_SWITCHES}
     assert NetworkConfig(**old) == NetworkConfig()
     env_old = {k: v for k, v in dataclasses.asdict(EnvSettings()).items() if k != "drop"}
-    assert EnvSettings(**env_old).drop == ()
+    assert EnvSettings.from_dict(env_old).drop == ()
     cfg = config_from_preset("default", "idqn", 0).to_dict()
     for k in IDQN_SWITCHES:
         cfg["network"].pop(k)
@@ -170,11 +170,10 @@ def test_configs_without_the_new_keys_load_as_before() -> None:
 
 @pytest.mark.parametrize("name", ["dqn", "idqn"])
 def test_a_shipped_model_config_without_the_keys_rebuilds_its_network(name: str) -> None:
-    if not shipped_model(name).is_file():
-        pytest.skip(f"no shipped {name} model in this checkout")
+    assert shipped_model(name).is_file(), f"the {name} model must ship with the package"
     ck = load_checkpoint(shipped_model(name))
     net_cfg = {k: v for k, v in ck.config["network"].items() if k not in IDQN_SWITCHES}
-    env = EnvSettings(**{k: v for k, v in ck.config["env"].items() if k != "drop"})
+    env = EnvSettings.from_dict({k: v for k, v in ck.config["env"].items() if k != "drop"})
     assert env.drop == ()
     net = build_network(NetworkConfig(**net_cfg), int(ck.config["obs_dim"]),
                         {k: slice(*v) for k, v in ck.config["layout"].items()})
@@ -183,6 +182,24 @@ def test_a_shipped_model_config_without_the_keys_rebuilds_its_network(name: str)
     x = torch.rand(6, int(ck.config["obs_dim"]), generator=torch.Generator().manual_seed(0))
     with torch.no_grad():
         torch.testing.assert_close(net.eval()(x), planner.network(x), rtol=0, atol=0)
+
+
+def test_a_checkpoint_with_flat_observation_keys_loads_them_nested() -> None:
+    """Models saved before ``obs_config`` was nested keep their observation settings."""
+    flat = {"n_envs": 4, "n_rays": 14, "ray_set": "fibonacci", "sensing_range_mm": 15.0,
+            "flow_obs": True, "closing_speed_obs": True, "guidance_obs": True,
+            "mover_tokens": 2, "robot_tokens": 3, "drop": ["goal"]}
+    env = EnvSettings.from_dict(flat)
+    assert env.obs_config == ObservationConfig(n_rays=14, ray_set="fibonacci",
+                                               sensing_range_mm=15.0, flow=True,
+                                               closing_speed=True, guidance=True,
+                                               mover_tokens=2, robot_tokens=3)
+    assert env.n_envs == 4 and env.drop == ("goal",)
+    assert EnvSettings.from_dict(dataclasses.asdict(env)) == env  # the nested form round-trips
+    with pytest.raises(ValueError, match=r"env\.obs_config\.flow: must be true or false"):
+        EnvSettings.from_dict({"obs_config": {"flow": 1}})
+    with pytest.raises(ValueError, match=r"env\.typo: unknown setting"):
+        EnvSettings.from_dict({"typo": 1})
 
 
 # --------------------------------------------------------------------------- env.drop

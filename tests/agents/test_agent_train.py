@@ -112,7 +112,6 @@ def test_learned_planner_returns_a_valid_plan_result(tiny_run: Path) -> None:
 
 def test_plan_cli_with_idqn_on_a_scene_file(tiny_run: Path, tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:
-    pytest.importorskip("nanonav.cli.plan")
     scene = tmp_path / "scene.json"
     generate(ScenarioSpec(size=50.0, difficulty="simple", seed=2)).save(scene)
     rc = main(["plan", str(scene), "--planner", "idqn", "--checkpoint",
@@ -193,8 +192,7 @@ def test_shipped_models_load_and_plan() -> None:
     scene = generate(ScenarioSpec(size=100.0, kind="mixed", difficulty="difficult",
                                   seed=EVAL_SEED_OFFSET + 17))
     for name in ("dqn", "idqn"):
-        if not shipped_model(name).is_file():
-            pytest.skip(f"no shipped {name} model in this checkout")
+        assert shipped_model(name).is_file(), f"the {name} model must ship with the package"
         assert shipped_model(name).stat().st_size < 5_000_000
         out = solve(make_planner(name), scene, seed=0)
         res = out.plan

@@ -97,7 +97,7 @@ def test_an_env_flies_the_conditions_its_sampler_draws():
 
     cond = ConditionsSpec(flow="uniform", flow_speed=0.5)
     spec = ScenarioSpec(size=50.0, kind="sphere", difficulty="simple")
-    env = make_vector_env(EnvSettings(n_envs=2, flow_obs=True), 0.98,
+    env = make_vector_env(EnvSettings(n_envs=2, obs_config=ObservationConfig(flow=True)), 0.98,
                           scenario_sampler=lambda rng: (spec, cond))
     obs, _ = env.reset(seed=0)
     flow = obs[:, env.observation_layout["flow"]]
@@ -132,7 +132,7 @@ def test_a_guided_training_run_writes_a_model_that_flies_at_every_knowledge_leve
             checkpoint_every_s=600.0)
         train(cfg, Budget(steps=300), tmp_path / algo, progress=False)
         nav = LearnedPlanner.from_checkpoint(tmp_path / algo / "model.pt", name=f"g{algo}")
-        assert nav.env_settings.guidance_obs
+        assert nav.env_settings.obs_config.guidance
         scenes = [generate(ScenarioSpec(size=50.0, kind="maze", difficulty="simple",
                                         seed=EVAL_SEED_OFFSET + k)) for k in range(2)]
         for level in ("full", "map", "local"):

@@ -163,7 +163,7 @@ def test_a_swarm_training_run_fine_tunes_and_its_model_flies_a_swarm(tmp_path):
     assert res.transitions >= 300
     nav = LearnedPlanner.from_checkpoint(tmp_path / "run" / "model.pt", name="sgidqn",
                                          shield=True, anticipate=True)
-    assert nav.env_settings.robot_tokens == 4 and nav.network.robot_embed is not None
+    assert nav.env_settings.obs_config.robot_tokens == 4 and nav.network.robot_embed is not None
     scene = generate_with(ScenarioSpec(size=50.0, kind="sphere", difficulty="simple",
                                        seed=EVAL_SEED_OFFSET + 1),
                           ConditionsSpec(robots=3, robot_layout="swap"))

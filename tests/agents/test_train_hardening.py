@@ -251,8 +251,7 @@ def _shipped(name: str) -> Path:
     from nanonav.agents.models import shipped_model
 
     path = shipped_model(name)
-    if not path.is_file():
-        pytest.skip(f"no shipped {name} model in this install")
+    assert path.is_file(), f"the {name} model must ship with the package"
     return path
 
 

@@ -39,7 +39,8 @@ def test_local_pool_and_in_process_give_identical_rows(quick_local, tmp_path):
 
 
 def test_ray_executor_gives_identical_rows(quick_local, tmp_path):
-    ray = pytest.importorskip("ray")
+    import ray
+
     suite, out, _ = quick_local
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:

@@ -104,7 +104,6 @@ def test_training_curves_are_written_and_decode(paper_like):
 
 
 def test_path_figures_are_written_and_decode(paper_like):
-    pytest.importorskip("nanonav.viz.plots")
     out, _ = paper_like
     pngs = sorted((out / "figures").glob("paths_*.png"))
     assert len(pngs) == 11  # one per cell: 9 kind x level at 100 mm, mixed at 50 and 200

@@ -19,15 +19,15 @@ def test_the_guidance_ablation_moves_the_cost_to_go_between_observation_and_rewa
     abl = suite.ablation
     assert abl.algo == "dqn" and abl.preset == "guided" and abl.train_seeds == (0, 1, 2)
     base = base_config(abl.algo, abl.preset)
-    assert base.env.guidance_obs and base.env.reward_overrides["geodesic"] == 1.0
+    assert base.env.obs_config.guidance and base.env.reward_overrides["geodesic"] == 1.0
     configs = {v.key: variant_config(base, v)[0] for v in abl.variants}
     assert configs["full"] == base
     obs_only, reward_only, neither = configs["obs_only"], configs["reward_only"], configs["neither"]
-    assert obs_only.env.guidance_obs and obs_only.env.reward_overrides["geodesic"] == 0.0
+    assert obs_only.env.obs_config.guidance and obs_only.env.reward_overrides["geodesic"] == 0.0
     assert obs_only.env.reward_overrides["progress"] == 1.0
-    assert not reward_only.env.guidance_obs
+    assert not reward_only.env.obs_config.guidance
     assert reward_only.env.reward_overrides == base.env.reward_overrides
-    assert not neither.env.guidance_obs and neither.env.reward_overrides["geodesic"] == 0.0
+    assert not neither.env.obs_config.guidance and neither.env.reward_overrides["geodesic"] == 0.0
     # Everything else is the guided recipe: the same network, curriculum and conditions.
     for cfg in (obs_only, reward_only, neither):
         assert cfg.network == base.network and cfg.curriculum == base.curriculum

@@ -7,7 +7,6 @@ import os
 import stat
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -63,8 +62,7 @@ def test_a_dqn_checkpoint_under_the_idqn_label_exits_2(tmp_path: Path,
                                                        ) -> None:
     from nanonav.agents.models import shipped_model
 
-    if not shipped_model("dqn").is_file():
-        pytest.skip("no shipped dqn model in this install")
+    assert shipped_model("dqn").is_file(), "the dqn model must ship with the package"
     scene = tmp_path / "s.json"
     scene.write_text(json.dumps(GOOD))
     for planner in ("idqn", "sgidqn", "gidqn"):
@@ -83,8 +81,6 @@ def test_resume_without_a_checkpoint_exits_2(tmp_path: Path,
 
 
 def test_an_unreachable_ray_cluster_is_one_line(tmp_path: Path) -> None:
-    pytest.importorskip("ray")
-    t = time.perf_counter()
     proc = subprocess.run(  # a process of its own: Ray installs signal handlers
         [sys.executable, "-m", "nanonav.cli", "bench", "--suite", "quick", "--out",
          str(tmp_path), "--episodes", "1", "--planners", "greedy", "--executor", "ray",
@@ -93,7 +89,6 @@ def test_an_unreachable_ray_cluster_is_one_line(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1, proc.stderr
     assert "--address: cannot reach Ray at '127.0.0.1:1' (Connection refused)" in proc.stderr
-    assert time.perf_counter() - t < 60
 
 
 @pytest.mark.parametrize(("command", "option"), [

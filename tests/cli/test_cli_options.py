@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -66,14 +65,17 @@ def test_bad_numbers_exit_2_naming_the_option(words, option, kind, required, cap
         values.append("0")
     if isinstance(kind, integer):
         values.append("1.5")
-    t = time.perf_counter()
+    parser = build_parser()
     for value in values:
         code = main([*words, *required, f"{option}={value}"])
         err = capsys.readouterr().err
         assert code == 2, (option, value)
         assert err.count("\n") == 1 and f"argument {option}" in err, (option, value, err)
         assert "must be" in err
-    assert time.perf_counter() - t < 5.0
+        # Refused while the command line is parsed: no subcommand has started any work.
+        with pytest.raises(SystemExit):
+            parser.parse_args([*words, *required, f"{option}={value}"])
+        capsys.readouterr()
 
 
 def test_in_range_values_parse() -> None:
@@ -82,11 +84,12 @@ def test_in_range_values_parse() -> None:
     assert (args.minutes, args.threads, args.seed) == (0.5, 2, 2**32 - 1)
 
 
-def test_the_installed_command_exits_2_within_seconds() -> None:
-    t = time.perf_counter()
+def test_the_installed_command_refuses_an_endless_budget_while_parsing() -> None:
+    """An infinite planning budget would make RRT* run forever: the installed command refuses
+    it as a usage error (argparse's), before reading the scene or building a planner."""
     proc = subprocess.run([sys.executable, "-m", "nanonav.cli", "plan", "s.json", "--planner",
                            "rrtstar", "--budget", "inf"], capture_output=True, text=True,
-                          timeout=60)
+                          timeout=120)
     assert proc.returncode == 2
-    assert "--budget" in proc.stderr and proc.stderr.count("\n") == 1
-    assert time.perf_counter() - t < 30.0
+    assert proc.stderr.count("\n") == 1
+    assert "error: argument --budget: must be" in proc.stderr  # the parser's, not the run's

@@ -185,7 +185,7 @@ def test_training_settings_carry_the_uncertain_world_observation_groups():
     the options live in the settings its checkpoint saves."""
     from nanonav.agents.settings import EnvSettings, make_vector_env
 
-    settings = EnvSettings(n_envs=2, flow_obs=True, closing_speed_obs=True)
+    settings = EnvSettings(n_envs=2, obs_config=ObservationConfig(flow=True, closing_speed=True))
     cfg = settings.env_config(0.99)
     assert cfg.obs_config.flow and cfg.obs_config.closing_speed
     env = make_vector_env(settings, 0.99, scenario_sampler=None)

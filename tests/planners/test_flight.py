@@ -113,7 +113,6 @@ class _FixedPlans:
 
 
 def test_learned_flight_equals_the_env_with_its_decision_interval():
-    pytest.importorskip("torch")
     nav = Recording(make_planner("idqn"))
     scene = generate(ScenarioSpec(size=50.0, kind="mixed", difficulty="simple", seed=4))
     out = fly(nav, [scene], [5], physics=NOISY)[0]

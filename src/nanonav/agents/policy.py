@@ -108,7 +108,7 @@ class LearnedPlanner:
             cfg = ck.config
             net_cfg = NetworkConfig(**{k: tuple(v) if isinstance(v, list) else v
                                        for k, v in cfg["network"].items()})
-            env = EnvSettings(**cfg["env"])
+            env = EnvSettings.from_dict(cfg["env"])
             layout = layout_from_json(cfg["layout"])
             network = build_network(net_cfg, int(cfg["obs_dim"]), layout)
             network.load_state_dict(ck.model)  # strict: every key and shape of that network
@@ -149,7 +149,7 @@ class LearnedPlanner:
     @property
     def sensing_range_mm(self) -> float:
         """The reach of the sensors the network was trained with, mm."""
-        return float(self.env_settings.sensing_range_mm)
+        return float(self.env_settings.obs_config.sensing_range_mm)
 
     def refuses_sensing(self, sensing: Sensing) -> str | None:
         """Why it cannot fly with ``sensing``: its observation reads range sensors of the

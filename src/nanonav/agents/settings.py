@@ -8,6 +8,7 @@ planning with a shipped model never imports :mod:`nanonav.agents.train`).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,21 +17,30 @@ from nanonav.env.observations import ObservationConfig
 from nanonav.env.rewards import default_config
 from nanonav.world.physics import PhysicsParams
 
+#: The observation settings old checkpoints stored flat in ``env`` (before the
+#: :class:`~nanonav.env.observations.ObservationConfig` was nested as ``obs_config``), and
+#: their names there: a saved model keeps loading.
+LEGACY_OBSERVATION_KEYS = {"n_rays": "n_rays", "ray_set": "ray_set",
+                           "sensing_range_mm": "sensing_range_mm", "flow_obs": "flow",
+                           "closing_speed_obs": "closing_speed", "guidance_obs": "guidance",
+                           "mover_tokens": "mover_tokens", "robot_tokens": "robot_tokens"}
+
 
 @dataclass(frozen=True)
 class EnvSettings:
-    """How the training env is built (saved in every checkpoint so inference matches).
+    """How the training env is built (saved in every checkpoint so inference matches): the
+    serialised :class:`~nanonav.env.config.EnvConfig` of a run, its observation settings
+    nested as they are (``obs_config``), so a new observation option is one field there.
 
     Attributes:
         n_envs: parallel sub-envs in the vector env.
         observation: ``sensor`` or ``paper``.
+        obs_config: the observation's settings (rays, sensing range, and the optional
+            groups: flow, closing speeds, guidance, mover and robot tokens).
         reward: ``shaped`` or ``paper``.
-        decision_interval: physics steps per decision (action repeat).
-        n_rays: sensing rays (sensor observation).
-        ray_set: ``auto``, ``grid`` or ``fibonacci``.
-        sensing_range_mm: ray length and d_obs clip, mm.
         reward_overrides: fields of the reward config to change (the shaped reward's
             ``gamma`` defaults to the learner's discount).
+        decision_interval: physics steps per decision (action repeat).
         drop: observation groups removed from the *policy's* input (ablations), e.g.
             ``("goal", "goal_distance")``. The env still computes them: the learned planner
             traces the path from the ``goal`` / ``position`` group and its shield reads
@@ -40,13 +50,6 @@ class EnvSettings:
         goal_radius_mm: the training episodes' goal radius, mm (None: the physics default,
             1 mm). The ``paper`` preset sets 0.1 mm, eq. (24)'s radius, so its episodes end
             where its goal bonus is paid. Planning and evaluation use their own physics.
-        flow_obs: the ``sensor`` observation carries the flow at the robot (``flow`` group).
-        closing_speed_obs: ... and each ray's closing speed (``ray_speed`` group).
-        guidance_obs: ... and the cost-to-go guidance (``guidance`` group; the guided
-            navigators, issue 13).
-        mover_tokens: ... and up to this many sensed movers as tokens (``movers`` group).
-        robot_tokens: ... and up to this many of the other robots of its swarm within
-            sensing range as tokens (``robots`` group; the swarm navigator, issue 14).
         swarm_size: robots per training scene (``EnvConfig.swarm_size``): K > 1 trains on
             swarms of K robots, each robot one sub-env deciding for itself with the shared
             network. ``n_envs`` must be a multiple; the curriculum draws its scenes with K
@@ -55,24 +58,19 @@ class EnvSettings:
 
     n_envs: int = 64
     observation: str = "sensor"
+    obs_config: ObservationConfig = field(default_factory=ObservationConfig)
     reward: str = "shaped"
-    decision_interval: int = 4
-    n_rays: int = 26
-    ray_set: str = "auto"
-    sensing_range_mm: float = 20.0
     reward_overrides: dict[str, float] = field(default_factory=dict)
+    decision_interval: int = 4
     drop: tuple[str, ...] = ()
     goal_radius_mm: float | None = None
-    flow_obs: bool = False
-    closing_speed_obs: bool = False
-    guidance_obs: bool = False
-    mover_tokens: int = 0
-    robot_tokens: int = 0
     swarm_size: int = 1
 
     def __post_init__(self) -> None:
         from nanonav.env.observations import PAPER_GROUPS, SENSOR_GROUPS
 
+        if not isinstance(self.obs_config, ObservationConfig):
+            raise ValueError("env.obs_config: must be an ObservationConfig")
         if self.goal_radius_mm is not None and not self.goal_radius_mm > 0:
             raise ValueError(f"env.goal_radius_mm: must be > 0 mm, got {self.goal_radius_mm!r}")
         if self.reward in ("shaped", "paper") and isinstance(self.reward_overrides, dict):
@@ -94,6 +92,29 @@ class EnvSettings:
         if set(valid) <= set(self.drop):
             raise ValueError("env.drop: removes every group of the observation (keep one)")
 
+    @staticmethod
+    def from_dict(data: Mapping[str, Any], where: str = "env") -> EnvSettings:
+        """The settings of a preset's or a checkpoint's ``env`` mapping (its ``obs_config``
+        nested, or the flat keys of :data:`LEGACY_OBSERVATION_KEYS`); one line naming the key
+        (``where.key``) for an unknown key or a wrong type."""
+        from nanonav.agents.fields import check_values
+
+        if not isinstance(data, Mapping):
+            raise ValueError(f"{where}: must be a mapping, got {type(data).__name__}")
+        values = dict(data)
+        obs = values.pop("obs_config", {})
+        if not isinstance(obs, Mapping):
+            raise ValueError(f"{where}.obs_config: must be a mapping, got {type(obs).__name__}")
+        obs = dict(obs)
+        for old, new in LEGACY_OBSERVATION_KEYS.items():
+            if old in values:
+                obs[new] = values.pop(old)
+        check_values(ObservationConfig, obs, f"{where}.obs_config")
+        check_values(EnvSettings, values, where)
+        fix = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+        return EnvSettings(obs_config=ObservationConfig(
+            **{k: tuple(v) if isinstance(v, list) else v for k, v in obs.items()}), **fix)
+
     def env_config(self, gamma: float, physics: PhysicsParams | None = None) -> EnvConfig:
         """The :class:`~nanonav.env.config.EnvConfig` of these settings: the one object the
         training env and the learned navigators build their robots from. ``gamma`` is the
@@ -105,11 +126,7 @@ class EnvSettings:
         if hasattr(reward_cfg, "gamma"):
             overrides.setdefault("gamma", gamma)  # the learner's discount unless set explicitly
         reward_cfg = dataclasses.replace(reward_cfg, **overrides)
-        obs_cfg = ObservationConfig(n_rays=self.n_rays, ray_set=self.ray_set,
-                                    sensing_range_mm=self.sensing_range_mm, flow=self.flow_obs,
-                                    closing_speed=self.closing_speed_obs,
-                                    guidance=self.guidance_obs, mover_tokens=self.mover_tokens,
-                                    robot_tokens=self.robot_tokens)
+        obs_cfg = self.obs_config
         if physics is None:
             physics = (PhysicsParams() if self.goal_radius_mm is None
                        else PhysicsParams(goal_radius=self.goal_radius_mm))

@@ -124,7 +124,8 @@ class TrainConfig:
         kwargs: dict[str, Any] = {}
         for name, cls in sections.items():
             if name in data:
-                kwargs[name] = _build(cls, data.pop(name), name)
+                kwargs[name] = (EnvSettings.from_dict(data.pop(name), "config.env")
+                                if cls is EnvSettings else _build(cls, data.pop(name), name))
         top = {f.name for f in dataclasses.fields(TrainConfig)}
         for key, value in data.items():
             if key not in top:

@@ -90,15 +90,25 @@ def variant_config(base: Any, variant: AblationVariant) -> tuple[Any | None, str
         added = tuple(g for g in groups if g not in env.drop)
         cfg = replace(cfg, env=replace(env, drop=tuple(env.drop) + added))
     for path, value in variant.overrides:
-        section, _, name = path.rpartition(".")
-        part = getattr(cfg, section) if section else cfg
-        if name not in {f.name for f in dataclasses.fields(part)}:
+        changed = _replaced(cfg, path.split("."), value)
+        if changed is None:
             return None, f"not trained: the training config has no `{path}` setting"
-        part = replace(part, **{name: value})
-        cfg = replace(cfg, **{section: part}) if section else part
+        cfg = changed
     if variant.group != "full" and cfg == base:
         return None, "same as the full model (that part is already off in it)"
     return cfg, ""
+
+
+def _replaced(cfg: Any, path: list[str], value: Any) -> Any | None:
+    """``cfg`` (nested frozen dataclasses) with the setting at ``path`` (``env.obs_config.
+    guidance``) set to ``value``; None when it has no such setting."""
+    name = path[0]
+    if not dataclasses.is_dataclass(cfg) or name not in {f.name for f in dataclasses.fields(cfg)}:
+        return None
+    if len(path) == 1:
+        return replace(cfg, **{name: value})
+    inner = _replaced(getattr(cfg, name), path[1:], value)
+    return None if inner is None else replace(cfg, **{name: inner})
 
 
 def train_job(job: TrainJob) -> dict[str, Any]:

@@ -7,10 +7,11 @@ env:
   observation: sensor
   reward: shaped
   decision_interval: 4
-  guidance_obs: true       # the route around walls, which local rays cannot see
-  flow_obs: true           # the drift at the robot: what the policy must fight or ride
-  closing_speed_obs: true  # which echo is coming at it (movers, gates)
-  mover_tokens: 2          # the 2 nearest sensed movers as a set for attention (4: an
+  obs_config:
+    guidance: true         # the route around walls, which local rays cannot see
+    flow: true             # the drift at the robot: what the policy must fight or ride
+    closing_speed: true    # which echo is coming at it (movers, gates)
+    mover_tokens: 2        # the 2 nearest sensed movers as a set for attention (4: an
                            # update cost 85 ms against 66 ms for 2 and 49 ms for none)
   reward_overrides:
     gamma: 1.0             # as in `default`: pure progress, no loitering bonus

@@ -11,11 +11,12 @@ env:
   observation: sensor
   reward: shaped
   decision_interval: 4
-  guidance_obs: true
-  flow_obs: true
-  closing_speed_obs: true
-  mover_tokens: 2
-  robot_tokens: 4          # the 4 nearest swarm-mates in sensing range (a head-on pair and
+  obs_config:
+    guidance: true
+    flow: true
+    closing_speed: true
+    mover_tokens: 2
+    robot_tokens: 4        # the 4 nearest swarm-mates in sensing range (a head-on pair and
                            # the robots beside it); new embeddings, the rest is gidqn's
   reward_overrides:
     gamma: 1.0

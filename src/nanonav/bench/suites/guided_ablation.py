@@ -17,9 +17,9 @@ from nanonav.bench.tables import NA, Table, pct, renders
 _EUCLIDEAN = {"gamma": 1.0, "clearance_penalty": 1.0, "progress": 1.0, "geodesic": 0.0}
 GUIDANCE_PARTS = (
     ("obs_only", "guidance in the observation only", (("env.reward_overrides", _EUCLIDEAN),)),
-    ("reward_only", "guidance in the reward only", (("env.guidance_obs", False),)),
+    ("reward_only", "guidance in the reward only", (("env.obs_config.guidance", False),)),
     ("neither", "no guidance (Euclidean progress)", (("env.reward_overrides", _EUCLIDEAN),
-                                                     ("env.guidance_obs", False))),
+                                                     ("env.obs_config.guidance", False))),
 )
 
 
