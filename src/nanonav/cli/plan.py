@@ -187,7 +187,7 @@ def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str
                  as_json: bool) -> None:
     """A swarm's report: one row per robot and navigator, then each navigator's swarm summary
     (:func:`~nanonav.planners.swarm.swarm_summary`). ``--json``: one object per robot and
-    navigator and nothing else (DESIGN.md); the summary follows from them."""
+    navigator and nothing else (docs/design.md, *Command line*); the summary follows from them."""
     if as_json:
         for r in rows:
             print(json.dumps(r))

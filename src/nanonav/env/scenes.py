@@ -1,7 +1,7 @@
 """Where each sub-environment's next scene comes from: fixed scenes, a scenario, or a curriculum.
 
-Generating a scene costs about 10 ms per 100 mm scene, far more than an env step, so with a
-scenario the environment does not regenerate at every reset. Each sub-environment keeps a
+Generating a scene costs far more than an env step, so with a scenario the environment does
+not regenerate at every reset. Each sub-environment keeps a
 *bank* of up to ``bank_size`` generated scenes per scenario template. At a reset it draws
 ``u ~ U(0, 1)`` from its own generator; when the bank is empty or ``u < fresh_scene_prob`` it
 draws a fresh scene seed in ``[seed_offset, seed_offset + EVAL_SEED_OFFSET)``, generates that

@@ -10,8 +10,8 @@ A training log is one JSON object per line. Two kinds of record are read, by the
   ``reward``) and ``success``; drawn per episode with a 50-episode moving average (Fig. 10).
 
 This is the ``metrics.jsonl`` that :func:`nanonav.agents.train.train` writes. Other records
-(stage changes, config headers) are ignored. A full log holds one record per episode (tens of
-MB after 20 minutes), so the logs shipped with the models are *summaries*
+(stage changes, config headers) are ignored. A full log holds one record per episode (it grows
+with every minute of training), so the logs shipped with the models are *summaries*
 (:func:`summarise_log`): every update record, and ``"type": "episode_avg"`` records that carry
 the trailing 50-episode averages at a few thousand evenly spaced episodes; they are drawn as
 they are (already averaged).

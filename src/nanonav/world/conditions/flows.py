@@ -366,8 +366,8 @@ def _flow_rows_serial(flows, slot, points, out):
         out[i, 0], out[i, 1], out[i, 2] = u0, u1, u2
 
 
-#: Batches smaller than this run serially: waking the thread pool for one robot cost about
-#: 9.5 ms per call on a busy 2-core machine (a navigator measuring its drift every step).
+#: Batches smaller than this run serially: waking the thread pool costs far more than one
+#: robot's flow (a navigator measures its drift every step).
 PARALLEL_FLOW_FROM = 4096
 
 
