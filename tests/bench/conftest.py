@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from nanonav.bench.suites import Cell, PlannerEntry, Suite
-from nanonav.planners import api as planners_api
 from nanonav.planners.api import PlanResult
+from nanonav.planners.registry import NavigatorInfo, register, unregister
 
 
 class StraightPlanner:
@@ -29,9 +29,13 @@ class StraightPlanner:
 def straight_registered():
     """The straight planner is in the registry while a bench test module runs, and only then
     (other test files in the same worker must not see it, e.g. in ``--planner all``)."""
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setitem(planners_api._REGISTRY, "straight", lambda **kw: StraightPlanner())
+    info = NavigatorInfo("straight", "geometric", "straight", StraightPlanner.knowledge,
+                         "the straight segment from start to goal (a test planner)")
+    register(info, lambda **kw: StraightPlanner())
+    try:
         yield
+    finally:
+        unregister("straight")
 
 
 @pytest.fixture

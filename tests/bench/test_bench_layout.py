@@ -129,7 +129,7 @@ def test_a_layout_is_rendered_by_one_function() -> None:
 
 def test_the_suites_names_from_before_the_split_still_import() -> None:
     names = (
-        "PLANNER_LABELS", "KINDS", "LEVELS", "HARD_FAMILIES", "PlannerEntry", "Cell",
+        "KINDS", "LEVELS", "HARD_FAMILIES", "PlannerEntry", "Cell",
         "AblationVariant", "Ablation", "Suite", "RRT_ITERATIONS", "paper_suite",
         "quick_suite", "hard_suite", "OBSERVATION_GROUPS", "IDQN_PARTS", "ablation_suite",
         "GUIDANCE_PARTS", "guided_ablation_suite", "ROBUST_CONDITIONS", "ROBUST_FULL",

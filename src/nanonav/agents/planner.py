@@ -6,8 +6,9 @@ Each is a :class:`~nanonav.agents.policy.LearnedPlanner` of its shipped model
 shipped ``dqn`` / ``idqn`` fly with the goal tie-break and the shield, the paper preset's
 models as the paper flies them (the greedy policy alone), the guided and swarm navigators with
 anticipation, the route tie-break, the swarm rules and the shield
-(``make_planner("gidqn", shield=False, tolerance=0)`` is the bare network). Importing this
-module registers them; :mod:`nanonav.planners` names none of them.
+(``make_planner("gidqn", shield=False, tolerance=0)`` is the bare network). The factories
+here are what their rows of the navigator table (:mod:`nanonav.agents.navigators`) name; this
+module loads torch, the table does not.
 """
 
 from __future__ import annotations
@@ -16,9 +17,7 @@ import os
 from typing import Any
 
 from nanonav.agents.filters import ROUTE_TOLERANCE, SHIELD_DEFAULT, TOLERANCE_DEFAULT
-from nanonav.agents.models import GUIDED, PAPER_MODELS, SWARM_MODELS
 from nanonav.agents.policy import LearnedPlanner
-from nanonav.planners.api import register_planner
 
 
 def _factory(name: str, shield_default: bool = SHIELD_DEFAULT,
@@ -35,9 +34,10 @@ def _factory(name: str, shield_default: bool = SHIELD_DEFAULT,
     return make
 
 
-register_planner("dqn")(_factory("dqn"))
-register_planner("idqn")(_factory("idqn"))
-for _name in PAPER_MODELS:
-    register_planner(_name)(_factory(_name, shield_default=False, tolerance_default=0.0))
-for _name in (*GUIDED, *SWARM_MODELS):
-    register_planner(_name)(_factory(_name, tolerance_default=ROUTE_TOLERANCE, flow_default=True))
+make_dqn = _factory("dqn")
+make_idqn = _factory("idqn")
+make_dqn_paper = _factory("dqn-paper", shield_default=False, tolerance_default=0.0)
+make_idqn_paper = _factory("idqn-paper", shield_default=False, tolerance_default=0.0)
+make_gidqn = _factory("gidqn", tolerance_default=ROUTE_TOLERANCE, flow_default=True)
+make_gdqn = _factory("gdqn", tolerance_default=ROUTE_TOLERANCE, flow_default=True)
+make_sgidqn = _factory("sgidqn", tolerance_default=ROUTE_TOLERANCE, flow_default=True)

@@ -36,6 +36,7 @@ from nanonav.agents.filters import (
     Shield,
 )
 from nanonav.agents.models import check_fits, resolve_checkpoint
+from nanonav.agents.navigators import LEARNED_KNOWLEDGE
 from nanonav.agents.networks import DQNNet, NetworkConfig, build_network
 from nanonav.agents.settings import EnvSettings, layout_from_json, policy_layout
 from nanonav.env.core import Observer
@@ -73,9 +74,7 @@ class LearnedPlanner:
     """
 
     closed_loop = True
-    #: The policy reads only its own state and range sensors (the shield: what a perfect
-    #: range sensor reports), so it may fly at every level.
-    knowledge = ("full", "map", "local")
+    knowledge = LEARNED_KNOWLEDGE
 
     def __init__(self, name: str, network: torch.nn.Module, env: EnvSettings, *,
                  physics: PhysicsParams | None = None,

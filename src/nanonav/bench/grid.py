@@ -23,26 +23,9 @@ import json
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
+from nanonav.planners.registry import label
 from nanonav.world.generators import EVAL_SEED_OFFSET, ScenarioSpec
 from nanonav.world.physics import PhysicsParams
-
-#: Display names of the registered planners, as the tables print them.
-PLANNER_LABELS = {
-    "astar": "A*",
-    "rrtstar": "RRT*",
-    "apf": "APF",
-    "greedy": "Greedy",
-    "dqn": "DQN",
-    "idqn": "IDQN",
-    "dqn-argmax": "DQN argmax",
-    "idqn-argmax": "IDQN argmax",
-    "astar-ff": "A* (flow-comp.)",
-    "replan": "Replan A*",
-    "dstar": "D* Lite",
-    "sipp": "SIPP",
-    "dqn-paper": "DQN paper preset",
-    "idqn-paper": "IDQN paper preset",
-}
 
 
 @dataclass(frozen=True)
@@ -73,7 +56,7 @@ class PlannerEntry:
 
     @property
     def label(self) -> str:
-        return PLANNER_LABELS.get(self.name, self.name) if self.alias is None else self.alias
+        return label(self.key)
 
     def config_id(self) -> str:
         """Short hash of what shapes this planner's rows (name, keywords, budget)."""

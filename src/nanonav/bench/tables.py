@@ -18,9 +18,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from nanonav.bench.grid import PLANNER_LABELS
 from nanonav.bench.metrics import CellStats
 from nanonav.bench.results import Results
+from nanonav.planners.registry import label as registry_label
 
 NA = "n/a"
 #: What a table shows for a navigator that refused every episode of a cell.
@@ -106,8 +106,9 @@ def delta(ours: float, theirs: float, digits: int = 1) -> str:
 
 
 def label(planner: str) -> str:
-    """The display name of ``planner``, as the tables print it."""
-    return PLANNER_LABELS.get(planner, planner)
+    """The display name of ``planner``, as the tables print it: the navigator table's label
+    (:func:`nanonav.planners.registry.label`, which also names a suite's variant of one)."""
+    return registry_label(planner)
 
 
 def raw_fields(s: CellStats) -> dict[str, Any]:

@@ -20,7 +20,8 @@ from nanonav.world.files import OutputError, check_writable
 
 #: Subcommand modules, in the order ``--help`` lists them. Missing ones are skipped, so a
 #: partial install still runs the rest.
-SUBCOMMANDS = ("scene", "plan", "view", "train", "eval", "bench", "report", "demo")
+SUBCOMMANDS = ("scene", "plan", "view", "train", "eval", "bench", "report", "demo",
+               "navigators")
 
 
 class UsageError(ValueError):

@@ -7,13 +7,27 @@ import argparse
 from pathlib import Path
 
 from nanonav.cli.options import GENERATE_SIZE, SEED
+from nanonav.planners.registry import navigators
 from nanonav.world import ScenarioSpec, generate
 from nanonav.world.generators import EVAL_SEED_OFFSET
 from nanonav.world.physics import PhysicsParams
+from nanonav.world.sensing import Sensing
 
-DEMO_PLANNERS = ("astar", "rrtstar", "apf", "greedy", "dqn", "idqn", "gdqn", "gidqn")
-#: The swarm navigators the demo flies on its swarm (independent: the uncoordinated baseline).
-DEMO_SWARM = ("independent", "prioritized", "orca", "sgidqn")
+#: The knowledge the demo's navigators fly at (what a user has: the map).
+DEMO_SENSING = Sensing("map")
+
+
+def demo_navigators() -> list[str]:
+    """The navigators the demo flies on its scene: every one of the navigator table that flies
+    a single robot at ``map`` knowledge, in the table's order."""
+    return [n.name for n in navigators() if not n.swarm and DEMO_SENSING.level in n.knowledge]
+
+
+def demo_swarm_navigators() -> list[str]:
+    """The navigators the demo flies on its swarm: the table's swarm navigators (independent,
+    the uncoordinated baseline, first)."""
+    return [n.name for n in navigators() if n.swarm and DEMO_SENSING.level in n.knowledge]
+
 #: The demo's swarm: a named condition (pairs that cross head-on).
 DEMO_SWARM_CONDITION = "8 robots swap"
 
@@ -29,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nanonav.planners import available_planners, make_planner, path_length, solve, warm_up
+    from nanonav.planners import make_planner, path_length, solve, warm_up
     from nanonav.viz.plots import plot_scene, save_figure
 
     out = Path(args.out)
@@ -45,13 +59,13 @@ def run(args: argparse.Namespace) -> int:
         f"start-goal {scene.straight_distance:.1f} mm  (saved to {out / 'scene.json'})"
     )
     header = (
-        f"{'planner':<9} {'success':<8} {'reason':<10} {'plan mm':>8} {'flown mm':>9} "
+        f"{'navigator':<11} {'success':<8} {'reason':<10} {'plan mm':>8} {'flown mm':>9} "
         f"{'plan ms':>9} {'nodes':>7} {'waypts':>6} {'steps':>6} {'energy':>7}"
     )
     print(header)
     print("-" * len(header))
     paths = {}
-    names = [n for n in DEMO_PLANNERS if n in available_planners()]
+    names = demo_navigators()
     warm_up()  # load compiled kernels first so the table times planning, not start-up
     for name in names:
         planner = make_planner(name)
@@ -64,13 +78,10 @@ def run(args: argparse.Namespace) -> int:
         paths[name] = ex.trajectory
         plan_len = path_length(plan.path)
         print(
-            f"{name:<9} {('yes' if ex.success else 'no'):<8} {ex.reason:<10} {plan_len:>8.1f} "
+            f"{name:<11} {('yes' if ex.success else 'no'):<8} {ex.reason:<10} {plan_len:>8.1f} "
             f"{ex.path_length_mm:>9.1f} {plan.planning_time_s * 1e3:>9.1f} {plan.nodes:>7d} "
             f"{plan.waypoints:>6d} {ex.steps:>6d} {ex.energy_left:>7.2f}"
         )
-    missing = [n for n in DEMO_PLANNERS if n not in names]
-    if missing:
-        print(f"(not available in this install: {', '.join(missing)})")
     fig = plot_scene(scene, paths=paths, title=f"{spec.kind} {spec.difficulty} {spec.size:g} mm")
     save_figure(fig, out / "paths.png")
     print(f"figure: {out / 'paths.png'}")
@@ -80,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _swarm(args: argparse.Namespace, out: Path, physics: PhysicsParams) -> None:
     """An 8-robot swap swarm (every pair crosses head-on) on a simple 100 mm sphere scene."""
-    from nanonav.planners import available_planners, fly_swarm, make_planner
+    from nanonav.planners import fly_swarm, make_planner
     from nanonav.planners.swarm import swarm_summary
     from nanonav.world.conditions.draw import generate_with
     from nanonav.world.conditions.menu import CONDITIONS
@@ -94,7 +105,7 @@ def _swarm(args: argparse.Namespace, out: Path, physics: PhysicsParams) -> None:
     header = f"{'navigator':<12} {'reached':>8} {'touched':>8} {'makespan s':>11} {'flown mm':>9}"
     print(header)
     print("-" * len(header))
-    for name in (n for n in DEMO_SWARM if n in available_planners()):
+    for name in demo_swarm_navigators():
         summary = swarm_summary(fly_swarm(make_planner(name), scene, args.seed,
                                           physics=physics), physics)
         print(f"{name:<12} {summary['reached']:>4d}/{summary['robots']:<3d} "

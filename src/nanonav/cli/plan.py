@@ -32,9 +32,6 @@ from nanonav.planners.api import DEFAULT_KNOWLEDGE
 from nanonav.planners.swarm import swarm_summary
 from nanonav.world import PhysicsParams, Scene
 
-#: Planners listed first by ``--planner all`` (the rest follow in name order).
-_ORDER = ("astar", "rrtstar", "apf", "greedy", "dqn", "idqn")
-
 
 def _process_age_s() -> float:
     """Seconds since this process started (Linux /proc; elsewhere since nanonav.cli loaded)."""
@@ -113,7 +110,7 @@ def _names(choice: str) -> list[str]:
     known = available_planners()
     names = [c.strip() for c in choice.split(",") if c.strip()]
     if names == ["all"]:
-        return [n for n in _ORDER if n in known] + sorted(set(known) - set(_ORDER))
+        return known  # the navigator table's order
     if "all" in names:
         raise ValueError("--planner: 'all' cannot be combined with other names (give all "
                          "alone, or a comma-separated list of navigators)")

@@ -1,10 +1,12 @@
-"""Navigators: one interface (:mod:`nanonav.planners.api`), the one flight loop and the path
-tracker (:mod:`nanonav.planners.flight`), path helpers (:mod:`nanonav.planners.paths`), and the
-classical navigators A*, RRT*, APF and greedy.
+"""Navigators: one interface (:mod:`nanonav.planners.api`), the one table of navigators
+(:mod:`nanonav.planners.registry`), the one flight loop and the path tracker
+(:mod:`nanonav.planners.flight`), path helpers (:mod:`nanonav.planners.paths`), and the
+classical navigators.
 
-Importing this package registers every classical navigator. The learned ones (``dqn``,
-``idqn``) are registered lazily: their module (and torch) is imported on the first
-``make_planner`` of their names, never by naming a classical one.
+Importing this package registers every classical navigator. The others (the learned ones of
+:mod:`nanonav.agents`, a user's plugins) register through the ``nanonav.navigators`` entry
+points when the table is first read past the classical names, so naming ``astar`` never
+imports torch and this package names none of them.
 """
 
 from __future__ import annotations
@@ -20,25 +22,27 @@ from nanonav.planners.api import (
     Outcome,
     Planner,
     PlanResult,
-    available_planners,
-    make_planner,
-    register_lazy,
-    register_planner,
 )
 from nanonav.planners.flight import fly, fly_swarm, solve
 from nanonav.planners.paths import count_waypoints, merge_collinear
+from nanonav.planners.registry import (
+    NavigatorInfo,
+    available_planners,
+    label,
+    make_planner,
+    navigator_info,
+    navigators,
+    register,
+    registered,
+)
 from nanonav.world.geometry import path_length
 
-# Classical navigator modules register themselves on import.
-for _name in ("astar", "rrt_star", "apf", "greedy", "dstar", "replan", "sipp", "swarm",
+# The classical navigators register themselves on import, in the table's order: the
+# geometric planners, the closed-loop ones, the swarm navigators. Every other navigator comes
+# in through the entry points (nanonav.planners.registry).
+for _name in ("astar", "rrt_star", "apf", "greedy", "replan", "dstar", "sipp", "swarm",
               "orca"):
     importlib.import_module(f"nanonav.planners.{_name}")
-
-#: Learned navigators: registered by their module when first asked for.
-LEARNED = {name: "nanonav.agents.planner"
-           for name in ("dqn", "idqn", "dqn-paper", "idqn-paper", "gidqn", "gdqn", "sgidqn")}
-for _name, _module in LEARNED.items():
-    register_lazy(_name, _module)
 
 
 def warm_up() -> None:
@@ -58,6 +62,7 @@ __all__ = [
     "ClosedLoopNavigator",
     "Controller",
     "Execution",
+    "NavigatorInfo",
     "Outcome",
     "PlanResult",
     "Planner",
@@ -65,11 +70,14 @@ __all__ = [
     "count_waypoints",
     "fly",
     "fly_swarm",
+    "label",
     "make_planner",
     "merge_collinear",
+    "navigator_info",
+    "navigators",
     "path_length",
-    "register_lazy",
-    "register_planner",
+    "register",
+    "registered",
     "solve",
     "warm_up",
 ]

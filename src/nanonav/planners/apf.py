@@ -34,8 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.api import PlanResult, register_planner
+from nanonav.planners.api import PlanResult
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, shortcut
+from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
 from nanonav.world.geometry import clearance, path_length
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
@@ -221,7 +222,9 @@ class APFPlanner:
         return x
 
 
-@register_planner("apf")
+@registered(NavigatorInfo(
+    "apf", "geometric", "APF", GEOMETRIC_KNOWLEDGE,
+    "an artificial potential field path with escapes, flown by the path tracker"))
 def make_apf(**kwargs: float | int | bool) -> APFPlanner:
     """Registry factory: keyword arguments are :class:`APFConfig` fields."""
     return APFPlanner(**kwargs)

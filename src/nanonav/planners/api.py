@@ -12,15 +12,13 @@ simulator (:mod:`nanonav.planners.flight`):
 
 :func:`nanonav.planners.flight.fly` and :func:`~nanonav.planners.flight.solve` fly either kind
 and return one :class:`Outcome` (the plan and its :class:`Execution`) per scene, so the CLI and
-the benchmark never special-case a navigator. Navigators are built by name
-(:func:`make_planner`); learned ones register lazily, by module path, so naming ``astar``
-never imports torch.
+the benchmark never special-case a navigator. Navigators are built by name from the one
+table of navigators (:mod:`nanonav.planners.registry`).
 """
 
 from __future__ import annotations
 
-import importlib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -166,45 +164,3 @@ class ClosedLoopNavigator(Protocol):
         navigator may know it at the start (at ``sensing.level``); later knowledge comes in the
         percepts."""
         ...
-
-
-
-# ------------------------------------------------------------------------- registry
-
-PlannerFactory = Callable[..., Any]
-_REGISTRY: dict[str, PlannerFactory] = {}
-_LAZY: dict[str, str] = {}
-
-
-def register_planner(name: str) -> Callable[[PlannerFactory], PlannerFactory]:
-    """Decorator: make ``factory(**kwargs)`` available as ``make_planner(name)``."""
-
-    def deco(factory: PlannerFactory) -> PlannerFactory:
-        _REGISTRY[name] = factory
-        _LAZY.pop(name, None)
-        return factory
-
-    return deco
-
-
-def register_lazy(name: str, module: str) -> None:
-    """Name a navigator that ``module`` registers when imported; it is imported on the first
-    :func:`make_planner` of that name (so heavy dependencies load only when used)."""
-    if name not in _REGISTRY:
-        _LAZY[name] = module
-
-
-def available_planners() -> list[str]:
-    """Names of all registered navigators (lazy ones included), sorted."""
-    return sorted({*_REGISTRY, *_LAZY})
-
-
-def make_planner(name: str, **kwargs: Any) -> Any:
-    """Build the navigator registered as ``name``; ``ValueError`` naming the choices otherwise."""
-    if name not in _REGISTRY and name in _LAZY:
-        importlib.import_module(_LAZY[name])
-    if name not in _REGISTRY:
-        raise ValueError(
-            f"planner: unknown planner {name!r} (choose from {', '.join(available_planners())})"
-        )
-    return _REGISTRY[name](**kwargs)

@@ -38,8 +38,9 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.api import PlanResult, register_planner
+from nanonav.planners.api import PlanResult
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, smooth_path
+from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
 from nanonav.world.costfield import W_SCALE as _W_SCALE
 from nanonav.world.costfield import fill_field as _fill_field
 from nanonav.world.geometry import OccupancyGrid, occupancy_grid, path_length
@@ -441,7 +442,9 @@ class AStarPlanner:
                           count_waypoints(path), info)
 
 
-@register_planner("astar")
+@registered(NavigatorInfo(
+    "astar", "geometric", "A*", GEOMETRIC_KNOWLEDGE,
+    "A* on the obstacles inflated by d_safe, smoothed, flown by the path tracker"))
 def make_astar(**kwargs: float) -> AStarPlanner:
     """Registry factory: keyword arguments are :class:`AStarConfig` fields."""
     return AStarPlanner(**kwargs)

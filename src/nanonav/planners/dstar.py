@@ -44,8 +44,8 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from nanonav.planners.api import register_planner
 from nanonav.planners.astar import MOVES, AStarConfig, _less, _sift_down, _sift_up
+from nanonav.planners.registry import NavigatorInfo, registered
 from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.costfield import fill_field as _fill_field
 from nanonav.world.physics import PhysicsParams
@@ -508,7 +508,9 @@ class DStarNavigator:
         return ReplanController(grids, known, physics, self.config)
 
 
-@register_planner("dstar")
+@registered(NavigatorInfo(
+    "dstar", "closed-loop", "D* Lite", DStarNavigator.knowledge,
+    "D* Lite on the sensed grid, repaired as obstacles come into view"))
 def make_dstar(*, resolution: float = 1.0, replan_every: int = 20, tolerance_mm: float = 1.0,
                compensate_flow: bool = True) -> DStarNavigator:
     """Registry factory: ``make_planner("dstar", resolution=1.0)`` (grid spacing, mm; the

@@ -46,6 +46,7 @@ from nanonav.planners.api import (
     PlanResult,
 )
 from nanonav.planners.paths import count_waypoints
+from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE
 from nanonav.world import kernels
 from nanonav.world.conditions.robots import robot_scene, swarm_robots
 from nanonav.world.geometry import path_length
@@ -307,7 +308,7 @@ def refuses(navigator: Any, sensing: Sensing) -> str | None:
     if knowledge not in KNOWLEDGE:
         raise ValueError(f"knowledge: unknown level {knowledge!r} (choose from "
                          f"{', '.join(KNOWLEDGE)})")
-    levels = tuple(getattr(navigator, "knowledge", ("full", "map")))
+    levels = tuple(getattr(navigator, "knowledge", GEOMETRIC_KNOWLEDGE))
     if knowledge not in levels:
         return (f"{navigator.name} needs {' or '.join(repr(k) for k in levels)} knowledge, "
                 f"was given {knowledge!r}")

@@ -38,8 +38,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.api import register_planner
 from nanonav.planners.paths import ClearanceChecker
+from nanonav.planners.registry import NavigatorInfo, registered
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept, Sensing, SensorSuite
@@ -221,7 +221,9 @@ class GreedyController:
                 "modes": dict(self.modes[k])}
 
 
-@register_planner("greedy")
+@registered(NavigatorInfo(
+    "greedy", "closed-loop", "Greedy", GreedyPlanner.knowledge,
+    "the k-step look-ahead greedy policy, on what its level knows near the robot"))
 def make_greedy(
     *,
     horizon: int = 10,

@@ -44,9 +44,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from nanonav.planners.api import PlanResult, register_planner
+from nanonav.planners.api import PlanResult
 from nanonav.planners.astar import AStarConfig, AStarPlanner
 from nanonav.planners.flight import Tracker, _velocity_cost
+from nanonav.planners.registry import NavigatorInfo, registered
 from nanonav.world.geometry import clearance
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
@@ -281,7 +282,9 @@ class OrcaNavigator:
         return OrcaController(tracker, self.config)
 
 
-@register_planner("orca")
+@registered(NavigatorInfo(
+    "orca", "swarm", "orca", OrcaNavigator.knowledge,
+    "A* plans tracked under reciprocal velocity obstacles between robots", swarm=True))
 def make_orca(*, resolution: float | None = None, **kwargs: Any) -> OrcaNavigator:
     """Registry factory: keywords of :class:`OrcaConfig` and A*'s grid ``resolution`` (mm)."""
     astar = AStarConfig() if resolution is None else AStarConfig(resolution=resolution)

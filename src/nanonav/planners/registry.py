@@ -30,6 +30,8 @@ ENTRY_POINTS = "nanonav.navigators"
 FAMILIES = ("geometric", "closed-loop", "swarm", "learned")
 #: The robot models (docs/design.md, *Robots*).
 MODELS = ("point",)
+#: What a geometric planner needs: the obstacle map (``local`` gives it none to plan on).
+GEOMETRIC_KNOWLEDGE = ("full", "map")
 
 
 class RegistryError(ValueError):
@@ -97,6 +99,28 @@ def register(info: NavigatorInfo, factory: Factory) -> None:
     _TABLE[info.name] = (info, factory)
 
 
+def unregister(name: str) -> None:
+    """Take ``name`` out of the table (a test's or a session's own navigator)."""
+    if name not in _TABLE:
+        raise RegistryError(f"name: {name!r} is not registered")
+    del _TABLE[name]
+
+
+def registered(info: NavigatorInfo) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Decorator: register the function it decorates as ``info``'s factory."""
+
+    def deco(factory: Callable[..., Any]) -> Callable[..., Any]:
+        register(info, factory)
+        return factory
+
+    return deco
+
+
+def is_registered(name: str) -> bool:
+    """Whether ``name`` is in the table already (entry points not loaded for it)."""
+    return name in _TABLE
+
+
 def _load_entry_points() -> None:
     """Import every entry point of :data:`ENTRY_POINTS` once (each registers on import)."""
     global _loaded_entry_points
@@ -140,8 +164,12 @@ def make_planner(name: str, **kwargs: Any) -> Any:
 
 
 def label(name: str) -> str:
-    """What reports print for navigator ``name`` (the name itself when not registered: a
-    suite's alias of one)."""
+    """What reports print for navigator ``name``: its table label; for a suite's variant of a
+    navigator, ``<name>-<variant>`` (``dqn-argmax``, ``gidqn-bare``), the navigator's label and
+    the variant (``DQN argmax``); anything else as it is."""
     if name not in _TABLE:
         _load_entry_points()
-    return _TABLE[name][0].label if name in _TABLE else name
+    if name in _TABLE:
+        return _TABLE[name][0].label
+    base, _, variant = name.rpartition("-")
+    return f"{_TABLE[base][0].label} {variant}" if base in _TABLE else name

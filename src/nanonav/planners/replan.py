@@ -31,10 +31,10 @@ from functools import partial
 
 import numpy as np
 
-from nanonav.planners.api import register_planner
 from nanonav.planners.astar import AStarConfig, AStarPlanner
 from nanonav.planners.dstar import DStarLite, IncrementalGrid
 from nanonav.planners.flight import TrackerConfig
+from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
 from nanonav.planners.replanning import ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.conditions.flows import flow_velocity
 from nanonav.world.physics import PhysicsParams
@@ -96,7 +96,9 @@ class ReplanNavigator:
                                 physics, self.config)
 
 
-@register_planner("replan")
+@registered(NavigatorInfo(
+    "replan", "closed-loop", "Replan A*", ReplanNavigator.knowledge,
+    "A* replanned as it flies; at full knowledge on travel times under the flow"))
 def make_replan(*, resolution: float = 1.0, replan_every: int = 20, tolerance_mm: float = 1.0,
                 compensate_flow: bool = True, drive_fraction: float = 0.9) -> ReplanNavigator:
     """Registry factory: ``make_planner("replan", replan_every=20)`` (keywords as in
@@ -115,7 +117,9 @@ class FlowCompensatedAStar(AStarPlanner):
     tracker = TrackerConfig(compensate_flow=True)
 
 
-@register_planner("astar-ff")
+@registered(NavigatorInfo(
+    "astar-ff", "geometric", "A* (flow-comp.)", GEOMETRIC_KNOWLEDGE,
+    "A*'s plan flown by the tracker with the measured drift compensated"))
 def make_astar_ff(**kwargs: float) -> FlowCompensatedAStar:
     """Registry factory: keyword arguments are :class:`~nanonav.planners.astar.AStarConfig`
     fields."""

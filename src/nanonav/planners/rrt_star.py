@@ -37,8 +37,9 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.api import PlanResult, register_planner
+from nanonav.planners.api import PlanResult
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, smooth_path
+from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
 from nanonav.world.kernels import segment_clearance_kernel
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
@@ -560,7 +561,9 @@ def warm_up() -> None:
     RRTStarPlanner(max_iterations=30, time_budget_s=None, smooth=False).plan(scene, seed=0)
 
 
-@register_planner("rrtstar")
+@registered(NavigatorInfo(
+    "rrtstar", "geometric", "RRT*", GEOMETRIC_KNOWLEDGE,
+    "RRT* (asymptotically optimal sampling), smoothed, flown by the path tracker"))
 def make_rrt_star(**kwargs: float | int | None) -> RRTStarPlanner:
     """Registry factory: keyword arguments are :class:`RRTStarConfig` fields."""
     return RRTStarPlanner(**kwargs)

@@ -38,10 +38,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.api import register_planner
 from nanonav.planners.astar import AStarConfig
 from nanonav.planners.dstar import _moves
 from nanonav.planners.flight import _velocity_cost
+from nanonav.planners.registry import NavigatorInfo, registered
 from nanonav.planners.replanning import SceneGrid
 from nanonav.world.conditions.movers import LinearMotion, mover_position
 from nanonav.world.physics import PhysicsParams, candidate_velocities
@@ -416,7 +416,9 @@ class SippNavigator:
         return SippController(grids, physics, self.config)
 
 
-@register_planner("sipp")
+@registered(NavigatorInfo(
+    "sipp", "closed-loop", "SIPP", SippNavigator.knowledge,
+    "safe-interval path planning over the movers' known motion"))
 def make_sipp(*, resolution: float = 1.0, **kwargs: Any) -> SippNavigator:
     """Registry factory: ``make_planner("sipp", speed_fraction=0.6)`` (keywords as in
     :class:`SippConfig`, and the grid ``resolution`` in mm)."""

@@ -37,8 +37,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.api import Outcome, PlanResult, make_planner, register_planner
+from nanonav.planners.api import Outcome, PlanResult
 from nanonav.planners.astar import AStarConfig
+from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, make_planner, registered
 from nanonav.planners.sipp import _CHUNK, SippConfig, SippController, SippGrid, TimedPath
 from nanonav.world.geometry import FAR
 from nanonav.world.physics import PhysicsParams
@@ -70,7 +71,9 @@ class IndependentNavigator:
         return replace(result, planner=self.name, info={**result.info, "base": self.base.name})
 
 
-@register_planner("independent")
+@registered(NavigatorInfo(
+    "independent", "swarm", "independent", GEOMETRIC_KNOWLEDGE,
+    "each robot its own A* plan, no coordination (the swarm baseline)", swarm=True))
 def _make_independent(**kwargs: Any) -> IndependentNavigator:
     return IndependentNavigator(**kwargs)
 
@@ -247,7 +250,9 @@ class PrioritizedNavigator:
         return PrioritizedController(known, physics, self.config, self.astar, self.prio)
 
 
-@register_planner("prioritized")
+@registered(NavigatorInfo(
+    "prioritized", "swarm", "prioritized", PrioritizedNavigator.knowledge,
+    "space-time A* in priority order, each robot reserving its timed plan", swarm=True))
 def _make_prioritized(*, resolution: float = 1.0, slack_mm: float = 1.5, hold_s: float = 5.0,
                       retry_every: int = 10, **kwargs: Any) -> PrioritizedNavigator:
     """Registry factory: keywords of :class:`PrioritizedConfig`, of ``SippConfig`` (the plan

@@ -30,7 +30,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from nanonav.bench.grid import (
-    PLANNER_LABELS,
     Ablation,
     AblationVariant,
     Cell,
@@ -53,7 +52,7 @@ from nanonav.bench.suites.swarm import (
 
 __all__ = [
     "GUIDANCE_PARTS", "HARD_FAMILIES", "IDQN_PARTS", "KINDS", "LEVELS", "OBSERVATION_GROUPS",
-    "PLANNER_LABELS", "ROBUST_CONDITIONS", "ROBUST_FULL", "RRT_ITERATIONS", "SUITES",
+    "ROBUST_CONDITIONS", "ROBUST_FULL", "RRT_ITERATIONS", "SUITES",
     "SWARM_FLOWS", "SWARM_LARGE_EPISODES", "SWARM_ROBOTS", "Ablation", "AblationVariant",
     "Cell", "PlannerEntry", "Suite", "ablation_suite", "classical", "get_suite", "guided",
     "guided_ablation_suite", "hard_suite", "learned", "paper_suite", "quick_suite",
