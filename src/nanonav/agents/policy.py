@@ -36,6 +36,7 @@ from nanonav.agents.filters import (
     Shield,
 )
 from nanonav.agents.models import check_fits, resolve_checkpoint
+from nanonav.agents.navigators import LEARNED_KNOWLEDGE
 from nanonav.agents.networks import DQNNet, NetworkConfig, build_network
 from nanonav.agents.settings import EnvSettings, layout_from_json, policy_layout
 from nanonav.env.core import Observer
@@ -73,9 +74,7 @@ class LearnedPlanner:
     """
 
     closed_loop = True
-    #: The policy reads only its own state and range sensors (the shield: what a perfect
-    #: range sensor reports), so it may fly at every level.
-    knowledge = ("full", "map", "local")
+    knowledge = LEARNED_KNOWLEDGE
 
     def __init__(self, name: str, network: torch.nn.Module, env: EnvSettings, *,
                  physics: PhysicsParams | None = None,
@@ -108,7 +107,7 @@ class LearnedPlanner:
             cfg = ck.config
             net_cfg = NetworkConfig(**{k: tuple(v) if isinstance(v, list) else v
                                        for k, v in cfg["network"].items()})
-            env = EnvSettings(**cfg["env"])
+            env = EnvSettings.from_dict(cfg["env"])
             layout = layout_from_json(cfg["layout"])
             network = build_network(net_cfg, int(cfg["obs_dim"]), layout)
             network.load_state_dict(ck.model)  # strict: every key and shape of that network
@@ -149,7 +148,7 @@ class LearnedPlanner:
     @property
     def sensing_range_mm(self) -> float:
         """The reach of the sensors the network was trained with, mm."""
-        return float(self.env_settings.sensing_range_mm)
+        return float(self.env_settings.obs_config.sensing_range_mm)
 
     def refuses_sensing(self, sensing: Sensing) -> str | None:
         """Why it cannot fly with ``sensing``: its observation reads range sensors of the

@@ -32,9 +32,6 @@ from nanonav.planners.api import DEFAULT_KNOWLEDGE
 from nanonav.planners.swarm import swarm_summary
 from nanonav.world import PhysicsParams, Scene
 
-#: Planners listed first by ``--planner all`` (the rest follow in name order).
-_ORDER = ("astar", "rrtstar", "apf", "greedy", "dqn", "idqn")
-
 
 def _process_age_s() -> float:
     """Seconds since this process started (Linux /proc; elsewhere since nanonav.cli loaded)."""
@@ -113,7 +110,7 @@ def _names(choice: str) -> list[str]:
     known = available_planners()
     names = [c.strip() for c in choice.split(",") if c.strip()]
     if names == ["all"]:
-        return [n for n in _ORDER if n in known] + sorted(set(known) - set(_ORDER))
+        return known  # the navigator table's order
     if "all" in names:
         raise ValueError("--planner: 'all' cannot be combined with other names (give all "
                          "alone, or a comma-separated list of navigators)")
@@ -187,7 +184,7 @@ def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str
                  as_json: bool) -> None:
     """A swarm's report: one row per robot and navigator, then each navigator's swarm summary
     (:func:`~nanonav.planners.swarm.swarm_summary`). ``--json``: one object per robot and
-    navigator and nothing else (DESIGN.md); the summary follows from them."""
+    navigator and nothing else (docs/design.md, *Command line*); the summary follows from them."""
     if as_json:
         for r in rows:
             print(json.dumps(r))
