@@ -199,7 +199,7 @@ def test_the_train_summary_is_strict_json_without_episodes(tmp_path: Path, tiny_
     ("env: {reward_overrides: {gama: 1.0}}", "env.reward_overrides.gama: unknown setting"),
     ("env: {reward_overrides: {gamma: yes}}", "reward_overrides.gamma: must be a finite"),
     ("curriculum: {kinds: [1, 2]}", "config.curriculum.kinds: must be a list of strings"),
-    ("torch_threads: 0", "config.torch_threads: out of range"),
+    ("torch_threads: 0", "config.torch_threads: must be an integer in [1, 1024], got 0"),
     ("checkpoint_every_s: .nan", "config.checkpoint_every_s: must be a finite number"),
     ("dqn: {lr: 1e-3\n  batch_size: 3", "not valid YAML at line"),
     ("dqn: !!python/object:os.system {}", "tags are refused"),
@@ -223,7 +223,7 @@ def test_train_config_and_budget_refuse_non_finite_values() -> None:
         Budget(steps=10.5)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"config\.checkpoint_every_s"):
         TrainConfig(checkpoint_every_s=float("nan"))
-    with pytest.raises(ValueError, match=r"config\.torch_threads: out of range"):
+    with pytest.raises(ValueError, match=r"config\.torch_threads: must be an integer in \[1, "):
         TrainConfig(torch_threads=-5)
 
 

@@ -35,6 +35,7 @@ from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 from nanonav.world.conditions.menu import pick
 from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpec, generate
 from nanonav.world.scenes import Scene
+from nanonav.world.validate import check_settings, flag, fraction, real, whole
 
 #: The conditions domain randomisation draws from, uniformly (strengths in units of v_max):
 #: its subset of the named conditions (:data:`nanonav.world.conditions.menu.CONDITIONS`). They
@@ -92,20 +93,20 @@ class CurriculumConfig:
         robot_radius_mm: the swarm robots' body radius, mm (the swarm suite's 0.5 mm).
     """
 
-    enabled: bool = True
+    enabled: bool = flag(True)
     kinds: tuple[str, ...] = ("rect", "sphere", "mixed")
     difficulties: tuple[str, ...] = ("simple", "medium", "difficult")
     sizes: tuple[float, ...] = (100.0,)
     final_sizes: tuple[float, ...] = (50.0, 100.0, 200.0)
-    per_kind: bool = False
-    threshold: float = 0.85
-    window: int = 200
-    replay_prob: float = 0.2
-    corridor_fraction: float = 0.5
-    conditions_prob: float = 0.0
-    scene_pool: int = 0
-    swap_prob: float = 0.0
-    robot_radius_mm: float = 0.5
+    per_kind: bool = flag(False)
+    threshold: float = fraction(0.85)
+    window: int = whole(200, low=1)
+    replay_prob: float = fraction(0.2)
+    corridor_fraction: float = fraction(0.5)
+    conditions_prob: float = fraction(0.0)
+    scene_pool: int = whole(0, low=0)
+    swap_prob: float = fraction(0.0)
+    robot_radius_mm: float = real(0.5, low=0.0, high=5.0, low_open=True)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kinds", tuple(self.kinds))
@@ -118,21 +119,7 @@ class CurriculumConfig:
                                  f"(choose from {', '.join(DIFFICULTIES)})")
         if not self.kinds or not self.difficulties or not self.sizes:
             raise ValueError("curriculum: kinds, difficulties and sizes must not be empty")
-        if not 0.0 <= self.threshold <= 1.0 or not 0.0 <= self.replay_prob <= 1.0:
-            raise ValueError("curriculum.threshold and replay_prob: must be in [0, 1]")
-        if not (isinstance(self.scene_pool, int) and self.scene_pool >= 0):
-            raise ValueError(f"curriculum.scene_pool: must be an integer >= 0, "
-                             f"got {self.scene_pool!r}")
-        if not 0.0 <= self.conditions_prob <= 1.0:
-            raise ValueError(f"curriculum.conditions_prob: must be in [0, 1], "
-                             f"got {self.conditions_prob!r}")
-        if self.window < 1:
-            raise ValueError(f"curriculum.window: must be >= 1, got {self.window}")
-        if not 0.0 <= self.swap_prob <= 1.0:
-            raise ValueError(f"curriculum.swap_prob: must be in [0, 1], got {self.swap_prob!r}")
-        if not 0.0 < self.robot_radius_mm <= 5.0:
-            raise ValueError(f"curriculum.robot_radius_mm: must be in (0, 5] mm, "
-                             f"got {self.robot_radius_mm!r}")
+        check_settings(self, "curriculum.")
 
     def stages(self) -> list[Stage]:
         """The stages in order; the last one is the full mixture."""

@@ -29,6 +29,15 @@ from numpy.typing import NDArray
 from torch import nn
 
 from nanonav.agents.buffers import Batch, PrioritizedReplayBuffer, ReplayBuffer
+from nanonav.world.validate import (
+    check_settings,
+    flag,
+    fraction,
+    nonnegative,
+    positive,
+    real,
+    whole,
+)
 
 
 @dataclass(frozen=True)
@@ -57,41 +66,28 @@ class DQNConfig:
         priority_eps: added to |TD error| so no transition has priority 0.
     """
 
-    lr: float = 1e-4
-    batch_size: int = 128
-    buffer_size: int = 100_000
-    gamma: float = 0.95
-    tau: float = 0.01
-    eps_start: float = 1.0
-    eps_end: float = 0.01
-    eps_decay: int = 100_000
-    learning_starts: int = 2_000
-    updates_per_step: float = 1.0
-    max_grad_norm: float = 10.0
-    huber_delta: float = 1.0
-    n_step: int = 1
-    double: bool = True
-    prioritized: bool = True
-    alpha: float = 0.6
-    beta_start: float = 0.4
-    beta_steps: int = 500_000
-    priority_eps: float = 1e-3
+    lr: float = positive(1e-4)
+    batch_size: int = whole(128, low=1)
+    buffer_size: int = whole(100_000, low=1)
+    gamma: float = fraction(0.95)
+    tau: float = real(0.01, low=0.0, high=1.0, low_open=True)
+    eps_start: float = fraction(1.0)
+    eps_end: float = fraction(0.01)
+    eps_decay: int = whole(100_000, low=1)
+    learning_starts: int = whole(2_000, low=0)
+    updates_per_step: float = nonnegative(1.0)
+    max_grad_norm: float = positive(10.0)
+    huber_delta: float = positive(1.0)
+    n_step: int = whole(1, low=1)
+    double: bool = flag(True)
+    prioritized: bool = flag(True)
+    alpha: float = nonnegative(0.6)
+    beta_start: float = fraction(0.4)
+    beta_steps: int = whole(500_000, low=1)
+    priority_eps: float = positive(1e-3)
 
     def __post_init__(self) -> None:
-        checks = {
-            "lr": self.lr > 0, "batch_size": self.batch_size >= 1,
-            "buffer_size": self.buffer_size >= 1, "gamma": 0 <= self.gamma <= 1,
-            "tau": 0 < self.tau <= 1, "eps_start": 0 <= self.eps_start <= 1,
-            "eps_end": 0 <= self.eps_end <= 1, "eps_decay": self.eps_decay >= 1,
-            "learning_starts": self.learning_starts >= 0,
-            "updates_per_step": self.updates_per_step >= 0,
-            "max_grad_norm": self.max_grad_norm > 0, "huber_delta": self.huber_delta > 0,
-            "n_step": self.n_step >= 1, "beta_start": 0 <= self.beta_start <= 1,
-            "beta_steps": self.beta_steps >= 1,
-        }
-        for name, ok in checks.items():
-            if not ok:
-                raise ValueError(f"dqn.{name}: out of range ({getattr(self, name)!r})")
+        check_settings(self, "dqn.")
 
 
 class NStepAccumulator:

@@ -47,6 +47,7 @@ from torch import nn
 
 from nanonav.env.observations import MOVER_TOKEN
 from nanonav.world.physics import N_ACTIONS
+from nanonav.world.validate import check_settings, flag, one_of, whole
 
 ARCHS = ("dqn", "idqn")
 
@@ -93,39 +94,29 @@ class NetworkConfig:
             switch.
     """
 
-    arch: str = "idqn"
-    hidden: int = 256
-    layers: int = 2
-    d_model: int = 64
-    heads: int = 8
-    ff: int = 128
-    tokens: str = "grouped"
-    rays_per_token: int = 1
-    output_norm: bool = False
-    goal_direction: bool = True
-    approach_features: bool = False
-    attention: bool = True
-    residual: bool = True
-    layer_norm: bool = True
+    arch: str = one_of("idqn", ARCHS)
+    hidden: int = whole(256, low=1)
+    layers: int = whole(2, low=1)
+    d_model: int = whole(64, low=1)
+    heads: int = whole(8, low=1)
+    ff: int = whole(128, low=1)
+    tokens: str = one_of("grouped", TOKEN_MODES)
+    rays_per_token: int = whole(1, low=1)
+    output_norm: bool = flag(False)
+    goal_direction: bool = flag(True)
+    approach_features: bool = flag(False)
+    attention: bool = flag(True)
+    residual: bool = flag(True)
+    layer_norm: bool = flag(True)
 
     def __post_init__(self) -> None:
-        if self.arch not in ARCHS:
-            raise ValueError(f"network.arch: unknown {self.arch!r} (choose from {ARCHS})")
-        if self.tokens not in TOKEN_MODES:
-            raise ValueError(f"network.tokens: unknown {self.tokens!r} (choose from {TOKEN_MODES})")
-        for name in ("hidden", "layers", "d_model", "heads", "ff", "rays_per_token"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise ValueError(f"network.{name}: must be a positive integer, got {value!r}")
+        check_settings(self, "network.")
         if self.d_model % self.heads:
             raise ValueError(
                 f"network.d_model: {self.d_model} must be divisible by heads={self.heads}"
             )
         for name in IDQN_SWITCHES:
-            value = getattr(self, name)
-            if not isinstance(value, bool):
-                raise ValueError(f"network.{name}: must be true or false, got {value!r}")
-            if self.arch == "dqn" and not value:
+            if self.arch == "dqn" and not getattr(self, name):
                 raise ValueError(f"network.{name}: the dqn has no {name.replace('_', ' ')} to "
                                  "remove (an idqn switch: leave it true or use arch idqn)")
 

@@ -16,6 +16,7 @@ from nanonav.env.config import EnvConfig
 from nanonav.env.observations import ObservationConfig
 from nanonav.env.rewards import default_config
 from nanonav.world.physics import PhysicsParams
+from nanonav.world.validate import check_settings, real, whole
 
 #: The observation settings old checkpoints stored flat in ``env`` (before the
 #: :class:`~nanonav.env.observations.ObservationConfig` was nested as ``obs_config``), and
@@ -56,23 +57,22 @@ class EnvSettings:
             robots.
     """
 
-    n_envs: int = 64
+    n_envs: int = whole(64, low=1)
     observation: str = "sensor"
     obs_config: ObservationConfig = field(default_factory=ObservationConfig)
     reward: str = "shaped"
     reward_overrides: dict[str, float] = field(default_factory=dict)
-    decision_interval: int = 4
+    decision_interval: int = whole(4, low=1)
     drop: tuple[str, ...] = ()
-    goal_radius_mm: float | None = None
-    swarm_size: int = 1
+    goal_radius_mm: float | None = real(None, low=0.0, low_open=True, optional=True)
+    swarm_size: int = whole(1, low=1, high=1024)
 
     def __post_init__(self) -> None:
         from nanonav.env.observations import PAPER_GROUPS, SENSOR_GROUPS
 
+        check_settings(self, "env.")
         if not isinstance(self.obs_config, ObservationConfig):
             raise ValueError("env.obs_config: must be an ObservationConfig")
-        if self.goal_radius_mm is not None and not self.goal_radius_mm > 0:
-            raise ValueError(f"env.goal_radius_mm: must be > 0 mm, got {self.goal_radius_mm!r}")
         if self.reward in ("shaped", "paper") and isinstance(self.reward_overrides, dict):
             from nanonav.agents.fields import check_values  # names and types of the reward's
 

@@ -52,6 +52,7 @@ from nanonav.agents.settings import (  # noqa: F401  (re-exported: the training 
     policy_layout,
 )
 from nanonav.world.files import FolderLock, atomic_save, atomic_write_text, fsync_dir
+from nanonav.world.validate import check_settings, flag, nonnegative, one_of, positive, whole
 
 ALGOS = ("dqn", "idqn")
 
@@ -77,37 +78,25 @@ class TrainConfig:
             tokens' embeddings keep their initialisation. None: train from scratch.
     """
 
-    algo: str = "idqn"
-    seed: int = 0
+    algo: str = one_of("idqn", ALGOS)
+    seed: int = whole(0, low=0)
     env: EnvSettings = field(default_factory=EnvSettings)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     dqn: DQNConfig = field(default_factory=DQNConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
-    torch_threads: int = 1
-    checkpoint_every_s: float = 180.0
-    log_every_s: float = 10.0
-    save_replay: bool = True
-    device: str = "auto"
+    torch_threads: int = whole(1, low=1, high=1024)
+    checkpoint_every_s: float = positive(180.0)
+    log_every_s: float = nonnegative(10.0)
+    save_replay: bool = flag(True)
+    device: str = one_of("auto", DEVICES)
     init_from: str | None = None
 
     def __post_init__(self) -> None:
-        if self.device not in DEVICES:
-            raise ValueError(f"config.device: unknown {self.device!r} "
-                             f"(choose from {', '.join(DEVICES)})")
+        check_settings(self, "config.")
         if self.init_from is not None and (not isinstance(self.init_from, str)
                                            or not self.init_from):
             raise ValueError(f"config.init_from: must be a model name or file, got "
                              f"{self.init_from!r}")
-        if self.algo not in ALGOS:
-            raise ValueError(f"algo: unknown {self.algo!r} (choose from {', '.join(ALGOS)})")
-        top = ("seed", "torch_threads", "checkpoint_every_s", "log_every_s", "save_replay")
-        check_values(TrainConfig, {k: getattr(self, k) for k in top}, "config")
-        ranges = {"seed": self.seed >= 0, "torch_threads": 1 <= self.torch_threads <= 1024,
-                  "checkpoint_every_s": self.checkpoint_every_s > 0,
-                  "log_every_s": self.log_every_s >= 0}
-        for name, ok in ranges.items():
-            if not ok:
-                raise ValueError(f"config.{name}: out of range ({getattr(self, name)!r})")
         if self.network.arch != self.algo:
             object.__setattr__(self, "network",
                                dataclasses.replace(self.network, arch=self.algo))

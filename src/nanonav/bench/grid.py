@@ -25,7 +25,9 @@ from typing import Any
 
 from nanonav.planners.registry import label
 from nanonav.world.generators import EVAL_SEED_OFFSET, ScenarioSpec
+from nanonav.world.knowledge import DEFAULT_LEVEL, DEFAULT_SENSE_RANGE, LEVELS
 from nanonav.world.physics import PhysicsParams
+from nanonav.world.validate import check_settings, one_of, positive, whole
 
 
 @dataclass(frozen=True)
@@ -187,16 +189,16 @@ class Suite:
     description: str
     planners: tuple[PlannerEntry, ...]
     cells: tuple[Cell, ...]
-    episodes: int = 100
+    episodes: int = whole(100, low=1)
     seeds: tuple[int, ...] = (0,)
     seed_base: int = EVAL_SEED_OFFSET
     physics: PhysicsParams = field(default_factory=PhysicsParams)
-    knowledge: str = "map"
-    sense_range_mm: float = 20.0
-    split: str = "test"
+    knowledge: str = one_of(DEFAULT_LEVEL, LEVELS)
+    sense_range_mm: float = positive(DEFAULT_SENSE_RANGE)
+    split: str = one_of("test", ("test", "validation"))
     tables: tuple[str, ...] = ("cells",)
-    figure_episodes: int = 1
-    chunk: int = 10
+    figure_episodes: int = whole(1, low=0)
+    chunk: int = whole(10, low=1)
     training_logs: tuple[tuple[str, str], ...] = (
         ("DQN", "dqn.train.jsonl"),
         ("IDQN", "idqn.train.jsonl"),
@@ -204,21 +206,14 @@ class Suite:
     ablation: Ablation | None = None
 
     def __post_init__(self) -> None:
-        if self.episodes < 1:
-            raise ValueError(f"episodes: must be >= 1, got {self.episodes}")
+        check_settings(self)
         if not self.seeds:
             raise ValueError("seeds: a suite needs at least one run seed")
-        if self.split not in ("test", "validation"):
-            raise ValueError(f"split: must be test or validation, got {self.split!r}")
         if self.seed_base < EVAL_SEED_OFFSET and self.split == "test":
             raise ValueError(
                 f"seed_base: evaluation scenes must use seeds >= EVAL_SEED_OFFSET "
                 f"({EVAL_SEED_OFFSET}), got {self.seed_base}"
             )
-        if self.chunk < 1:
-            raise ValueError(f"chunk: must be >= 1, got {self.chunk}")
-        if self.knowledge not in ("full", "map", "local"):
-            raise ValueError(f"knowledge: must be full, map or local, got {self.knowledge!r}")
 
     def scene_seeds(self, episodes: int | None = None) -> range:
         """Scene seeds of every cell (the same for every planner: paired)."""
@@ -264,7 +259,8 @@ class Suite:
         # PhysicsParams had a uniform flow field (always zero in a suite) until the flow became
         # the scene's alone: the id keeps it, so committed folders keep their configuration.
         data["physics"]["flow"] = [0.0, 0.0, 0.0]
-        for key, default in (("knowledge", "map"), ("split", "test"), ("sense_range_mm", 20.0)):
+        for key, default in (("knowledge", DEFAULT_LEVEL), ("split", "test"),
+                             ("sense_range_mm", DEFAULT_SENSE_RANGE)):
             if data[key] == default:  # configurations from before these fields keep their id
                 data.pop(key)
         for key in ("episodes", "description", "planners", "cells", "chunk", "tables",

@@ -19,6 +19,7 @@ from nanonav.env.scenes import EnvConfigError
 from nanonav.world.conditions.draw import ConditionsSpec
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.simulator import BACKENDS
+from nanonav.world.validate import check_settings, flag, fraction, one_of, whole
 
 
 @dataclass(frozen=True)
@@ -55,33 +56,23 @@ class EnvConfig:
     reward: str = "shaped"
     reward_config: PaperRewardConfig | ShapedRewardConfig | None = None
     physics: PhysicsParams = field(default_factory=PhysicsParams)
-    decision_interval: int = 4
-    bank_size: int = 32
-    fresh_scene_prob: float = 0.05
-    seed_offset: int = 0
+    decision_interval: int = whole(4, low=1)
+    bank_size: int = whole(32, low=1)
+    fresh_scene_prob: float = fraction(0.05)
+    seed_offset: int = whole(0, low=0)
     conditions: ConditionsSpec | None = None
-    backend: str = "numba"
-    parallel: bool = False
-    swarm_size: int = 1
+    backend: str = one_of("numba", BACKENDS)
+    parallel: bool = flag(False)
+    swarm_size: int = whole(1, low=1, high=1024)
 
     def __post_init__(self) -> None:
         check_observation(self.observation)
         check_reward(self.reward)
-        di = self.decision_interval
-        if isinstance(di, bool) or not isinstance(di, int) or di < 1:
-            raise EnvConfigError(f"decision_interval: must be an integer >= 1, got {di!r}")
-        if self.backend not in BACKENDS:
-            raise EnvConfigError(
-                f"backend: unknown backend {self.backend!r} (choose numba or numpy)")
+        check_settings(self, error=EnvConfigError)
         if not isinstance(self.physics, PhysicsParams):
             raise EnvConfigError("physics: must be a PhysicsParams")
         if not isinstance(self.obs_config, ObservationConfig):
             raise EnvConfigError("obs_config: must be an ObservationConfig")
-        k = self.swarm_size
-        if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 1024:
-            raise EnvConfigError(f"swarm_size: must be an integer in [1, 1024], got {k!r}")
-        if not isinstance(self.parallel, bool):
-            raise EnvConfigError(f"parallel: must be True or False, got {self.parallel!r}")
 
     def with_changes(self, **changes: Any) -> EnvConfig:
         """A copy with ``changes`` (fields of this class; an unknown name is an error that

@@ -53,7 +53,6 @@ episode have left and are not listed). Range rays do not see robots; the tokens 
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,9 +60,11 @@ from numpy.typing import NDArray
 
 from nanonav.world.conditions.movers import surface_distance
 from nanonav.world.geometry import Obstacles, clearance, fibonacci_directions, ray_cast
+from nanonav.world.knowledge import DEFAULT_SENSE_RANGE
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.sensing import SensedBodies
 from nanonav.world.simulator import SenseColumns
+from nanonav.world.validate import check_settings, flag, one_of, positive, whole
 
 #: Group order of each observation kind, with each group's size (``rays`` is n_rays).
 PAPER_GROUPS: tuple[str, ...] = ("position", "velocity", "resistance", "d_obs", "step", "energy")
@@ -85,6 +86,10 @@ _FIXED_SIZES = {
 #: Lower bounds (the others: 0).
 _LOWER = {"goal": -1.0, "velocity": -1.0, "flow": -2.0, "ray_speed": -1.0}
 _UPPER = {"flow": 2.0}  # the others: bounded above by 1
+
+
+#: The ray sets (``auto``: the grid's 26 when ``n_rays`` is 26, else a Fibonacci sphere).
+RAY_SETS = ("auto", "grid", "fibonacci")
 
 
 class ObservationError(ValueError):
@@ -120,43 +125,22 @@ class ObservationConfig:
             robot's swarm within sensing range as tokens (the same 8 values as a mover's).
     """
 
-    n_rays: int = 26
-    ray_set: str = "auto"
-    sensing_range_mm: float = 20.0
+    n_rays: int = whole(26, low=1)
+    ray_set: str = one_of("auto", RAY_SETS)
+    sensing_range_mm: float = positive(DEFAULT_SENSE_RANGE)
     drop: tuple[str, ...] = ()
-    flow: bool = False
-    closing_speed: bool = False
-    guidance: bool = False
-    mover_tokens: int = 0
-    robot_tokens: int = 0
+    flow: bool = flag(False)
+    closing_speed: bool = flag(False)
+    guidance: bool = flag(False)
+    mover_tokens: int = whole(0, low=0, high=32)
+    robot_tokens: int = whole(0, low=0, high=32)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n_rays, int) or isinstance(self.n_rays, bool) or self.n_rays < 1:
-            raise ObservationError(f"n_rays: must be an integer >= 1, got {self.n_rays!r}")
-        if self.ray_set not in ("auto", "grid", "fibonacci"):
-            raise ObservationError(
-                f"ray_set: unknown ray set {self.ray_set!r} (choose auto, grid or fibonacci)"
-            )
+        check_settings(self, error=ObservationError)
         if self.ray_set == "grid" and self.n_rays != 26:
             raise ObservationError(f"n_rays: the grid ray set has 26 rays, got {self.n_rays}")
-        r = self.sensing_range_mm
-        if not (isinstance(r, int | float) and math.isfinite(r) and r > 0):
-            raise ObservationError(f"sensing_range_mm: must be a finite number > 0, got {r!r}")
         if isinstance(self.drop, str):
             raise ObservationError(f"drop: must be a tuple of group names, got {self.drop!r}")
-        if not isinstance(self.flow, bool):
-            raise ObservationError(f"flow: must be True or False, got {self.flow!r}")
-        if not isinstance(self.closing_speed, bool):
-            raise ObservationError(
-                f"closing_speed: must be True or False, got {self.closing_speed!r}")
-        if not isinstance(self.guidance, bool):
-            raise ObservationError(f"guidance: must be True or False, got {self.guidance!r}")
-        m = self.mover_tokens
-        if not isinstance(m, int) or isinstance(m, bool) or not 0 <= m <= 32:
-            raise ObservationError(f"mover_tokens: must be an integer in [0, 32], got {m!r}")
-        k = self.robot_tokens
-        if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k <= 32:
-            raise ObservationError(f"robot_tokens: must be an integer in [0, 32], got {k!r}")
         unknown = [g for g in self.drop if g not in ALL_GROUPS]
         if unknown:
             raise ObservationError(

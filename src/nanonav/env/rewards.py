@@ -80,13 +80,14 @@ the goal). ``gamma`` defaults to 1 (see :class:`ShapedRewardConfig` for why).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.world.physics import Event, PhysicsParams
+from nanonav.world.validate import check_settings, fraction, nonnegative, one_of, positive, real
 
 REWARDS: tuple[str, ...] = ("shaped", "paper")
 FloatArray = NDArray[np.float64]
@@ -98,15 +99,6 @@ _GOAL, _COLLISION, _OUT, _ENERGY = (
 
 class RewardError(ValueError):
     """Bad reward settings; the message names the field."""
-
-
-def _check_fields(obj: object, skip: tuple[str, ...] = ()) -> None:
-    for f in fields(obj):  # type: ignore[arg-type]
-        if f.name in skip:
-            continue
-        value = getattr(obj, f.name)
-        if not (isinstance(value, int | float) and math.isfinite(value)):
-            raise RewardError(f"{type(obj).__name__}.{f.name}: must be a finite number")
 
 
 PHYS_FORMS: tuple[str, ...] = ("printed", "likely")
@@ -129,31 +121,19 @@ class PaperRewardConfig:
         goal_radius_mm: the goal radius of eq. (24), mm (printed: 0.1).
     """
 
-    w_dist: float = 1.0
-    w_obs: float = 1.0
-    w_phys: float = 1.0
-    w_goal: float = 1.0
-    w_bt: float = 1.0
-    a: float = math.log(2.0)
-    beta: float = 0.1
-    lam: float = 1.0
-    phys_form: str = "printed"
-    goal_radius_mm: float = 0.1
+    w_dist: float = real(1.0)
+    w_obs: float = real(1.0)
+    w_phys: float = real(1.0)
+    w_goal: float = real(1.0)
+    w_bt: float = real(1.0)
+    a: float = positive(math.log(2.0))
+    beta: float = nonnegative(0.1)
+    lam: float = nonnegative(1.0)
+    phys_form: str = one_of("printed", PHYS_FORMS)
+    goal_radius_mm: float = positive(0.1)
 
     def __post_init__(self) -> None:
-        if self.phys_form not in PHYS_FORMS:
-            raise RewardError(f"PaperRewardConfig.phys_form: unknown {self.phys_form!r} "
-                              f"(choose from {', '.join(PHYS_FORMS)})")
-        _check_fields(self, skip=("phys_form",))
-        if self.a <= 0:
-            raise RewardError(f"PaperRewardConfig.a: must be > 0, got {self.a}")
-        for name in ("beta", "lam"):
-            if getattr(self, name) < 0:
-                raise RewardError(f"PaperRewardConfig.{name}: must be >= 0, "
-                                  f"got {getattr(self, name)}")
-        if self.goal_radius_mm <= 0:
-            raise RewardError("PaperRewardConfig.goal_radius_mm: must be > 0 mm, "
-                              f"got {self.goal_radius_mm}")
+        check_settings(self, "PaperRewardConfig.", RewardError)
 
 
 @dataclass(frozen=True)
@@ -177,22 +157,18 @@ class ShapedRewardConfig:
             computes no cost-to-go field for the reward).
     """
 
-    progress: float = 1.0
-    gamma: float = 1.0
-    distance_scale_mm: float = 10.0
-    goal_bonus: float = 10.0
-    collision_penalty: float = 10.0
-    energy_penalty: float = 10.0
-    energy_cost: float = 10.0
-    clearance_penalty: float = 0.1
-    geodesic: float = 0.0
+    progress: float = real(1.0)
+    gamma: float = fraction(1.0)
+    distance_scale_mm: float = positive(10.0)
+    goal_bonus: float = real(10.0)
+    collision_penalty: float = real(10.0)
+    energy_penalty: float = real(10.0)
+    energy_cost: float = real(10.0)
+    clearance_penalty: float = real(0.1)
+    geodesic: float = real(0.0)
 
     def __post_init__(self) -> None:
-        _check_fields(self)
-        if self.distance_scale_mm <= 0:
-            raise RewardError("ShapedRewardConfig.distance_scale_mm: must be > 0 mm")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise RewardError(f"ShapedRewardConfig.gamma: must be in [0, 1], got {self.gamma}")
+        check_settings(self, "ShapedRewardConfig.", RewardError)
 
 
 class RewardInputs(NamedTuple):

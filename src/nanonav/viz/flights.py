@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from nanonav.world.validate import check_settings, positive, whole
+
 #: A background flow: ``(n, 3)`` positions (mm) -> ``(n, 3)`` velocities (mm/s).
 FlowField = Callable[[NDArray[np.float64]], ArrayLike]
 #: The coarsest sphere mesh (segments round it: 4 makes an octahedron).
@@ -108,27 +110,20 @@ class ViewConfig:
         title: the figure title (default: the scene's kind, size and obstacle count).
     """
 
-    max_points_per_robot: int = 800
-    max_points_per_trace: int = 20000
-    turn_deg: float = 15.0
-    max_frames: int = 200
-    frame_ms: int = 80
-    flow_grid: int = 6
-    sphere_res: int = 16
-    max_robots: int = 1000
-    max_obstacle_vertices: int = 100_000
-    max_mover_vertices: int = 1_000_000
+    max_points_per_robot: int = whole(800, low=2)
+    max_points_per_trace: int = whole(20000, low=2)
+    turn_deg: float = positive(15.0)
+    max_frames: int = whole(200, low=2)
+    frame_ms: int = whole(80, low=2)
+    flow_grid: int = whole(6, low=2)
+    sphere_res: int = whole(16, low=MIN_SPHERE_RES)
+    max_robots: int = whole(1000, low=1)
+    max_obstacle_vertices: int = whole(100_000, low=1)
+    max_mover_vertices: int = whole(1_000_000, low=1)
     title: str | None = None
 
     def __post_init__(self) -> None:
-        for name, low in (("max_points_per_robot", 2), ("max_points_per_trace", 2),
-                          ("max_frames", 2), ("frame_ms", 2), ("flow_grid", 2),
-                          ("sphere_res", MIN_SPHERE_RES), ("max_robots", 1),
-                          ("max_obstacle_vertices", 1), ("max_mover_vertices", 1)):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and not isinstance(v, bool) and v >= low):
-                raise ValueError(f"ViewConfig.{name}: must be an integer >= {low}, got {v!r}")
-        _positive(self.turn_deg, "ViewConfig.turn_deg")
+        check_settings(self, "ViewConfig.")
 
     @property
     def robots_per_navigator(self) -> int:

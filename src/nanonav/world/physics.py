@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.world.geometry import Obstacles, segment_intersects, wall_distance
+from nanonav.world.validate import check_settings, flag, nonnegative, positive
 
 BOLTZMANN = 1.380649e-23  # J/K
 
@@ -37,13 +38,6 @@ NOOP_ACTION = 13
 D_SAFE = 2.0
 
 FlowField = Callable[[NDArray[np.float64]], NDArray[np.float64]]
-
-
-def _is_number(value: object) -> bool:
-    """A real number (bool is not one here: ``True`` as a radius is a mistake)."""
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool | np.bool_
-    )
 
 
 class Event(IntEnum):
@@ -92,35 +86,22 @@ class PhysicsParams:
         step_limit_lengths: step limit = ceil(step_limit_lengths * L / (v_max dt)).
     """
 
-    radius_nm: float = 50.0
-    viscosity_mpa_s: float = 0.69
-    temperature_k: float = 310.15
-    f_max_pn: float = 0.65
-    dv: float = 0.2
-    dt: float = 1.0
-    goal_radius: float = 1.0
-    d_safe: float = D_SAFE
-    disturbance_d: float = 0.0
-    brownian: bool = True
-    idle_power_fraction: float = 0.1
-    budget_lengths: float = 3.0
-    step_limit_lengths: float = 4.0
+    radius_nm: float = positive(50.0)
+    viscosity_mpa_s: float = positive(0.69)
+    temperature_k: float = positive(310.15)
+    f_max_pn: float = positive(0.65)
+    dv: float = positive(0.2)
+    dt: float = positive(1.0)
+    goal_radius: float = positive(1.0)
+    d_safe: float = nonnegative(D_SAFE)
+    disturbance_d: float = nonnegative(0.0)
+    brownian: bool = flag(True)
+    idle_power_fraction: float = nonnegative(0.1)
+    budget_lengths: float = positive(3.0)
+    step_limit_lengths: float = positive(4.0)
 
     def __post_init__(self) -> None:
-        positive = ("radius_nm", "viscosity_mpa_s", "temperature_k", "f_max_pn", "dv", "dt",
-                    "goal_radius", "budget_lengths", "step_limit_lengths")
-        for name in (*positive, "d_safe", "disturbance_d", "idle_power_fraction"):
-            value = getattr(self, name)
-            ok = _is_number(value) and math.isfinite(value)
-            if not (ok and (value > 0 if name in positive else value >= 0)):
-                bound = "> 0" if name in positive else ">= 0"
-                raise ValueError(
-                    f"PhysicsParams.{name}: must be a finite number {bound}, got {value!r}"
-                )
-        if not isinstance(self.brownian, bool):
-            raise ValueError(
-                f"PhysicsParams.brownian: must be True or False, got {self.brownian!r}"
-            )
+        check_settings(self, "PhysicsParams.")
 
     # ---- derived quantities
     @property

@@ -1,14 +1,19 @@
-"""Validation of file fields: each rule one function, each refusal one line naming the field.
+"""Validation: each rule one function, each refusal one line naming the field and the rule.
 
-A scene file (:mod:`nanonav.world.scenes`) and each of its ``/2`` keys (the modules of
-:mod:`nanonav.world.conditions`) are read with these: a value that breaks a rule raises
-:class:`SceneError` with the field's path and the rule, e.g. ``obstacles[3].radius: must be
-> 0``, never a traceback or a silent default.
+* File fields: a scene file (:mod:`nanonav.world.scenes`) and each of its ``/2`` keys (the
+  modules of :mod:`nanonav.world.conditions`) are read with :func:`number`, :func:`vec3`,
+  :func:`keys`, ...: a value that breaks a rule raises :class:`SceneError` with the field's
+  path and the rule, e.g. ``obstacles[3].radius: must be > 0``, never a traceback or a
+  silent default.
+* Settings: every config dataclass declares its fields' rules (:func:`real`, :func:`whole`,
+  :func:`flag`, :func:`one_of`) and checks them with :func:`check_settings`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 
@@ -88,3 +93,122 @@ def nonempty_list(value: Any, name: str) -> list[Any]:
     if not value:
         raise SceneError(f"{name}: must not be empty (leave the key out instead)")
     return value
+
+
+# ------------------------------------------------------------------ settings (config dataclasses)
+#
+# A settings dataclass declares each field with the rule its value must keep, next to its
+# default (``dt: float = real(1.0, low=0.0, low_open=True)``), and its ``__post_init__`` calls
+# :func:`check_settings` once: every class gives the same one-line refusal, naming the field
+# and the rule (``PhysicsParams.dt: must be a finite number > 0, got 0``), and rules that tie
+# fields together stay in the class's own ``__post_init__``.
+
+
+@dataclass(frozen=True)
+class Rule:
+    """What a setting's value must be.
+
+    Attributes:
+        kind: ``real`` (a finite number, not a bool), ``whole`` (an integer, not a bool),
+            ``flag`` (True or False) or ``choice`` (one of ``choices``).
+        low, high: bounds of a number (None: none); ``low_open`` / ``high_open`` exclude them.
+        choices: the values a ``choice`` may take.
+        optional: None is allowed too.
+    """
+
+    kind: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[Any, ...] = ()
+    optional: bool = False
+
+    def describe(self) -> str:
+        """The rule as a refusal says it (``a finite number in [0, 1]``)."""
+        if self.kind == "flag":
+            text = "true or false"
+        elif self.kind == "choice":
+            text = "one of " + ", ".join(repr(c) for c in self.choices)
+        else:
+            text = "a finite number" if self.kind == "real" else "an integer"
+            if self.low is not None and self.high is not None:
+                text += (f" in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}"
+                         f"{')' if self.high_open else ']'}")
+            elif self.low is not None:
+                text += f" {'>' if self.low_open else '>='} {self.low:g}"
+            elif self.high is not None:
+                text += f" {'<' if self.high_open else '<='} {self.high:g}"
+        return text + (" or None" if self.optional else "")
+
+    def holds(self, value: Any) -> bool:
+        """Whether ``value`` keeps the rule."""
+        if value is None:
+            return self.optional
+        if self.kind == "flag":
+            return isinstance(value, bool)
+        if self.kind == "choice":
+            return any(value == c and type(value) is type(c) for c in self.choices)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return False
+        if self.kind == "whole" and not isinstance(value, int):
+            return False
+        if not math.isfinite(value):
+            return False
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            return False
+        return self.high is None or not (value > self.high
+                                         or (self.high_open and value == self.high))
+
+
+def _setting(default: Any, rule: Rule) -> Any:
+    return field(default=default, metadata={"rule": rule})
+
+
+def real(default: float | None, *, low: float | None = None, high: float | None = None,
+         low_open: bool = False, high_open: bool = False, optional: bool = False) -> Any:
+    """A field holding a finite number in the given bounds (``optional``: or None)."""
+    return _setting(default, Rule("real", low, high, low_open, high_open, (), optional))
+
+
+def positive(default: float) -> Any:
+    """A field holding a finite number > 0."""
+    return real(default, low=0.0, low_open=True)
+
+
+def nonnegative(default: float) -> Any:
+    """A field holding a finite number >= 0."""
+    return real(default, low=0.0)
+
+
+def fraction(default: float) -> Any:
+    """A field holding a finite number in [0, 1] (a probability, a share)."""
+    return real(default, low=0.0, high=1.0)
+
+
+def whole(default: int | None, *, low: int | None = None, high: int | None = None,
+          optional: bool = False) -> Any:
+    """A field holding an integer in ``[low, high]`` (``optional``: or None)."""
+    return _setting(default, Rule("whole", low, high, optional=optional))
+
+
+def flag(default: bool) -> Any:
+    """A field holding True or False."""
+    return _setting(default, Rule("flag"))
+
+
+def one_of(default: Any, choices: Sequence[Any]) -> Any:
+    """A field holding one of ``choices``."""
+    return _setting(default, Rule("choice", choices=tuple(choices)))
+
+
+def check_settings(obj: Any, prefix: str = "", error: type[Exception] = ValueError) -> None:
+    """Raise ``error`` (``{prefix}{field}: must be {rule}, got {value!r}``) for the first field
+    of the dataclass ``obj`` whose value breaks the :class:`Rule` it was declared with."""
+    for f in fields(obj):
+        rule = f.metadata.get("rule")
+        if rule is None:
+            continue
+        value = getattr(obj, f.name)
+        if not rule.holds(value):
+            raise error(f"{prefix}{f.name}: must be {rule.describe()}, got {value!r}")

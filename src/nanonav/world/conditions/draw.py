@@ -59,6 +59,7 @@ from nanonav.world.generators import (
 )
 from nanonav.world.physics import D_SAFE, PhysicsParams
 from nanonav.world.scenes import Scene
+from nanonav.world.validate import check_settings, nonnegative, one_of, positive, real, whole
 
 #: The flows a generated scene may get: none, or one of the scene format's flow types.
 FLOWS = ("none", *FLOW_TYPES)
@@ -71,15 +72,6 @@ CONDITIONS_STREAM = 11
 #: the written file can never break the rule.
 PLACEMENT_MARGIN = 0.5
 _TRIES = 1000
-
-
-def _check(ok: bool, name: str, rule: str, value: object) -> None:
-    if not ok:
-        raise ValueError(f"{name}: must be {rule}, got {value!r}")
-
-
-def _real(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)
@@ -106,44 +98,24 @@ class ConditionsSpec:
             exchange places).
     """
 
-    flow: str = "none"
-    flow_speed: float = 0.0
-    wavelength: float = 50.0
-    flow_profile: str = "pipe"
-    movers: int = 0
-    mover_speed: float = 0.3
-    mover_radius: float = 4.0
-    gates: int = 0
-    gate_radius: float = 5.0
-    gate_amplitude: float = 15.0
-    gate_period: float = 40.0
-    disturbance_pe: float | None = None
-    robots: int = 1
-    robot_radius: float = 0.5
-    robot_layout: str = "random"
+    flow: str = one_of("none", FLOWS)
+    flow_speed: float = nonnegative(0.0)
+    wavelength: float = positive(50.0)
+    flow_profile: str = one_of("pipe", PROFILES)
+    movers: int = whole(0, low=0)
+    mover_speed: float = nonnegative(0.3)
+    mover_radius: float = positive(4.0)
+    gates: int = whole(0, low=0)
+    gate_radius: float = positive(5.0)
+    gate_amplitude: float = nonnegative(15.0)
+    gate_period: float = positive(40.0)
+    disturbance_pe: float | None = real(None, low=0.0, low_open=True, optional=True)
+    robots: int = whole(1, low=1)
+    robot_radius: float = nonnegative(0.5)
+    robot_layout: str = one_of("random", LAYOUTS)
 
     def __post_init__(self) -> None:
-        _check(self.robot_layout in LAYOUTS, "robot_layout", "random or swap",
-               self.robot_layout)
-        _check(self.flow in FLOWS, "flow", f"one of {', '.join(FLOWS)}", self.flow)
-        _check(self.flow_profile in PROFILES, "flow_profile", "pipe or slit", self.flow_profile)
-        for name in ("flow_speed", "mover_speed"):
-            value = getattr(self, name)
-            _check(_real(value) and value >= 0, name, "a finite number >= 0 (v_max units)", value)
-        for name in ("wavelength", "mover_radius", "gate_radius", "gate_period"):
-            value = getattr(self, name)
-            _check(_real(value) and value > 0, name, "a finite number > 0", value)
-        _check(_real(self.gate_amplitude) and self.gate_amplitude >= 0, "gate_amplitude",
-               "a finite number >= 0 mm", self.gate_amplitude)
-        _check(_real(self.robot_radius) and self.robot_radius >= 0, "robot_radius",
-               "a finite number >= 0 mm", self.robot_radius)
-        pe = self.disturbance_pe
-        _check(pe is None or (_real(pe) and pe > 0), "disturbance_pe", "a number > 0 or None",
-               pe)
-        for name, low in (("movers", 0), ("gates", 0), ("robots", 1)):
-            value = getattr(self, name)
-            _check(isinstance(value, int) and not isinstance(value, bool) and value >= low,
-                   name, f"an integer >= {low}", value)
+        check_settings(self)
 
     @property
     def is_calm(self) -> bool:
