@@ -1,15 +1,16 @@
 """The cost to go to a goal over a scene's voxel grid: one Dial flood, read anywhere.
 
 Two users need the length of the shortest obstacle-avoiding route from every point of a scene
-to its goal: A* (:mod:`nanonav.planners.astar`), as a heuristic that sees walls, and the guided
+to its goal: A* (:mod:`nanonav.planners.grid`), as a heuristic that sees walls, and the guided
 learned navigators, as a *guidance* signal in their observation and a geodesic potential in
 their reward (the NP-IDQN paper's next step: A*'s heuristic information fed to the network).
 This module is its one home.
 
 :func:`goal_field` floods a boolean grid from the goal with Dial's algorithm (integer edge
 weights, a bucket queue instead of a heap). :class:`CostField` builds that flood for a scene
-on A*'s inflated grid (nodes closer than ``sqrt(d_safe^2 + 3 res^2 / 4)`` to an obstacle or a
-wall are blocked) and reads it at any point ``p`` as
+on A*'s inflated grid (:func:`nanonav.world.grids.inflated_grid`: nodes closer than
+``sqrt(d_safe^2 + 3 res^2 / 4)`` to an obstacle or a wall are blocked) and reads it at any point
+``p`` as
 
     C(p) = min over the free nodes x of the 4 x 4 x 4 block around p of  field(x) + |p - x|
 
@@ -35,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.world.cache import IdentityCache
-from nanonav.world.geometry import occupancy_grid
+from nanonav.world.grids import inflated_grid, nearest_free
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
 
@@ -52,8 +53,8 @@ W_STEPS = (999, 1414, 1732)
 @numba.njit(cache=True)
 def _dial(free, goal, cap, dist, stop):  # noqa: C901  (one tight loop in one piece)
     """:func:`goal_field` into ``dist`` with at most ``cap`` bucket entries alive at once;
-    False if that was too few (the arrays are not grown inside the loop: rebinding them there makes
-    numba's loop about 10x slower)."""
+    False if that was too few (the arrays are not grown inside the loop: rebinding them there
+    slows numba's loop down)."""
     _, ny, nz = free.shape
     flat = free.ravel()
     sy = nz
@@ -139,7 +140,7 @@ def goal_field(free: NDArray[np.bool_], goal: int, stop: int = -1) -> NDArray[np
     start; A* barely needs more, as a node with ``h >= R`` already has ``f`` at the optimum.
 
     Dial's algorithm: the weights are small integers, so a circular array of bucket lists
-    replaces the heap (no sift; about 60 ns per node against about 750 for the A* heap). As
+    replaces the heap (no sift, far cheaper per node than a heap). As
     every weight is at most 1000 x the true edge cost, the result is a shortest-path distance
     in a graph with cheaper edges: ``res * field / 1000`` never exceeds the true cost to go
     and changes across an edge by at most that edge's cost, so it is an admissible and
@@ -165,8 +166,8 @@ class FieldConfig:
     Attributes:
         resolution_mm: the finest grid step, mm.
         max_nodes: the most grid nodes; a larger workspace takes a coarser step. 2^18 keeps a
-            100 mm scene at 1.56 mm, fine enough to keep the maze family's corridors open
-            (2 mm closes them) and floods in about 10-15 ms.
+            100 mm scene at 1.58 mm, fine enough to keep the maze family's corridors open
+            (2 mm closes them).
         d_safe: clearance the grid keeps from obstacles and walls, mm (A*'s).
     """
 
@@ -208,13 +209,9 @@ class CostField:
         self.scene = scene
         res = self.config.resolution(scene.size)
         self.resolution = res
-        inflation = math.sqrt(self.config.d_safe ** 2 + 0.75 * res ** 2)
-        blocked = occupancy_grid(scene.obstacles(), scene.size, res, inflation).blocked
-        for axis in range(3):  # the flood needs a blocked outer layer
-            blocked[(slice(None),) * axis + (0,)] = True
-            blocked[(slice(None),) * axis + (-1,)] = True
+        blocked = inflated_grid(scene, self.config.d_safe, res).blocked
         self.field = np.full(blocked.shape, np.inf, dtype=np.float32)
-        goal = _nearest_free(scene.goal_array, blocked, res)
+        goal = nearest_free(scene.goal_array, blocked, res)
         if goal is not None:
             steps = goal_field(~blocked, int(np.ravel_multi_index(goal, blocked.shape)))
             reached = steps >= 0
@@ -233,21 +230,6 @@ class CostField:
         direction = np.empty((len(p), 3))
         _read_field(self.field, self.resolution, p, cost, direction)
         return cost, direction
-
-
-def _nearest_free(point: FloatArray, blocked: NDArray[np.bool_], res: float
-                  ) -> tuple[int, int, int] | None:
-    """The free node nearest ``point`` within two grid steps of its own node, or None."""
-    base = np.rint(point / res).astype(np.int64)
-    offs = np.stack(np.meshgrid(*[np.arange(-2, 3)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    idx = base + offs
-    idx = idx[np.all((idx >= 0) & (idx < np.array(blocked.shape)), axis=1)]
-    idx = idx[~blocked[tuple(idx.T)]]
-    if len(idx) == 0:
-        return None
-    d = np.linalg.norm(idx * res - point, axis=1)
-    i, j, k = (int(x) for x in idx[np.lexsort((idx[:, 2], idx[:, 1], idx[:, 0], d))[0]])
-    return i, j, k
 
 
 @numba.njit(cache=True)

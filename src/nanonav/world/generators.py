@@ -21,7 +21,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 
-from nanonav.world.geometry import Obstacles, obstacle_distance, occupancy_grid, wall_distance
+from nanonav.world.geometry import Obstacles, obstacle_distance, wall_distance
+from nanonav.world.grids import inflated_grid
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Box, Scene, Sphere
 from nanonav.world.seeds import EVAL_SEED_OFFSET  # noqa: F401  (re-exported)
@@ -35,8 +36,7 @@ GENERATOR_VERSION = 1
 
 
 #: Largest side the generator accepts, mm. Its feasibility check is a voxel grid of about
-#: (L / min(1, L / 100))^3 cells: 500 mm peaked at 0.92 GB and took 14 s here (2 loaded
-#: cores); 1000 mm took 6 GB and 26 s, and about 2000 mm exhausted a 24 GB machine.
+#: (L / min(1, L / 100))^3 cells: its memory and time grow with the cube of the size.
 MAX_GENERATE_SIZE_MM = 500.0
 
 @dataclass(frozen=True)
@@ -169,13 +169,16 @@ def generate(spec: ScenarioSpec) -> Scene:
 def is_feasible(scene: Scene, d_safe: float, resolution: float) -> bool:
     """Whether a path with clearance ``d_safe`` joins start and goal.
 
-    Nodes of a voxel grid are kept when at least ``d_safe + resolution / 2`` from every
-    obstacle and wall, so every 6-connected edge between kept nodes keeps ``d_safe``; the
-    start and goal must reach their nearest node the same way. Conservative: a feasible verdict
-    is a guarantee, an infeasible one may occasionally reject a tight but valid scene.
+    The scene's inflated grid (:func:`nanonav.world.grids.inflated_grid`) at this check's own
+    inflation, its outer layer left as the walls have it: nodes are kept when at least
+    ``d_safe + resolution / 2`` from every obstacle and wall, so every 6-connected edge between
+    kept nodes keeps ``d_safe``; the start and goal must reach their nearest node the same way.
+    Conservative: a feasible verdict is a guarantee, an infeasible one may occasionally reject a
+    tight but valid scene.
     """
     obs = scene.obstacles()
-    grid = occupancy_grid(obs, scene.size, resolution, d_safe + 0.5 * resolution)
+    grid = inflated_grid(scene, d_safe, resolution, inflation=d_safe + 0.5 * resolution,
+                         closed=False)
     ends = np.stack([scene.start_array, scene.goal_array])
     idx = grid.index(ends)
     nodes = grid.position(idx)
