@@ -21,11 +21,11 @@ import time
 
 import numpy as np
 
-from nanonav.planners import astar as astar_module
 from nanonav.planners import dstar as dstar_module
 from nanonav.planners import make_planner, solve, warm_up
 from nanonav.planners.astar import AStarConfig
 from nanonav.planners.dstar import DStarLite
+from nanonav.planners.grid import astar_search
 from nanonav.planners.sipp import SippConfig, SippGrid
 from nanonav.world.conditions import ConditionsSpec, generate_with
 from nanonav.world.generators import ScenarioSpec, generate
@@ -70,8 +70,8 @@ def dstar_figures(n: int) -> None:
             free = self.free.reshape(self.shape).astype(bool)
             s = int(np.ravel_multi_index(tuple(start), self.shape))
             tic = time.perf_counter()
-            _, e, _, _ = astar_module._run(free, s, int(self.ints[2]), self.resolution,
-                                           int(free.sum()) // 10)
+            _, e, _, _ = astar_search(free, s, int(self.ints[2]), self.resolution,
+                                      int(free.sum()) // 10)
             rerun.append(time.perf_counter() - tic)
             exp_a.append(e)
         pending.update(t=0.0, on=False)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from nanonav.planners import make_planner, solve
-from nanonav.planners.astar import grid_search
 from nanonav.planners.dstar import DStarLite, path_cost
+from nanonav.planners.grid import grid_search
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Sensing

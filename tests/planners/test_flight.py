@@ -10,7 +10,8 @@ from nanonav.env import NanoNavEnv
 from nanonav.env.config import EnvConfig
 from nanonav.env.observations import ObservationConfig
 from nanonav.planners import fly, make_planner, solve
-from nanonav.planners.flight import Tracker, TrackerConfig, failed_execution
+from nanonav.planners.flight import failed_execution
+from nanonav.planners.tracker import Tracker, TrackerConfig
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.geometry import path_clearance
 from nanonav.world.physics import PhysicsParams

@@ -10,8 +10,8 @@ import pytest
 
 from nanonav.planners import make_planner, solve
 from nanonav.planners.dstar import DStarLite
-from nanonav.planners.flight import TrackerConfig
 from nanonav.planners.replanning import ReplanConfig
+from nanonav.planners.tracker import TrackerConfig
 from nanonav.world.flows import UniformFlow
 from nanonav.world.scenes import Box, Scene
 from nanonav.world.sensing import Sensing

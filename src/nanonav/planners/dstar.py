@@ -45,9 +45,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import MOVES, AStarConfig, _less, _sift_down, _sift_up
+from nanonav.planners.astar import AStarConfig
+from nanonav.planners.grid import SCALE, heap_less, heap_sift_down, heap_sift_up, move_table
 from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
-from nanonav.world.costfield import fill_field as _fill_field
+from nanonav.world.costfield import fill_field
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Sensing
@@ -58,29 +59,13 @@ FloatArray = NDArray[np.float64]
 # --------------------------------------------------------------------- compiled search
 
 
-#: Costs are exact integers: lengths in units of 1e-9 mm (travel times in units of 1e-9 s per
-#: mm/s of speed), each move's cost rounded up. Keys that are equal in exact arithmetic are then
-#: equal in the machine too; with floats, rounding split ties between a node on the straight
-#: line to the robot and the robot's own key, and D* Lite stopped one expansion early.
-SCALE = 1e9
+# Costs are exact integers: lengths in units of 1 / SCALE mm (travel times in units of
+# 1 / SCALE s per mm/s of speed; :func:`nanonav.planners.grid.move_table`), each move's cost
+# rounded up. Keys that are equal in exact arithmetic are then equal in the machine too; with
+# floats, rounding split ties between a node on the straight line to the robot and the robot's
+# own key, and D* Lite stopped one expansion early.
 #: "Unreachable" (g, rhs, an impassable edge); sums of it with any real cost stay below 2^63.
 INF = np.int64(1) << np.int64(62)
-
-
-@numba.njit(cache=True)
-def _moves(sx, sy, res):
-    """The 26 moves: flat offsets, integer lengths (1e-9 mm, rounded up) and unit directions.
-    Move ``25 - q`` is the reverse of move ``q``."""
-    offs = np.empty(26, np.int64)
-    length = np.empty(26, np.int64)
-    unit = np.empty((26, 3), np.float64)
-    for m in range(26):
-        di, dj, dk = MOVES[m, 0], MOVES[m, 1], MOVES[m, 2]
-        offs[m] = di * sx + dj * sy + dk
-        n = math.sqrt(di * di + dj * dj + dk * dk)
-        length[m] = np.int64(math.ceil(SCALE * res * n))
-        unit[m, 0], unit[m, 1], unit[m, 2] = di / n, dj / n, dk / n
-    return offs, length, unit
 
 
 @numba.njit(cache=True, inline="always")
@@ -117,8 +102,8 @@ def _heap_remove(hk1, hk2, hn, hpos, i, size):
         hk1[i], hk2[i], hn[i] = hk1[size], hk2[size], hn[size]
         hpos[hn[i]] = i
         w = hn[i]
-        _sift_up(hk1, hk2, hn, hpos, i)
-        _sift_down(hk1, hk2, hn, hpos, hpos[w], size)
+        heap_sift_up(hk1, hk2, hn, hpos, i)
+        heap_sift_down(hk1, hk2, hn, hpos, hpos[w], size)
     return size
 
 
@@ -158,13 +143,13 @@ def _requeue(u, g, rhs, hk1, hk2, hn, hpos, ints, reals, length, field):
         k1 = k2 + _h(ints[_START], u, ints, reals, length, field) + ints[_KM]
         if i >= 0:
             hk1[i], hk2[i] = k1, k2
-            _sift_up(hk1, hk2, hn, hpos, i)
-            _sift_down(hk1, hk2, hn, hpos, hpos[u], ints[_SIZE])
+            heap_sift_up(hk1, hk2, hn, hpos, i)
+            heap_sift_down(hk1, hk2, hn, hpos, hpos[u], ints[_SIZE])
         else:
             s = ints[_SIZE]
             hk1[s], hk2[s], hn[s] = k1, k2, u
             ints[_SIZE] = s + 1
-            _sift_up(hk1, hk2, hn, hpos, s)
+            heap_sift_up(hk1, hk2, hn, hpos, s)
     elif i >= 0:
         ints[_SIZE] = _heap_remove(hk1, hk2, hn, hpos, i, ints[_SIZE])
 
@@ -198,7 +183,7 @@ def _compute(free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, 
     while ints[_SIZE] > 0:
         s2 = min(g[start], rhs[start])
         s1 = s2 + ints[_KM]  # h(start, start) = 0
-        if not _less(hk1[0], hk2[0], hn[0], s1, s2, -1) and rhs[start] == g[start]:
+        if not heap_less(hk1[0], hk2[0], hn[0], s1, s2, -1) and rhs[start] == g[start]:
             break
         if expanded == limit:
             return expanded, False
@@ -207,9 +192,9 @@ def _compute(free, flow, g, rhs, hk1, hk2, hn, hpos, ints, reals, offs, length, 
         k2 = min(g[u], rhs[u])
         k1 = k2 + _h(start, u, ints, reals, length, field) + ints[_KM]
         expanded += 1
-        if _less(k1_old, k2_old, u, k1, k2, u):  # stale key: re-queue at the true one
+        if heap_less(k1_old, k2_old, u, k1, k2, u):  # stale key: re-queue at the true one
             hk1[0], hk2[0] = k1, k2
-            _sift_down(hk1, hk2, hn, hpos, 0, ints[_SIZE])
+            heap_sift_down(hk1, hk2, hn, hpos, 0, ints[_SIZE])
             continue
         ints[_SIZE] = _heap_remove(hk1, hk2, hn, hpos, 0, ints[_SIZE])
         if g[u] > rhs[u]:  # overconsistent: settle, offer predecessors the new cost
@@ -248,7 +233,7 @@ def _rekey(g, rhs, hk1, hk2, hn, hpos, ints, reals, length, field):
         hk2[i] = min(g[u], rhs[u])
         hk1[i] = hk2[i] + _h(start, u, ints, reals, length, field) + ints[_KM]
     for i in range(size // 2 - 1, -1, -1):
-        _sift_down(hk1, hk2, hn, hpos, i, size)
+        heap_sift_down(hk1, hk2, hn, hpos, i, size)
 
 
 @numba.njit(cache=True)
@@ -314,9 +299,8 @@ class DStarLite:
         flow: ``(nx, ny, nz, 3)`` flow velocity at each node, mm/s (None: still fluid).
         refresh_after: expansions of one search after which it switches to the map-aware
             heuristic (:meth:`_refresh`; still fluid only; < 0: never). A repair in a maze,
-            where a newly seen wall raises the costs of much of what was searched, costs a
-            flood (60-85 ns a node) instead of seconds of re-expansions; 5000 halved a 100 mm
-            local maze flight's planning against 20000, and cost open scenes little.
+            where a newly seen wall raises the costs of much of what was searched, then costs
+            one flood instead of long re-expansions.
     """
 
     def __init__(self, free: ArrayLike, goal: Sequence[int], resolution: float = 1.0, *,
@@ -348,12 +332,12 @@ class DStarLite:
         self.hk2 = np.empty(n, np.int64)
         self.hn = np.empty(n, np.int64)
         self.hpos = np.full(n, -1, np.int32)
-        self.offs, self.length, self.unit = _moves(grid.shape[1] * grid.shape[2], grid.shape[2],
-                                                   self.resolution)
+        self.offs, self.length, self.unit = move_table(grid.shape[1] * grid.shape[2],
+                                                       grid.shape[2], self.resolution)
         g_flat = self._flat(goal)
         if not self.free[g_flat]:
             raise ValueError(f"goal: node {tuple(goal)} is blocked")
-        # A*'s flood (astar._fill_field) counts a grid step as at most 999, 1414, 1732
+        # A*'s flood (costfield.fill_field) counts a grid step as at most 999, 1414, 1732
         # thousandths: times res * 1e6 that never exceeds the integer move lengths.
         funit = math.floor(1e6 * self.resolution)
         self.ints = np.array([0, g_flat, g_flat, grid.shape[1], grid.shape[2], 0, funit],
@@ -393,7 +377,7 @@ class DStarLite:
         and the robot moves (its differences obey the triangle inequality ``k_m`` relies on).
         The queue is re-keyed with ``k_m`` = 0; ``g`` and ``rhs`` stand."""
         field = np.empty(self.free.size, np.int64)
-        _fill_field(self.free.view(np.bool_).reshape(self.shape), start, field,
+        fill_field(self.free.view(np.bool_).reshape(self.shape), start, field,
                     int(self.ints[_GOAL]))
         self.field = field
         self.ints[_KM] = 0

@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import PlanResult, register_planner
 from nanonav.planners.astar import AStarConfig, AStarPlanner
-from nanonav.planners.flight import Tracker, _velocity_cost
+from nanonav.planners.tracker import Tracker, velocity_cost
 from nanonav.world.geometry import clearance
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
@@ -197,7 +197,7 @@ class OrcaController:
         reach = percept.sensing.range_mm
         actions = np.empty(len(rows), dtype=np.int64)
         for k, i in enumerate(rows):
-            cost = _velocity_cost(cand[k], desired[k], tcfg.cross_weight)
+            cost = velocity_cost(cand[k], desired[k], tcfg.cross_weight)
             cost = np.where(ok[k], cost, np.inf)
             # Neighbours: the swarm-mates its sensors see whose centres are within reach.
             seen = sensed.radii[k] > 0
@@ -223,7 +223,7 @@ class OrcaController:
                     # at each other stays stopped: every permitted candidate moves sideways
                     # or away, which costs more than standing still.
                     target = project_into(v_des, point, normal)
-                    cost = np.where(ok_k, _velocity_cost(cand[k], target, tcfg.cross_weight),
+                    cost = np.where(ok_k, velocity_cost(cand[k], target, tcfg.cross_weight),
                                     np.inf)
                 # Worst violation of each candidate over the neighbours' half-spaces.
                 gap = np.einsum("cnk,nk->cn", cand[k][:, None, :] - point[None], normal)

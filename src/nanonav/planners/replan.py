@@ -1,5 +1,4 @@
-"""``replan``: A* on what the navigator knows, replanned from where the robot is as it flies;
-and ``astar-ff``: A* planned once, flown by the flow-compensating tracker.
+"""``replan``: A* on what the navigator knows, replanned from where the robot is as it flies.
 
 At ``map`` knowledge (the obstacles only) ``replan`` runs A*'s compiled search
 (:mod:`nanonav.planners.astar`) from scratch on the inflated grid from the robot's node, every
@@ -32,9 +31,8 @@ from functools import partial
 import numpy as np
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import AStarConfig, AStarPlanner
+from nanonav.planners.astar import AStarConfig
 from nanonav.planners.dstar import DStarLite, IncrementalGrid
-from nanonav.planners.flight import TrackerConfig
 from nanonav.planners.replanning import ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.flows import flow_velocity
 from nanonav.world.physics import PhysicsParams
@@ -105,18 +103,3 @@ def make_replan(*, resolution: float = 1.0, replan_every: int = 20, tolerance_mm
     return ReplanNavigator(ReplanConfig(replan_every=replan_every, tolerance_mm=tolerance_mm,
                                         compensate_flow=compensate_flow),
                            AStarConfig(resolution=resolution), drive_fraction)
-
-
-class FlowCompensatedAStar(AStarPlanner):
-    """``astar-ff``: A*'s plan, planned once, flown by the tracker with flow compensation
-    (``TrackerConfig.compensate_flow``); the registered ``astar`` flies without it."""
-
-    name = "astar-ff"
-    tracker = TrackerConfig(compensate_flow=True)
-
-
-@register_planner("astar-ff")
-def make_astar_ff(**kwargs: float) -> FlowCompensatedAStar:
-    """Registry factory: keyword arguments are :class:`~nanonav.planners.astar.AStarConfig`
-    fields."""
-    return FlowCompensatedAStar(**kwargs)

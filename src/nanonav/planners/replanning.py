@@ -1,23 +1,25 @@
 """What the closed-loop classical navigators share: a grid of what they know, and a controller
 that replans on it as the robot flies and tracks each new plan with the path tracker.
 
-:class:`SceneGrid` is A*'s grid (:func:`nanonav.world.geometry.occupancy_grid`, nodes inflated
-by ``sqrt(d_safe^2 + 3 res^2 / 4)`` so every grid edge keeps ``d_safe``, see
-:mod:`nanonav.planners.astar`) of the scene a navigator may know. ``path_from(p)`` joins ``p``
-to its nearest free node with a clear hop, searches from there (A*'s compiled search, from
-scratch, by default; ``replan`` at ``full`` and ``dstar`` put their own search behind
-``plan_nodes``), and smooths the first ``smooth_nodes`` nodes of the grid path with the exact
-line-of-sight and corner-cut passes of :mod:`nanonav.planners.paths` (the rest is flown only
-after the next replan, so smoothing it would be wasted).
+:class:`SceneGrid` is A*'s grid (:func:`nanonav.world.grids.inflated_grid`, nodes inflated by
+``sqrt(d_safe^2 + 3 res^2 / 4)`` so every grid edge keeps ``d_safe``) of the scene a navigator
+may know. ``path_from(p)`` joins ``p`` to its nearest free node with a clear hop
+(:func:`nanonav.planners.grid.endpoint_node`), searches from there (A*'s compiled search,
+:func:`nanonav.planners.grid.astar_search`, from scratch, by default; ``replan`` at ``full``
+and ``dstar`` put their own search behind ``plan_nodes``), and smooths the first
+``smooth_nodes`` nodes of the grid path with the exact line-of-sight and corner-cut passes of
+:mod:`nanonav.planners.paths` (the rest is flown only after the next replan, so smoothing it
+would be wasted).
 
-:class:`ReplanController` flies a batch of robots one physics step per decision. Before the tracker
-(:class:`nanonav.planners.flight.Tracker`) picks the action, it asks each robot's grid what it knows
-now (``update``, from the percept's known map) and plans again from the robot's position when
-something new was seen, when the robot is farther than ``tolerance_mm`` from its path (flow and
-noise push it off), or every ``replan_every`` decisions. With ``compensate_flow`` the tracker
-commands the desired ground velocity minus the drift it measures at the robot (the percept's
-``drift``). Decision time (sensing, replanning and tracking) counts as planning time; ``info`` also
-reports the search time alone and per-replan figures.
+:class:`ReplanController` flies a batch of robots one physics step per decision. Before the
+tracker (:class:`nanonav.planners.tracker.Tracker`) picks the action, it asks each robot's grid
+what it knows now (``update``, from the percept's known map) and plans again from the robot's
+position when something new was seen, when the robot is farther than ``tolerance_mm`` from its
+path (flow and noise push it off), or every ``replan_every`` decisions. With
+``compensate_flow`` the tracker commands the desired ground velocity minus the drift it
+measures at the robot (the percept's ``drift``). Decision time (sensing, replanning and
+tracking) counts as planning time; ``info`` also reports the search time alone and per-replan
+figures.
 """
 
 from __future__ import annotations
@@ -31,10 +33,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.astar import AStarConfig, AStarPlanner, _endpoint_node, _run
-from nanonav.planners.flight import Tracker, TrackerConfig
+from nanonav.planners.astar import AStarConfig
+from nanonav.planners.grid import astar_search, endpoint_node
 from nanonav.planners.paths import ClearanceChecker, shortcut, smooth_path
-from nanonav.world.geometry import occupancy_grid
+from nanonav.planners.tracker import Tracker, TrackerConfig
+from nanonav.world.grids import inflated_grid, nearest_free
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept
@@ -101,14 +104,10 @@ class SceneGrid:
     def __init__(self, scene: Scene, cfg: AStarConfig, config: ReplanConfig | None = None) -> None:
         self.cfg = cfg
         self.config = config if config is not None else ReplanConfig()
-        self.resolution = res = AStarPlanner(cfg)._resolution(scene)
-        self.inflation = cfg.grid_inflation(res)
+        self.resolution = res = cfg.grid_resolution(scene)
         self.scene = scene
         self.checker = ClearanceChecker(scene, cfg.d_safe)
-        self.grid = occupancy_grid(self.checker.obstacles, scene.size, res, self.inflation)
-        for axis in range(3):  # the searches need a blocked outer layer
-            self.grid.blocked[(slice(None),) * axis + (0,)] = True
-            self.grid.blocked[(slice(None),) * axis + (-1,)] = True
+        self.grid = inflated_grid(scene, cfg.d_safe, res)
         self.goal = scene.goal_array
         self.goal_node = self.node(self.goal)
         self.search_time_s = 0.0
@@ -119,19 +118,10 @@ class SceneGrid:
         """The nearest free node joined to ``point`` by a clear segment (A*'s rule), else the
         nearest free node within two cells (a robot pushed closer than ``d_safe`` to an
         obstacle still gets a way out), else None."""
-        found = _endpoint_node(point, self.grid, self.checker)
+        found = endpoint_node(point, self.grid, self.checker)
         if found is not None:
             return found
-        base = np.rint(point / self.resolution).astype(np.int64)
-        offs = np.stack(np.meshgrid(*[np.arange(-2, 3)] * 3, indexing="ij"), -1).reshape(-1, 3)
-        idx = base + offs
-        idx = idx[np.all((idx >= 0) & (idx < np.array(self.grid.blocked.shape)), axis=1)]
-        idx = idx[~self.grid.blocked[tuple(idx.T)]]
-        if len(idx) == 0:
-            return None
-        d = np.linalg.norm(idx * self.resolution - point, axis=1)
-        i, j, k = (int(x) for x in idx[np.lexsort((idx[:, 2], idx[:, 1], idx[:, 0], d))[0]])
-        return i, j, k
+        return nearest_free(point, self.grid.blocked, self.resolution)
 
     def add_obstacles(self, scene: Scene) -> NDArray[np.int64]:
         """Make ``scene`` (this one plus newly seen obstacles) the known one; returns the grid
@@ -139,7 +129,7 @@ class SceneGrid:
         old = {*self.scene.spheres, *self.scene.boxes}
         new = replace(scene, spheres=tuple(s for s in scene.spheres if s not in old),
                       boxes=tuple(b for b in scene.boxes if b not in old))
-        grown = occupancy_grid(new.obstacles(), scene.size, self.resolution, self.inflation)
+        grown = inflated_grid(new, self.cfg.d_safe, self.resolution)
         cells = np.argwhere(grown.blocked & ~self.grid.blocked)
         self.grid.blocked[tuple(cells.T)] = True
         self.scene = scene
@@ -160,9 +150,10 @@ class SceneGrid:
             self._free = ~self.grid.blocked
         shape = self._free.shape
         assert self.goal_node is not None
-        found, expanded, flat, _ = _run(self._free, int(np.ravel_multi_index(node, shape)),
-                                        int(np.ravel_multi_index(self.goal_node, shape)),
-                                        self.resolution, int(self._free.size) // 10)
+        found, expanded, flat, _ = astar_search(
+            self._free, int(np.ravel_multi_index(node, shape)),
+            int(np.ravel_multi_index(self.goal_node, shape)), self.resolution,
+            int(self._free.size) // 10)
         if not found:
             return _no_plan(expanded)
         nodes = np.stack(np.unravel_index(flat, shape), axis=-1).astype(np.int64)

@@ -40,9 +40,9 @@ from numpy.typing import NDArray
 
 from nanonav.planners.api import register_planner
 from nanonav.planners.astar import AStarConfig
-from nanonav.planners.dstar import _moves
-from nanonav.planners.flight import _velocity_cost
+from nanonav.planners.grid import SCALE, move_table
 from nanonav.planners.replanning import SceneGrid
+from nanonav.planners.tracker import velocity_cost
 from nanonav.world.movers import LinearMotion, mover_position
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
@@ -142,7 +142,7 @@ def _sipp(  # noqa: C901  (one search loop in one piece)
     arrive = np.full(max_states, np.inf)
     parent = np.full(max_states, -1, np.int64)
     closed = np.zeros(max_states, np.bool_)
-    offs, length, _ = _moves(shape[1] * shape[2], shape[2], res)
+    offs, length, _ = move_table(shape[1] * shape[2], shape[2], res)
     ny, nz = shape[1], shape[2]
     gi, gj, gk = goal // (ny * nz), (goal // nz) % ny, goal % nz
     heap_f = np.empty(2 * max_states, np.float64)
@@ -204,7 +204,7 @@ def _sipp(  # noqa: C901  (one search loop in one piece)
                 for j in range(used, new):
                     cell[j] = v
                 used = new
-            dur = length[q] / 1e9 / speed
+            dur = length[q] / SCALE / speed
             vi, vj, vk = v // (ny * nz), (v // nz) % ny, v % nz
             dx, dy, dz = abs(vi - gi), abs(vj - gj), abs(vk - gk)
             lo3 = min(dx, min(dy, dz))
@@ -260,6 +260,23 @@ class TimedPath:
         return self.points[k] + w * (self.points[k + 1] - self.points[k])
 
 
+def chunk_boxes(pos: FloatArray, reach: FloatArray | float) -> tuple[FloatArray, FloatArray]:
+    """The boxes that bound each unsafe zone over each chunk of bins: ``pos`` ``(m, bins, 3)``
+    the zones' centres (mm) at each bin, ``reach`` their radii (``(m,)`` or one for all), mm.
+    Returns ``(lo, hi)``, each ``(m, chunks, 3)``; the search tests a node against a zone's
+    bins only inside its chunk's box."""
+    m, nb = pos.shape[0], pos.shape[1]
+    r = np.broadcast_to(np.asarray(reach, dtype=np.float64), (m,))[:, None]
+    nch = (nb + _CHUNK - 1) // _CHUNK
+    lo = np.full((m, nch, 3), np.inf)
+    hi = np.full((m, nch, 3), -np.inf)
+    for ch in range(nch):
+        part = pos[:, ch * _CHUNK:(ch + 1) * _CHUNK]
+        lo[:, ch] = part.min(axis=1) - r
+        hi[:, ch] = part.max(axis=1) + r
+    return lo, hi
+
+
 class SippGrid(SceneGrid):
     """A*'s grid of the static obstacles plus the movers' motion laws; plans timed paths."""
 
@@ -292,13 +309,7 @@ class SippGrid(SceneGrid):
                 vmax = 2 * math.pi * float(np.linalg.norm(motion.amplitude)) / motion.period
             reach[k] = (mover.radius + self.robot_radius + self.cfg.d_safe + cfg.slack_mm
                         + 0.5 * math.sqrt(3.0) * self.resolution + 0.5 * vmax * cfg.bin_s)
-        nch = (nb + _CHUNK - 1) // _CHUNK
-        lo = np.full((m, nch, 3), np.inf)
-        hi = np.full((m, nch, 3), -np.inf)
-        for ch in range(nch):
-            part = pos[:, ch * _CHUNK:(ch + 1) * _CHUNK]
-            lo[:, ch] = part.min(axis=1) - reach[:, None]
-            hi[:, ch] = part.max(axis=1) + reach[:, None]
+        lo, hi = chunk_boxes(pos, reach)
         return pos, reach**2, lo, hi
 
     def timed_path(self, position: FloatArray, t: float) -> TimedPath | None:
@@ -383,7 +394,7 @@ class SippController:
             assert path is not None
             target = path.at(t + params.dt + cfg.lookahead_s)
             v_des = (target - p) / (cfg.lookahead_s + params.dt)
-            cost = np.where(ok[k], _velocity_cost(cand[k], v_des, 4.0), np.inf)
+            cost = np.where(ok[k], velocity_cost(cand[k], v_des, 4.0), np.inf)
             actions[k] = int(np.argmin(cost))
         return actions
 

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from nanonav.planners.api import Outcome, PlanResult, make_planner, register_planner
 from nanonav.planners.astar import AStarConfig
-from nanonav.planners.sipp import _CHUNK, SippConfig, SippController, SippGrid, TimedPath
+from nanonav.planners.sipp import SippConfig, SippController, SippGrid, TimedPath, chunk_boxes
 from nanonav.world.geometry import FAR
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
@@ -139,13 +139,7 @@ class ReservedGrid(SippGrid):
         robots = reservation_table(paths, mid, self.prio.hold_s)
         reach = (2.0 * self.robot_radius + self.prio.slack_mm
                  + 0.5 * math.sqrt(3.0) * self.resolution + 0.5 * self.speed * cfg.bin_s)
-        nch = (nb + _CHUNK - 1) // _CHUNK
-        r_lo = np.full((len(paths), nch, 3), np.inf)
-        r_hi = np.full((len(paths), nch, 3), -np.inf)
-        for ch in range(nch):
-            part = robots[:, ch * _CHUNK:(ch + 1) * _CHUNK]
-            r_lo[:, ch] = part.min(axis=1) - reach
-            r_hi[:, ch] = part.max(axis=1) + reach
+        r_lo, r_hi = chunk_boxes(robots, reach)
         return (np.concatenate([pos, robots]), np.concatenate([reach2, np.full(len(paths),
                                                                               reach**2)]),
                 np.concatenate([lo, r_lo]), np.concatenate([hi, r_hi]))
