@@ -21,12 +21,12 @@ import time
 
 import numpy as np
 
-from nanonav.planners import dstar as dstar_module
 from nanonav.planners import make_planner, solve, warm_up
-from nanonav.planners.astar import AStarConfig
-from nanonav.planners.dstar import DStarLite
+from nanonav.planners.closed_loop.dstar import DStarLite
+from nanonav.planners.closed_loop.dstar import warm_up as dstar_warm_up
+from nanonav.planners.closed_loop.sipp import SippConfig, SippGrid
+from nanonav.planners.geometric.astar import AStarConfig
 from nanonav.planners.grid import astar_search
-from nanonav.planners.sipp import SippConfig, SippGrid
 from nanonav.world.conditions import ConditionsSpec, generate_with
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.knowledge import view
@@ -150,7 +150,7 @@ def main() -> None:
     ap.add_argument("--scenes", type=int, default=5, help="scenes per figure")
     args = ap.parse_args()
     warm_up()
-    dstar_module.warm_up()
+    dstar_warm_up()
     solve(make_planner("sipp"), generate_with(ScenarioSpec(size=50.0, kind="sphere",
           difficulty="simple", seed=0), ConditionsSpec(movers=1)), seed=0, sensing=Sensing("full"))
     print(reference_line())

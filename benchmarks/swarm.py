@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from nanonav.planners import fly_swarm, make_planner, warm_up
-from nanonav.planners.swarm import swarm_summary
+from nanonav.planners.swarm.summary import swarm_summary
 from nanonav.world.conditions import ConditionsSpec, generate_with
 from nanonav.world.generators import ScenarioSpec
 from nanonav.world.seeds import EVAL_SEED_OFFSET

@@ -22,7 +22,7 @@ from nanonav.bench.suites import SWARM_LARGE_EPISODES, get_suite
 from nanonav.bench.swarm import astar_length_sum, swarm_reason
 from nanonav.bench.work import scene_for
 from nanonav.planners import fly_swarm, make_planner
-from nanonav.planners.swarm import swarm_summary
+from nanonav.planners.swarm.summary import swarm_summary
 from nanonav.world.generators import EVAL_SEED_OFFSET
 from nanonav.world.seeds import run_seed
 

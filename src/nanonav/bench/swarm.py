@@ -3,7 +3,7 @@
 A swarm cell (a :class:`~nanonav.bench.grid.Cell` whose conditions have ``robots`` > 1) is
 flown by :func:`~nanonav.planners.flight.fly_swarm`: all robots of a scene in one simulator.
 Its row starts like every row (:func:`~nanonav.bench.rows.row_head`) and holds the swarm's
-figures (:func:`~nanonav.planners.swarm.swarm_summary`: ``robots``, ``reached``,
+figures (:func:`~nanonav.planners.swarm.summary.swarm_summary`: ``robots``, ``reached``,
 ``all_reached``, ``robot_collisions``, ``makespan_s``, ``flown_mm``) plus
 
 - ``astar_mm``: the sum of the robots' single-robot A* plan lengths (each robot alone on the
@@ -91,7 +91,7 @@ def _warm_swarm(planner: Any, entry: PlannerEntry, task: Task) -> None:
 
 def _swarm_row(task: Task, entry: PlannerEntry, planner: Any, scene_seed: int, seed: int,
                scene: Scene) -> dict[str, Any]:
-    from nanonav.planners.swarm import swarm_summary
+    from nanonav.planners.swarm.summary import swarm_summary
 
     row = row_head(task, entry, planner, scene_seed, seed, scene)
     cond = dict(task.cell.conditions)

@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
 def _swarm(args: argparse.Namespace, out: Path, physics: PhysicsParams) -> None:
     """An 8-robot swap swarm (every pair crosses head-on) on a simple 100 mm sphere scene."""
     from nanonav.planners import available_planners, fly_swarm, make_planner
-    from nanonav.planners.swarm import swarm_summary
+    from nanonav.planners.swarm.summary import swarm_summary
     from nanonav.world.conditions import ConditionsSpec, generate_with
 
     spec = ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",

@@ -28,7 +28,7 @@ from nanonav.planners import (
     warm_up,
 )
 from nanonav.planners.api import DEFAULT_KNOWLEDGE
-from nanonav.planners.swarm import swarm_summary
+from nanonav.planners.swarm.summary import swarm_summary
 from nanonav.world import PhysicsParams, Scene
 
 #: Planners listed first by ``--planner all`` (the rest follow in name order).
@@ -107,7 +107,7 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
     }
 
 
-def _names(choice: str) -> list[str]:
+def planner_names(choice: str) -> list[str]:
     """The navigators ``--planner`` names: one, a comma-separated list, or ``all``."""
     known = available_planners()
     if choice == "all":
@@ -177,7 +177,7 @@ def _table(rows: list[dict[str, Any]], straight: float) -> str:
 def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str, Any]]],
                  as_json: bool) -> None:
     """A swarm's report: one row per robot and navigator, then each navigator's swarm summary
-    (:func:`~nanonav.planners.swarm.swarm_summary`). ``--json``: one object per robot and
+    (:func:`~nanonav.planners.swarm.summary.swarm_summary`). ``--json``: one object per robot and
     navigator and nothing else (DESIGN.md); the summary follows from them."""
     if as_json:
         for r in rows:
@@ -229,7 +229,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--budget: must be > 0 seconds, got {args.budget}")
     scene = Scene.load(args.scene)
     learned = _learned_options(args)
-    names = _names(args.planner)
+    names = planner_names(args.planner)
     many = len(names) > 1 or args.planner == "all"
     sensing = sensing_of(args)
     warm_up()  # numba's one-off start-up is not planning time

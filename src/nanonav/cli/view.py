@@ -46,14 +46,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _selected(choice: str) -> list[str]:
     """The navigators named by ``--planner`` (``all``, or a comma-separated list)."""
-    from nanonav.cli.plan import _names
+    from nanonav.cli.plan import planner_names
 
     parts = [c.strip() for c in choice.split(",") if c.strip()]
     if not parts:
         raise UsageError("--planner: give at least one navigator name, or all")
     names: list[str] = []
     for part in parts:
-        names += [n for n in _names(part) if n not in names]
+        names += [n for n in planner_names(part) if n not in names]
     return names
 
 

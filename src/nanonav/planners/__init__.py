@@ -1,10 +1,14 @@
-"""Navigators: one interface (:mod:`nanonav.planners.api`), the one flight loop and the path
-tracker (:mod:`nanonav.planners.flight`), path helpers (:mod:`nanonav.planners.paths`), and the
-classical navigators A*, RRT*, APF and greedy.
+"""Navigators: one interface (:mod:`nanonav.planners.api`), the one flight loop
+(:mod:`nanonav.planners.flight`), the path tracker (:mod:`nanonav.planners.tracker`), path
+helpers (:mod:`nanonav.planners.paths`), the grid-search toolkit (:mod:`nanonav.planners.grid`)
+and the classical navigators, by family: :mod:`nanonav.planners.geometric` (A*, RRT*, APF),
+:mod:`nanonav.planners.closed_loop` (greedy, replan, D* Lite, SIPP and the replanning machinery
+they share) and :mod:`nanonav.planners.swarm` (independent, prioritized, ORCA, the swarm
+summary).
 
-Importing this package registers every classical navigator. The learned ones (``dqn``,
-``idqn``) are registered lazily: their module (and torch) is imported on the first
-``make_planner`` of their names, never by naming a classical one.
+Importing this package registers every classical navigator. The learned ones are registered
+lazily: their module (and torch) is imported on the first ``make_planner`` of their names,
+never by naming a classical one.
 """
 
 from __future__ import annotations
@@ -30,8 +34,9 @@ from nanonav.planners.paths import count_waypoints, merge_collinear
 from nanonav.world.geometry import path_length
 
 # Classical navigator modules register themselves on import.
-for _name in ("astar", "rrt_star", "apf", "greedy", "dstar", "replan", "sipp", "swarm",
-              "orca"):
+for _name in ("geometric.astar", "geometric.rrt_star", "geometric.apf", "closed_loop.greedy",
+              "closed_loop.dstar", "closed_loop.replan", "closed_loop.sipp",
+              "swarm.independent", "swarm.prioritized", "swarm.orca"):
     importlib.import_module(f"nanonav.planners.{_name}")
 
 #: Learned navigators: registered by their module when first asked for.
@@ -43,9 +48,9 @@ for _name, _module in LEARNED.items():
 
 def warm_up() -> None:
     """Load the compiled kernels (simulator, clearance, A*, RRT*) once, outside any timing."""
-    from nanonav.planners.astar import warm_up as _astar_warm_up
     from nanonav.planners.flight import warm_up as _flight_warm_up
-    from nanonav.planners.rrt_star import warm_up as _rrt_warm_up
+    from nanonav.planners.geometric.astar import warm_up as _astar_warm_up
+    from nanonav.planners.geometric.rrt_star import warm_up as _rrt_warm_up
 
     _flight_warm_up()
     _astar_warm_up()

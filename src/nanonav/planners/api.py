@@ -5,7 +5,7 @@ simulator (:mod:`nanonav.planners.flight`):
 
 * a **geometric planner** (``astar``, ``rrtstar``, ``apf``) implements :class:`Planner`:
   ``plan(scene)`` returns a polyline, which the path tracker then flies (plan, then track);
-* a **closed-loop navigator** (``greedy``, ``dqn``, ``idqn``) implements
+* a **closed-loop navigator** (``greedy``, the learned policies) implements
   :class:`ClosedLoopNavigator`: it hands the flight loop a :class:`Controller` that picks the
   next action of a batch of robots at each decision from what it may know (its
   ``knowledge`` levels, ``docs/design.md``).

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from nanonav.agents.filters import Decision, KeepRight, encounters
-from nanonav.planners.orca import right_of
+from nanonav.planners.swarm.orca import right_of
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import from_dict
 from nanonav.world.swarm import robot_scene

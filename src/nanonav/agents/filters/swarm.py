@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.agents.filters.decision import Decision, prefer_lowest
-from nanonav.planners.orca import right_of
+from nanonav.planners.swarm.orca import right_of
 from nanonav.world.sensing import SensorSuite
 
 FloatArray = NDArray[np.float64]

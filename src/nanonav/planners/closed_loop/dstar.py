@@ -27,8 +27,9 @@ what its sensors have seen (the percept's known map, :mod:`nanonav.world.sensing
 cells are free,
 the cells of each newly seen obstacle (inflated as A*'s grid, so every grid edge keeps
 ``d_safe``) are blocked, and D* Lite repairs the plan. It flies through
-:class:`nanonav.planners.replanning.ReplanController`: a new path whenever something new was
-seen, the robot strayed from its path, or every ``replan_every`` decisions.
+:class:`nanonav.planners.closed_loop.replanning.ReplanController`: a new path whenever
+something new was seen, the robot strayed from its path, or every ``replan_every``
+decisions.
 """
 
 from __future__ import annotations
@@ -45,9 +46,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import AStarConfig
+from nanonav.planners.closed_loop.replanning import (
+    GridPlan,
+    ReplanConfig,
+    ReplanController,
+    SceneGrid,
+)
+from nanonav.planners.geometric.astar import AStarConfig
 from nanonav.planners.grid import SCALE, heap_less, heap_sift_down, heap_sift_up, move_table
-from nanonav.planners.replanning import GridPlan, ReplanConfig, ReplanController, SceneGrid
 from nanonav.world.costfield import fill_field
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
@@ -432,7 +438,7 @@ def path_cost(nodes: ArrayLike, resolution: float = 1.0) -> float:
 
 
 class IncrementalGrid(SceneGrid):
-    """A :class:`~nanonav.planners.replanning.SceneGrid` whose searches are one D* Lite
+    """A :class:`~nanonav.planners.closed_loop.replanning.SceneGrid` whose searches are one D* Lite
     (``search``; None while there is no goal node)."""
 
     search: DStarLite | None = None
@@ -496,7 +502,7 @@ class DStarNavigator:
 def make_dstar(*, resolution: float = 1.0, replan_every: int = 20, tolerance_mm: float = 1.0,
                compensate_flow: bool = True) -> DStarNavigator:
     """Registry factory: ``make_planner("dstar", resolution=1.0)`` (grid spacing, mm; the
-    replanning settings as in :class:`~nanonav.planners.replanning.ReplanConfig`)."""
+    replanning settings as in :class:`~nanonav.planners.closed_loop.replanning.ReplanConfig`)."""
     return DStarNavigator(ReplanConfig(replan_every=replan_every, tolerance_mm=tolerance_mm,
                                        compensate_flow=compensate_flow),
                           AStarConfig(resolution=resolution))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from nanonav.planners import make_planner
-from nanonav.planners.astar import AStarConfig, AStarPlanner
+from nanonav.planners.geometric.astar import AStarConfig, AStarPlanner
 from nanonav.planners.grid import grid_search
 from nanonav.world.costfield import W_SCALE as _W_SCALE
 from nanonav.world.costfield import goal_field as _goal_field

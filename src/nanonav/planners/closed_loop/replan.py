@@ -1,18 +1,19 @@
 """``replan``: A* on what the navigator knows, replanned from where the robot is as it flies.
 
 At ``map`` knowledge (the obstacles only) ``replan`` runs A*'s compiled search
-(:mod:`nanonav.planners.astar`) from scratch on the inflated grid from the robot's node, every
-``replan_every`` decisions and whenever the robot is farther than ``tolerance_mm`` from its
-path; the tracker subtracts the drift it measures at the robot from its command (see
-:mod:`nanonav.planners.replanning`). Movers it was not told about are unknown to it.
+(:func:`nanonav.planners.grid.astar_search`) from scratch on the inflated grid from the robot's
+node, every ``replan_every`` decisions and whenever the robot is farther than ``tolerance_mm``
+from its path; the tracker subtracts the drift it measures at the robot from its command (see
+:mod:`nanonav.planners.closed_loop.replanning`). Movers it was not told about are unknown to
+it.
 
 At ``full`` knowledge the flow field is known, and the edge costs become travel times under it
 (:class:`FlowGrid`): the grid form of Zermelo's minimum-time problem, an edge with the current
 cheap, one against a current stronger than the drive impassable (the cost model is in
-:mod:`nanonav.planners.dstar`). The flow is steady and the obstacles are known, so nothing the
-search depends on changes while the robot flies: the search is D* Lite's, which after the
-first search answers a replan from a new position by expanding only the few nodes its moved
-start needs, and returns the same optimal travel-time path a search from scratch would. The
+:mod:`nanonav.planners.closed_loop.dstar`). The flow is steady and the obstacles are known, so
+nothing the search depends on changes while the robot flies: the search is D* Lite's, which
+after the first search answers a replan from a new position by expanding only the few nodes its
+moved start needs, and returns the same optimal travel-time path a search from scratch would. The
 drive speed it plans with is ``drive_fraction`` of v_max (the tracker brakes before turns, so
 it rarely flies at full speed; planning with a margin keeps it off edges it could only just
 hold). The grid path is straightened only locally (``smooth_window`` nodes), so a shortcut
@@ -31,9 +32,9 @@ from functools import partial
 import numpy as np
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import AStarConfig
-from nanonav.planners.dstar import DStarLite, IncrementalGrid
-from nanonav.planners.replanning import ReplanConfig, ReplanController, SceneGrid
+from nanonav.planners.closed_loop.dstar import DStarLite, IncrementalGrid
+from nanonav.planners.closed_loop.replanning import ReplanConfig, ReplanController, SceneGrid
+from nanonav.planners.geometric.astar import AStarConfig
 from nanonav.world.flows import flow_velocity
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
@@ -98,8 +99,8 @@ class ReplanNavigator:
 def make_replan(*, resolution: float = 1.0, replan_every: int = 20, tolerance_mm: float = 1.0,
                 compensate_flow: bool = True, drive_fraction: float = 0.9) -> ReplanNavigator:
     """Registry factory: ``make_planner("replan", replan_every=20)`` (keywords as in
-    :class:`~nanonav.planners.replanning.ReplanConfig`, the grid ``resolution`` in mm, and
-    ``drive_fraction`` as in :class:`ReplanNavigator`)."""
+    :class:`~nanonav.planners.closed_loop.replanning.ReplanConfig`, the grid ``resolution`` in
+    mm, and ``drive_fraction`` as in :class:`ReplanNavigator`)."""
     return ReplanNavigator(ReplanConfig(replan_every=replan_every, tolerance_mm=tolerance_mm,
                                         compensate_flow=compensate_flow),
                            AStarConfig(resolution=resolution), drive_fraction)

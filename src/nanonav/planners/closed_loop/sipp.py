@@ -2,8 +2,8 @@
 
 **Safe intervals** (Phillips & Likhachev, "SIPP", ICRA 2011). Time is cut into bins of
 ``bin_s`` seconds from the moment of planning. A grid node (A*'s inflated grid of the static
-obstacles, :class:`~nanonav.planners.replanning.SceneGrid`) is *unsafe* in a bin when some
-mover's centre, at the bin's middle, is closer to it than the mover's radius, plus the
+obstacles, :class:`~nanonav.planners.closed_loop.replanning.SceneGrid`) is *unsafe* in a bin
+when some mover's centre, at the bin's middle, is closer to it than the mover's radius, plus the
 robot's radius, ``d_safe``, half a grid diagonal, ``slack_mm`` (what the tracker may lag) and
 the mover's travel in half a bin. The maximal runs of safe bins are the node's safe intervals;
 beyond the horizon (``horizon_s``) every node counts as safe (the robot plans again long
@@ -39,9 +39,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.planners.api import register_planner
-from nanonav.planners.astar import AStarConfig
+from nanonav.planners.closed_loop.replanning import SceneGrid
+from nanonav.planners.geometric.astar import AStarConfig
 from nanonav.planners.grid import SCALE, move_table
-from nanonav.planners.replanning import SceneGrid
 from nanonav.planners.tracker import velocity_cost
 from nanonav.world.movers import LinearMotion, mover_position
 from nanonav.world.physics import PhysicsParams, candidate_velocities

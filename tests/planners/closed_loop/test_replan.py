@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from nanonav.planners import make_planner, solve
-from nanonav.planners.dstar import DStarLite
-from nanonav.planners.replanning import ReplanConfig
+from nanonav.planners.closed_loop.dstar import DStarLite
+from nanonav.planners.closed_loop.replanning import ReplanConfig
 from nanonav.planners.tracker import TrackerConfig
 from nanonav.world.flows import UniformFlow
 from nanonav.world.scenes import Box, Scene

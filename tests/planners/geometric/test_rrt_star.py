@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from nanonav.planners import make_planner
+from nanonav.planners.geometric.rrt_star import RRTStarConfig, RRTStarPlanner
 from nanonav.planners.paths import ClearanceChecker
-from nanonav.planners.rrt_star import RRTStarConfig, RRTStarPlanner
 from nanonav.world.geometry import path_clearance
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from nanonav.planners import make_planner
-from nanonav.planners.apf import APFConfig, APFPlanner
+from nanonav.planners.geometric.apf import APFConfig, APFPlanner
 from nanonav.world.geometry import path_clearance
 from nanonav.world.scenes import Box, Scene
 

@@ -11,7 +11,7 @@ import pytest
 
 from nanonav.cli import main
 from nanonav.planners import fly_swarm, make_planner, solve
-from nanonav.planners.swarm import swarm_summary
+from nanonav.planners.swarm.summary import swarm_summary
 from nanonav.world.scenes import SceneError, from_dict
 from nanonav.world.seeds import swarm_seed
 from nanonav.world.swarm import robot_scene
@@ -174,8 +174,8 @@ def test_prioritized_clears_a_crowded_generated_swarm() -> None:
 
 
 def test_reservations_follow_the_plan_and_end_after_the_hold() -> None:
-    from nanonav.planners.sipp import TimedPath
-    from nanonav.planners.swarm import reservation_table
+    from nanonav.planners.closed_loop.sipp import TimedPath
+    from nanonav.planners.swarm.prioritized import reservation_table
     from nanonav.world.geometry import FAR
 
     path = TimedPath(np.array([0.0, 10.0]), np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]))
@@ -235,7 +235,7 @@ def test_prioritized_later_robots_plan_again_when_an_earlier_plan_changes() -> N
     """Held-out 8-robot scene in ABC flow where an earlier robot's replanned path crossed a
     later robot's plan, made against the old one, and they touched: later plans are now
     checked against every new earlier plan, and the swarm comes home untouched."""
-    from nanonav.planners.swarm import swarm_summary
+    from nanonav.planners.swarm.summary import swarm_summary
     from nanonav.world.conditions import ConditionsSpec, generate_with
     from nanonav.world.generators import ScenarioSpec
     from nanonav.world.seeds import EVAL_SEED_OFFSET, run_seed

@@ -8,8 +8,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from nanonav.planners import fly_swarm, make_planner, solve
-from nanonav.planners.orca import orca_half_spaces
-from nanonav.planners.swarm import swarm_summary
+from nanonav.planners.swarm.orca import orca_half_spaces
+from nanonav.planners.swarm.summary import swarm_summary
 from nanonav.world.movers import closest_approach
 from nanonav.world.scenes import from_dict
 
@@ -117,7 +117,7 @@ def test_side_step_breaks_the_head_on_deadlock() -> None:
 
 
 def test_right_of_is_odd() -> None:
-    from nanonav.planners.orca import right_of
+    from nanonav.planners.swarm.orca import right_of
 
     for p in (np.array([1.0, 0.0, 0.0]), np.array([0.1, 0.0, 1.0]), np.array([0.3, -2.0, 0.5])):
         side = right_of(p)
@@ -143,7 +143,7 @@ half_space = st.tuples(pos, vec.filter(lambda n: np.linalg.norm(n) > 0.1))
 @settings(max_examples=1000, deadline=None)
 @given(pos, st.lists(half_space, min_size=1, max_size=3))
 def test_project_into_lands_inside_and_moves_least_for_one_half_space(v, spaces) -> None:
-    from nanonav.planners.orca import project_into
+    from nanonav.planners.swarm.orca import project_into
 
     point = np.array([p for p, _ in spaces])
     normal = np.array([n / np.linalg.norm(n) for _, n in spaces])

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from nanonav.planners import make_planner, solve
-from nanonav.planners.dstar import DStarLite, path_cost
+from nanonav.planners.closed_loop.dstar import DStarLite, path_cost
 from nanonav.planners.grid import grid_search
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.scenes import Scene

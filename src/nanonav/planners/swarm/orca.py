@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import PlanResult, register_planner
-from nanonav.planners.astar import AStarConfig, AStarPlanner
+from nanonav.planners.geometric.astar import AStarConfig, AStarPlanner
 from nanonav.planners.tracker import Tracker, velocity_cost
 from nanonav.world.geometry import clearance
 from nanonav.world.physics import PhysicsParams, candidate_velocities

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.astar import AStarConfig
+from nanonav.planners.geometric.astar import AStarConfig
 from nanonav.planners.grid import astar_search, endpoint_node
 from nanonav.planners.paths import ClearanceChecker, shortcut, smooth_path
 from nanonav.planners.tracker import Tracker, TrackerConfig

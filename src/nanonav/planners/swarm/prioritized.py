@@ -1,81 +1,48 @@
-"""Swarm navigators and the swarm summary.
+"""``prioritized``: robots plan in priority order, each against the earlier robots' plans.
 
-A swarm scene is flown by :func:`nanonav.planners.flight.fly_swarm`: one outcome per robot,
-all robots in one simulator, touching one another when they meet. The navigators here say how
-the robots plan:
-
-* ``independent``: each robot plans its own A* path on the static map and the path tracker
-  flies it; no robot knows about the others. The baseline every coordinated method must beat:
-  two robots swapping places on one line meet head-on.
-* ``prioritized``: robots plan in priority order (robot 0 first) by space-time A* (the safe
-  intervals of ``sipp``, :mod:`nanonav.planners.sipp`) in which every earlier robot's current
-  timed plan is a reservation: a grid node is unsafe in a time bin when an earlier robot's
-  planned centre, at the bin's middle, is closer than ``2 * robot_radius`` plus ``slack_mm``
-  (the tracking lag allowed), half a grid diagonal and the planned travel in half a bin. A
-  robot's reservation lasts until its planned arrival plus ``hold_s`` (it may arrive late;
-  after that it has left, as the simulator has it). Each robot tracks its timed plan with the
-  ``sipp`` tracker and plans again only when it is more than ``slack_mm`` off it, again
-  against the earlier robots' plans; a robot whose search found nothing (its start boxed in
-  by earlier robots, say) waits in place and tries again every ``retry_every`` decisions.
-  When a robot plans again, every later robot whose plan now passes within reach of the new
-  one plans again in the same decision. Later robots are invisible to earlier ones (that is
-  what priority means), except a later robot that waits: it cannot get out of the way, so it
-  is reserved where it stands and earlier robots passing near it plan again. A contact that
-  still happens is reported by the swarm flight.
-
-:func:`swarm_summary` condenses a swarm's outcomes into the figures a swarm is judged by.
+Robots plan in priority order (robot 0 first) by space-time A* (the safe intervals of
+``sipp``, :mod:`nanonav.planners.closed_loop.sipp`) in which every earlier robot's current timed
+plan is a reservation: a grid node is unsafe in a time bin when an earlier robot's planned
+centre, at the bin's middle, is closer than ``2 * robot_radius`` plus ``slack_mm`` (the
+tracking lag allowed), half a grid diagonal and the planned travel in half a bin. A robot's
+reservation lasts until its planned arrival plus ``hold_s`` (it may arrive late; after that it
+has left, as the simulator has it). Each robot tracks its timed plan with the ``sipp`` tracker
+and plans again only when it is more than ``slack_mm`` off it, again against the earlier
+robots' plans; a robot whose search found nothing (its start boxed in by earlier robots, say)
+waits in place and tries again every ``retry_every`` decisions. When a robot plans again, every
+later robot whose plan now passes within reach of the new one plans again in the same decision.
+Later robots are invisible to earlier ones (that is what priority means), except a later robot
+that waits: it cannot get out of the way, so it is reserved where it stands and earlier robots
+passing near it plan again. A contact that still happens is reported by the swarm flight
+(:func:`nanonav.planners.flight.fly_swarm`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from nanonav.planners.api import Outcome, PlanResult, make_planner, register_planner
-from nanonav.planners.astar import AStarConfig
-from nanonav.planners.sipp import SippConfig, SippController, SippGrid, TimedPath, chunk_boxes
+from nanonav.planners.api import register_planner
+from nanonav.planners.closed_loop.sipp import (
+    SippConfig,
+    SippController,
+    SippGrid,
+    TimedPath,
+    chunk_boxes,
+)
+from nanonav.planners.geometric.astar import AStarConfig
 from nanonav.world.geometry import FAR
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept, Sensing
 
 FloatArray = NDArray[np.float64]
-
-
-class IndependentNavigator:
-    """Every robot its own plan from ``base`` (a geometric planner, A* by default), tracked
-    without coordination. On a single-robot scene it is just ``base``."""
-
-    name = "independent"
-    closed_loop = False
-
-    def __init__(self, base: str = "astar", **kwargs: Any) -> None:
-        self.base = make_planner(base, **kwargs)
-        if getattr(self.base, "closed_loop", False):
-            raise ValueError(f"base: {base!r} is a closed-loop navigator; independent plans "
-                             "with a geometric planner (astar, rrtstar, apf)")
-        self.knowledge = tuple(getattr(self.base, "knowledge", ("full", "map")))
-        self.tracker = getattr(self.base, "tracker", None)
-
-    def plan(self, scene: Scene, *, seed: int | None = None,
-             budget: float | None = None) -> PlanResult:
-        """The base planner's plan of one robot's problem, under this navigator's name."""
-        result = self.base.plan(scene, seed=seed, budget=budget)
-        return replace(result, planner=self.name, info={**result.info, "base": self.base.name})
-
-
-@register_planner("independent")
-def _make_independent(**kwargs: Any) -> IndependentNavigator:
-    return IndependentNavigator(**kwargs)
-
-
-# ------------------------------------------------------------------ prioritized
 
 
 @dataclass(frozen=True)
@@ -242,7 +209,7 @@ class PrioritizedNavigator:
 
 
 @register_planner("prioritized")
-def _make_prioritized(*, resolution: float = 1.0, slack_mm: float = 1.5, hold_s: float = 5.0,
+def make_prioritized(*, resolution: float = 1.0, slack_mm: float = 1.5, hold_s: float = 5.0,
                       retry_every: int = 10, **kwargs: Any) -> PrioritizedNavigator:
     """Registry factory: keywords of :class:`PrioritizedConfig`, of ``SippConfig`` (the plan
     speed, bins, horizon; ``replan_every`` defaults to never, so a robot plans again only when
@@ -250,22 +217,3 @@ def _make_prioritized(*, resolution: float = 1.0, slack_mm: float = 1.5, hold_s:
     kwargs.setdefault("replan_every", 1 << 30)
     return PrioritizedNavigator(SippConfig(**kwargs), AStarConfig(resolution=resolution),
                                 PrioritizedConfig(slack_mm, hold_s, retry_every))
-
-
-def swarm_summary(outcomes: Sequence[Outcome], physics: PhysicsParams | None = None
-                  ) -> dict[str, Any]:
-    """The swarm's figures from its robots' outcomes (:func:`~nanonav.planners.flight.
-    fly_swarm`): ``robots``; ``reached`` (robots at their goal) and ``all_reached``;
-    ``robot_collisions``, the robots whose flight ended touching another robot;
-    ``makespan_s``, the time the last robot's episode ended (s; the swarm's completion time
-    when all reached); ``flown_mm``, the sum of the flown lengths."""
-    params = physics if physics is not None else PhysicsParams()
-    reached = sum(bool(o.execution.success) for o in outcomes)
-    return {
-        "robots": len(outcomes),
-        "reached": reached,
-        "all_reached": reached == len(outcomes),
-        "robot_collisions": sum(o.plan.info.get("robot_contact") is not None for o in outcomes),
-        "makespan_s": max((o.execution.steps for o in outcomes), default=0) * params.dt,
-        "flown_mm": float(sum(o.execution.path_length_mm for o in outcomes)),
-    }

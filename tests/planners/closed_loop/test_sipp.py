@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from nanonav.planners import make_planner, solve
-from nanonav.planners.astar import AStarConfig
-from nanonav.planners.sipp import SippConfig, SippGrid
+from nanonav.planners.closed_loop.sipp import SippConfig, SippGrid
+from nanonav.planners.geometric.astar import AStarConfig
 from nanonav.world.movers import LinearMotion, Mover, mover_position
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nanonav.planners import Execution, available_planners, make_planner, solve
-from nanonav.planners.greedy import MODES, GreedyConfig, GreedyPlanner
+from nanonav.planners.closed_loop.greedy import MODES, GreedyConfig, GreedyPlanner
 from nanonav.world.generators import ScenarioSpec, generate
 from nanonav.world.geometry import Obstacles, path_clearance, segment_distance
 from nanonav.world.physics import PhysicsParams
@@ -136,6 +136,6 @@ def test_fails_in_a_trap_that_astar_solves() -> None:
     end = ex.trajectory[-1]
     assert 24.0 < end[0] < 36.0 and np.all(np.abs(end[1:] - 30.0) < 10.0)
     if "astar" not in available_planners():
-        pytest.skip("the astar planner is not registered yet (planners/astar.py)")
+        pytest.skip("the astar planner is not registered yet (planners/geometric/astar.py)")
     solved = solve(make_planner("astar"), sc, seed=0)
     assert solved.plan.success and solved.execution.success
