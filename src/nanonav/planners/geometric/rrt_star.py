@@ -13,16 +13,18 @@ solution, uniformly from the prolate hyperspheroid of points that could still im
   vertex's cost is its parent's cost plus the edge length).
 
 Every edge is checked with the exact continuous segment test at clearance ``d_safe`` (obstacles
-and walls; :func:`~nanonav.planners.base.segment_clearance_kernel`). Candidate parents are tried
+and walls; :func:`~nanonav.world.kernels.segment_clearance_kernel`). Candidate parents are tried
 in order of cost, so most iterations check one or two edges, and a rewiring edge is checked only
 when it would lower a cost. Nearest-neighbour queries use a k-d tree rebuilt whenever the
 vertices added since the last build exceed an eighth of it, plus a scan of that short tail, so a
 query never scans the whole tree.
 
-The loop runs compiled (numba) in chunks of iterations; the random numbers come from the seeded
+The loop runs compiled (numba) in chunks of iterations, its state in named records (the
+:data:`SEARCH_STATE` counters, :class:`Geometry`, :class:`Frame`, :class:`TreeArrays`,
+:class:`KdTree`, :class:`Pools`, :class:`History`); the random numbers come from the seeded
 NumPy generator in pools that the chunks consume in a fixed order, so an iteration budget gives
 the same tree for the same seed. The search stops at ``max_iterations`` or after the time budget
-(checked between chunks of a few milliseconds) and returns the best path found, post-processed
+(checked between chunks of iterations) and returns the best path found, post-processed
 with the same exact shortcut and corner-cutting passes as A* (the tree's own cost is
 ``info["tree_cost_mm"]``).
 """
@@ -32,6 +34,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -112,6 +115,89 @@ class TreeSnapshot:
     cost: FloatArray
 
 
+# ------------------------------------------------------------------ kernel records
+
+
+#: The search's counters and best cost, one record the compiled loop updates in place.
+SEARCH_STATE = np.dtype([
+    ("n", np.int64),  # vertices in the tree
+    ("best", np.int64),  # the vertex of the best solution (-1: none yet)
+    ("rewires", np.int64),
+    ("iterations", np.int64),
+    ("uniform_at", np.int64),  # cursor into the uniform pool
+    ("normal_at", np.int64),  # cursor into the normal pool
+    ("improvements", np.int64),  # entries of the solution history
+    ("first_iteration", np.int64),  # the iteration of the first solution (-1: none yet)
+    ("indexed", np.int64),  # vertices in the k-d tree (the rest are scanned)
+    ("best_cost", np.float64),  # the best solution's cost, mm (inf: none yet)
+])
+
+
+class Geometry(NamedTuple):
+    """The search's constants: steer ``step``, k-nearest constant ``k_rrt`` and neighbour
+    radius ``r_max`` (mm), ``goal_bias``, the clearance ``threshold`` an edge must keep (mm) and
+    ``c_min``, the start-goal distance (mm)."""
+
+    step: float
+    k_rrt: float
+    r_max: float
+    goal_bias: float
+    threshold: float
+    c_min: float
+
+
+class Frame(NamedTuple):
+    """Where samples are drawn: the box ``lo``..``hi``, the ``goal``, and the informed
+    ellipsoids' ``centre`` and rotation ``rot`` (columns: the focal axis first)."""
+
+    lo: FloatArray
+    hi: FloatArray
+    goal: FloatArray
+    centre: FloatArray
+    rot: FloatArray
+
+
+class TreeArrays(NamedTuple):
+    """The tree's vertices: positions, parents, costs to come, children lists (first child,
+    next sibling) and goal edges (-1: the vertex does not see the goal)."""
+
+    pos: FloatArray
+    parent: IntArray
+    cost: FloatArray
+    first: IntArray
+    sib: IntArray
+    goal_edge: FloatArray
+
+
+class KdTree(NamedTuple):
+    """A k-d tree over vertices: node ``i`` covers ``perm[lo[i]:hi[i]]``, splits at
+    ``split[i]`` along axis ``dim[i]`` into ``left[i]`` and ``right[i]``, and is a leaf when
+    ``left[i] < 0``."""
+
+    perm: IntArray
+    lo: IntArray
+    hi: IntArray
+    dim: IntArray
+    split: FloatArray
+    left: IntArray
+    right: IntArray
+
+
+class Pools(NamedTuple):
+    """Random numbers from the seeded generator: ``uniform`` in [0, 1) and standard
+    ``normal``, consumed at the state's cursors."""
+
+    uniform: FloatArray
+    normal: FloatArray
+
+
+class History(NamedTuple):
+    """Every improvement of the best solution: the ``iteration`` and the new ``cost`` (mm)."""
+
+    iteration: FloatArray
+    cost: FloatArray
+
+
 # ------------------------------------------------------------------ compiled kernels
 
 
@@ -120,9 +206,8 @@ _LEAF = 8  # vertices per k-d tree leaf
 
 @numba.njit(cache=True)
 def _kd_build(pos, m):
-    """A balanced k-d tree over vertices ``0 .. m-1``: each node splits its range of ``perm`` at
-    the median along the axis of widest extent. Returns (perm, node arrays) where a node ``i``
-    covers ``perm[lo[i]:hi[i]]`` and is a leaf when ``left[i] < 0``."""
+    """A balanced :class:`KdTree` over vertices ``0 .. m-1``: each node splits its range of
+    ``perm`` at the median along the axis of widest extent."""
     perm = np.arange(m)
     cap = 4 * (m // _LEAF + 1) + 1
     lo = np.zeros(cap, np.int64)
@@ -156,7 +241,7 @@ def _kd_build(pos, m):
         stack[top + 1], stack[top + 2] = count, count + 1
         top += 2
         count += 2
-    return perm, lo, hi, dim, split, left, right
+    return KdTree(perm, lo, hi, dim, split, left, right)
 
 
 @numba.njit(cache=True, inline="always")
@@ -190,7 +275,8 @@ def _knn(x, k, r2, pos, kd, built, n, out_v, out_d):
     """The ``k`` vertices nearest to ``x`` within squared distance ``r2``: the k-d tree over
     vertices ``0 .. built-1`` plus a scan of the unindexed tail ``built .. n-1``. Writes them
     nearest first into ``out_v``/``out_d`` (distances) and returns how many."""
-    perm, lo, hi, dim, split, left, right = kd
+    perm, lo, hi, dim, split = kd.perm, kd.lo, kd.hi, kd.dim, kd.split
+    left, right = kd.left, kd.right
     hd = np.empty(k)
     hv = np.empty(k, np.int64)
     size = 0
@@ -231,28 +317,34 @@ def _knn(x, k, r2, pos, kd, built, n, out_v, out_d):
 @numba.njit(cache=True)
 def _clear(p, q, obs, thr):
     """Whether the segment p -> q keeps clearance ``thr`` (``obs``: the checker's arrays)."""
-    c = segment_clearance_kernel(p.reshape(1, 3), q.reshape(1, 3), obs[0], obs[1], obs[2],
-                                 obs[3], obs[4], thr)
+    centres, radii, box_min, box_max, size = obs
+    c = segment_clearance_kernel(p.reshape(1, 3), q.reshape(1, 3), centres, radii, box_min,
+                                 box_max, size, thr)
     return c[0] >= thr
 
 
 @numba.njit(cache=True)
-def _sample(out, uni, nrm, si, geo, lo, hi, goal, centre, rot, informed, best, c_min):
-    """Write a sample into ``out``, consuming the pools at cursors ``si[4]``/``si[5]``."""
-    goal_bias = geo[3]
-    u = uni[si[4]]
-    si[4] += 1
-    if u < goal_bias:
-        out[:] = goal
+def _sample(out, pools, st, geo, frame, informed):
+    """Write a sample into ``out``, consuming the pools at the state's cursors."""
+    uni, nrm = pools.uniform, pools.normal
+    lo, hi = frame.lo, frame.hi
+    u = uni[st.uniform_at]
+    st.uniform_at += 1
+    if u < geo.goal_bias:
+        out[:] = frame.goal
         return
+    best, c_min = st.best_cost, geo.c_min
     if informed and best < np.inf:
         a1 = best / 2.0
         a2 = math.sqrt(max(best * best - c_min * c_min, 0.0)) / 2.0
+        centre, rot = frame.centre, frame.rot
         for _ in range(_TRIES):
-            z0, z1, z2 = nrm[si[5]], nrm[si[5] + 1], nrm[si[5] + 2]
-            si[5] += 3
-            s = uni[si[4]] ** (1.0 / 3.0) / max(math.sqrt(z0 * z0 + z1 * z1 + z2 * z2), 1e-300)
-            si[4] += 1
+            j = st.normal_at
+            z0, z1, z2 = nrm[j], nrm[j + 1], nrm[j + 2]
+            st.normal_at += 3
+            s = uni[st.uniform_at] ** (1.0 / 3.0) / max(math.sqrt(z0 * z0 + z1 * z1 + z2 * z2),
+                                                        1e-300)
+            st.uniform_at += 1
             e0, e1, e2 = a1 * z0 * s, a2 * z1 * s, a2 * z2 * s
             inside = True
             for k in range(3):
@@ -261,14 +353,14 @@ def _sample(out, uni, nrm, si, geo, lo, hi, goal, centre, rot, informed, best, c
             if inside:
                 return
     for k in range(3):
-        out[k] = lo[k] + uni[si[4] + k] * (hi[k] - lo[k])
-    si[4] += 3
+        out[k] = lo[k] + uni[st.uniform_at + k] * (hi[k] - lo[k])
+    st.uniform_at += 3
 
 
 @numba.njit(cache=True)
-def _reparent(v, p, new_cost, tr, si, sf, stack):
+def _reparent(v, p, new_cost, tr, st, stack):
     """Hang ``v`` under ``p`` and lower its subtree's costs alike (updating the best goal)."""
-    _, parent, cost, first, sib, goal_edge = tr
+    parent, cost, first, sib, goal_edge = tr.parent, tr.cost, tr.first, tr.sib, tr.goal_edge
     old = parent[v]
     if first[old] == v:
         first[old] = sib[v]
@@ -287,9 +379,9 @@ def _reparent(v, p, new_cost, tr, si, sf, stack):
         u = stack[top]
         top -= 1
         cost[u] -= delta
-        if goal_edge[u] >= 0.0 and cost[u] + goal_edge[u] < sf[0]:
-            sf[0] = cost[u] + goal_edge[u]
-            si[1] = u
+        if goal_edge[u] >= 0.0 and cost[u] + goal_edge[u] < st.best_cost:
+            st.best_cost = cost[u] + goal_edge[u]
+            st.best = u
         c = first[u]
         while c >= 0:
             top += 1
@@ -298,20 +390,20 @@ def _reparent(v, p, new_cost, tr, si, sf, stack):
 
 
 @numba.njit(cache=True)
-def _grow(tr, kd, si, sf, hist, pools, geo, vecs, obs, it_limit, max_nb, informed):  # noqa: C901
+def _grow(tr, kd, state, hist, pools, geo, frame, obs, it_limit, max_nb, informed):  # noqa: C901
     """Run RRT* iterations until ``it_limit`` (or a pool runs low, the arrays fill up, the
-    k-d tree's unindexed tail grows long, or the straight line is reached). State lives in the
-    arrays; returns a chunk status.
-
-    ``si``: n, best node, rewires, iterations, uniform cursor, normal cursor, history count,
-    first-solution iteration, vertices in the k-d tree. ``sf``: best cost. ``geo``: step,
-    k_rrt, r_max, goal_bias, clearance threshold, c_min. ``vecs``: lo, hi, goal, centre
-    (rows), ``rot`` below them.
+    k-d tree's unindexed tail grows long, or the straight line is reached); returns a chunk
+    status. ``state`` (one :data:`SEARCH_STATE` record), the tree ``tr`` (:class:`TreeArrays`)
+    and ``hist`` (:class:`History`) are updated in place; ``geo`` is a :class:`Geometry`,
+    ``frame`` a :class:`Frame`, ``pools`` the :class:`Pools`, ``kd`` the :class:`KdTree` over
+    the first ``state.indexed`` vertices.
     """
-    pos, parent, cost, first, sib, goal_edge = tr
-    uni, nrm = pools
-    step, k_rrt, r_max, thr, c_min = geo[0], geo[1], geo[2], geo[4], geo[5]
-    lo, hi, goal, centre, rot = vecs[0], vecs[1], vecs[2], vecs[3], vecs[4:7]
+    st = state[0]
+    pos, parent, cost, first, sib, goal_edge = (tr.pos, tr.parent, tr.cost, tr.first, tr.sib,
+                                                tr.goal_edge)
+    uni, nrm = pools.uniform, pools.normal
+    step, k_rrt, r_max, thr, c_min = geo.step, geo.k_rrt, geo.r_max, geo.threshold, geo.c_min
+    goal = frame.goal
     x = np.empty(3)
     x_new = np.empty(3)
     one_v = np.empty(1, np.int64)
@@ -319,19 +411,19 @@ def _grow(tr, kd, si, sf, hist, pools, geo, vecs, obs, it_limit, max_nb, informe
     cand = np.empty(max_nb + 1, np.int64)
     cand_d = np.empty(max_nb + 1)
     stack = np.empty(len(parent), np.int64)
-    built = si[8]
-    while si[3] < it_limit:
-        n = si[0]
+    built = st.indexed
+    while st.iterations < it_limit:
+        n = st.n
         if n >= len(parent) - 1:
             return _FULL
         if n - built > max(512, built // 8):
             return _REINDEX
-        if si[4] + _U_PER_IT > len(uni) or si[5] + _Z_PER_IT > len(nrm):
+        if st.uniform_at + _U_PER_IT > len(uni) or st.normal_at + _Z_PER_IT > len(nrm):
             return _POOL
-        if sf[0] <= c_min * (1.0 + 1e-9):
+        if st.best_cost <= c_min * (1.0 + 1e-9):
             return _OPTIMAL  # nothing is shorter than the straight line
-        si[3] += 1
-        _sample(x, uni, nrm, si, geo, lo, hi, goal, centre, rot, informed, sf[0], c_min)
+        st.iterations += 1
+        _sample(x, pools, st, geo, frame, informed)
         _knn(x, 1, np.inf, pos, kd, built, n, one_v, one_d)
         near, dist = one_v[0], one_d[0]
         if dist < 1e-9:
@@ -373,7 +465,7 @@ def _grow(tr, kd, si, sf, hist, pools, geo, vecs, obs, it_limit, max_nb, informe
         first[p] = n
         first[n] = -1
         goal_edge[n] = -1.0
-        si[0] = n + 1
+        st.n = n + 1
         # Rewire: a neighbour cheaper through the new vertex (edge checked only then).
         for j in range(m):
             v = cand[j]
@@ -382,23 +474,24 @@ def _grow(tr, kd, si, sf, hist, pools, geo, vecs, obs, it_limit, max_nb, informe
             if checked[j] == 0:
                 checked[j] = 1 if _clear(pos[v], x_new, obs, thr) else 2
             if checked[j] == 1:
-                _reparent(v, n, cost[n] + cand_d[j], tr, si, sf, stack)
-                si[2] += 1
+                _reparent(v, n, cost[n] + cand_d[j], tr, st, stack)
+                st.rewires += 1
         g = math.sqrt((goal[0] - x_new[0]) ** 2 + (goal[1] - x_new[1]) ** 2
                       + (goal[2] - x_new[2]) ** 2)
         if g <= step and _clear(x_new, goal, obs, thr):
             goal_edge[n] = g
-            if cost[n] + g < sf[0]:
-                sf[0] = cost[n] + g
-                si[1] = n
+            if cost[n] + g < st.best_cost:
+                st.best_cost = cost[n] + g
+                st.best = n
         # Record every improvement of the best solution (the last slot keeps the latest).
-        if si[1] >= 0 and (si[6] == 0 or sf[0] < hist[1, si[6] - 1] - 1e-12):
-            if si[7] < 0:
-                si[7] = si[3]
-            slot = min(si[6], hist.shape[1] - 1)
-            hist[0, slot] = si[3]
-            hist[1, slot] = sf[0]
-            si[6] = slot + 1
+        if st.best >= 0 and (st.improvements == 0
+                             or st.best_cost < hist.cost[st.improvements - 1] - 1e-12):
+            if st.first_iteration < 0:
+                st.first_iteration = st.iterations
+            slot = min(st.improvements, len(hist.cost) - 1)
+            hist.iteration[slot] = st.iterations
+            hist.cost[slot] = st.best_cost
+            st.improvements = slot + 1
     return _DONE
 
 
@@ -438,8 +531,8 @@ class _Tree:
         self.pos = np.concatenate([self.pos, np.zeros((cap, 3))])
 
     @property
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        return (self.pos, self.parent, self.cost, self.first, self.sib, self.goal_edge)
+    def arrays(self) -> TreeArrays:
+        return TreeArrays(self.pos, self.parent, self.cost, self.first, self.sib, self.goal_edge)
 
     def path_to(self, i: int) -> FloatArray:
         idx = []
@@ -459,34 +552,35 @@ class RRTStarPlanner:
     def __init__(self, config: RRTStarConfig | None = None, **kwargs: float | int | None):
         self.config = config if config is not None else RRTStarConfig(**kwargs)  # type: ignore[arg-type]
 
-    def _run(self, tree: _Tree, si: IntArray, sf: FloatArray, hist: FloatArray,
-             rng: np.random.Generator, geo: FloatArray, vecs: FloatArray,
-             checker: ClearanceChecker, time_budget: float | None, t0: float) -> float | None:
+    def _run(self, tree: _Tree, state: np.ndarray, hist: History, rng: np.random.Generator,
+             geo: Geometry, frame: Frame, checker: ClearanceChecker, time_budget: float | None,
+             t0: float) -> float | None:
         """Call the compiled loop chunk by chunk until a budget ends; the first-solution time."""
         cfg = self.config
+        st = state[0]  # a view: what the compiled loop writes shows here
         kd = _kd_build(tree.pos, 0)
-        first_time = 0.0 if si[1] >= 0 else None
-        pools = (rng.random(_POOL_SIZE), rng.standard_normal(_POOL_SIZE))
+        first_time = 0.0 if st["best"] >= 0 else None
+        pools = Pools(rng.random(_POOL_SIZE), rng.standard_normal(_POOL_SIZE))
         while True:
             # Short chunks until the first solution, so its time is measured finely.
-            limit = si[3] + (_CHUNK if si[1] >= 0 else 16)
+            limit = st["iterations"] + (_CHUNK if st["best"] >= 0 else 16)
             if cfg.max_iterations is not None:
                 limit = min(limit, cfg.max_iterations)
-            status = _grow(tree.arrays, kd, si, sf, hist, pools, geo, vecs, checker.arrays,
+            status = _grow(tree.arrays, kd, state, hist, pools, geo, frame, checker.arrays,
                            limit, cfg.max_neighbours, cfg.informed)
-            if first_time is None and si[1] >= 0:
+            if first_time is None and st["best"] >= 0:
                 first_time = time.perf_counter() - t0  # to within one chunk (16 iterations)
             if status == _FULL:
                 tree.grow()
             elif status == _POOL:  # fresh numbers from the same stream, cursors back to 0
-                pools = (rng.random(_POOL_SIZE), rng.standard_normal(_POOL_SIZE))
-                si[4] = si[5] = 0
+                pools = Pools(rng.random(_POOL_SIZE), rng.standard_normal(_POOL_SIZE))
+                st["uniform_at"] = st["normal_at"] = 0
             elif status == _REINDEX:  # the unindexed tail grew long: rebuild the k-d tree
-                kd = _kd_build(tree.pos, int(si[0]))
-                si[8] = si[0]
+                kd = _kd_build(tree.pos, int(st["n"]))
+                st["indexed"] = st["n"]
             elif status == _OPTIMAL:
                 return first_time
-            if cfg.max_iterations is not None and si[3] >= cfg.max_iterations:
+            if cfg.max_iterations is not None and st["iterations"] >= cfg.max_iterations:
                 return first_time
             if time_budget is not None and time.perf_counter() - t0 >= time_budget:
                 return first_time
@@ -516,34 +610,41 @@ class RRTStarPlanner:
         k_rrt = cfg.gamma_factor * math.e * (1.0 + 1.0 / 3.0)
         centre, rot, c_min = _informed_frame(start, goal)
         threshold = cfg.d_safe * (1.0 + ClearanceChecker.EPS) + ClearanceChecker.EPS
-        geo = np.array([step, k_rrt, 3.0 * step, cfg.goal_bias, threshold, c_min])
-        vecs = np.vstack([lo, hi, goal, centre, rot])
+        geo = Geometry(step=float(step), k_rrt=float(k_rrt), r_max=float(3.0 * step),
+                       goal_bias=float(cfg.goal_bias), threshold=float(threshold),
+                       c_min=float(c_min))
+        frame = Frame(*(np.ascontiguousarray(v, dtype=np.float64)
+                        for v in (lo, hi, goal, centre, rot)))
         tree = _Tree(start)
-        si = np.array([1, -1, 0, 0, 0, 0, 0, -1, 0], dtype=np.int64)
-        sf = np.array([np.inf])
-        hist = np.zeros((2, 4096))
+        state = np.zeros(1, SEARCH_STATE)
+        st = state[0]  # a view into ``state``
+        st["n"], st["best"], st["first_iteration"], st["best_cost"] = 1, -1, -1, np.inf
+        hist = History(np.zeros(4096, np.int64), np.zeros(4096))
         # The straight segment first: where it is clear it is the optimum.
         if checker.segments_clear(start[None], goal[None])[0]:
             tree.goal_edge[0] = c_min
-            si[1], sf[0], si[6], si[7] = 0, c_min, 1, 0
-            hist[:, 0] = (0, c_min)
-        first_time = self._run(tree, si, sf, hist, rng, geo, vecs, checker, time_budget, t0)
-        n = int(si[0])
-        history = [(int(i), float(c)) for i, c in zip(hist[0, : si[6]], hist[1, : si[6]],
+            st["best"], st["best_cost"], st["improvements"], st["first_iteration"] = 0, c_min, 1, 0
+            hist.iteration[0], hist.cost[0] = 0, c_min
+        first_time = self._run(tree, state, hist, rng, geo, frame, checker, time_budget, t0)
+        n = int(st["n"])
+        k = int(st["improvements"])
+        history = [(int(i), float(c)) for i, c in zip(hist.iteration[:k], hist.cost[:k],
                                                         strict=True)]
-        info.update(iterations=int(si[3]), rewires=int(si[2]), step_mm=step,
+        first_it = int(st["first_iteration"])
+        info.update(iterations=int(st["iterations"]), rewires=int(st["rewires"]), step_mm=step,
                     first_solution_time_s=first_time,
-                    first_solution_iteration=int(si[7]) if si[7] >= 0 else None,
+                    first_solution_iteration=first_it if first_it >= 0 else None,
                     cost_history=history)
         if cfg.keep_tree:
             info["tree"] = TreeSnapshot(tree.pos[:n].copy(), tree.parent[:n].copy(),
                                         tree.cost[:n].copy())
-        if si[1] < 0:
+        best = int(st["best"])
+        if best < 0:
             info["detail"] = "no solution within the budget"
             return PlanResult(self.name, False, "no_path", start[None].copy(),
                               time.perf_counter() - t0, n, 1, info)
-        raw = np.vstack([tree.path_to(int(si[1])), goal])
-        info["tree_cost_mm"] = float(sf[0])
+        raw = np.vstack([tree.path_to(best), goal])
+        info["tree_cost_mm"] = float(st["best_cost"])
         path = smooth_path(raw, checker) if cfg.smooth else raw
         if not checker.path_ok(path):
             path = raw  # every edge was exact-checked; this is a guard, not a repair
