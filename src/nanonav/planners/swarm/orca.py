@@ -16,23 +16,22 @@ time step ``dt``.
 
 **Here** the robot's velocity can only change by ``dv`` per axis per physics step (27
 actions), so there is no linear program: each decision the robot takes, among its 27 next
-velocities, those inside every half-space of the neighbours (the swarm-mates its sensors see, their
-centres within the sensing range), the one the path tracker would choose (closest to its desired
-velocity); when none is inside them all, the one with the smallest worst violation. A desired
-velocity that is not itself permitted is first turned a little to the robot's right of the nearest
-conflicting neighbour (``side_step``): without it a pair meeting exactly head-on brakes to a
-standstill and waits there, ORCA's known symmetric deadlock (two of 20 swap pairs timed out). Then,
-as ORCA's linear program does, the robot aims at the permitted velocity nearest that preferred one
-(:func:`project_into`), not at the preferred velocity itself: aiming at it, a pair that had stopped
-at contact distance with its preferred velocities pointing at each other stayed stopped, since every
-permitted next velocity moved sideways or away and standing still was closer (one swap pair of a
-held-out 32-robot scene timed out so). The half-spaces know the robots only, so while a robot avoids
-others, a next velocity that would end the step nearer an obstacle or wall than
-``obstacle_margin_mm`` plus the distance it needs to stop is not permitted while another is (turning
-away from a robot had steered 4 of 1920 suite robots into spheres). ``R = 2 robot_radius +
-margin_mm``. No library is used: the package index reachable here has no ``rvo2``, ``pyrvo2``,
-``rvo2-3d`` or ``pyorca`` (looked up), and with 27 actions no linear program is needed; the
-half-space construction is written here from the paper.
+velocities, those inside every half-space of the neighbours (the swarm-mates its sensors see,
+their centres within the sensing range), the one the path tracker would choose (closest to its
+desired velocity); when none is inside them all, the one with the smallest worst violation. A
+desired velocity that is not itself permitted is first turned a little to the robot's right of
+the nearest conflicting neighbour (``side_step``): without it a pair meeting exactly head-on
+brakes to a standstill and waits there, ORCA's known symmetric deadlock. Then, as ORCA's linear
+program does, the robot aims at the permitted velocity nearest that preferred one
+(:func:`project_into`), not at the preferred velocity itself: aiming at it, a pair that had
+stopped at contact distance with its preferred velocities pointing at each other stays stopped,
+since every permitted next velocity moves sideways or away and standing still is closer. The
+half-spaces know the robots only, so while a robot avoids others, a next velocity that would
+end the step nearer an obstacle or wall than ``obstacle_margin_mm`` plus the distance it needs
+to stop is not permitted while another is (turning away from a robot can steer it into an
+obstacle). ``R = 2 robot_radius + margin_mm``. No library is used: the package index reachable
+here has no ``rvo2``, ``pyrvo2``, ``rvo2-3d`` or ``pyorca`` (looked up), and with 27 actions no
+linear program is needed; the half-space construction is written here from the paper.
 """
 
 from __future__ import annotations
