@@ -9,6 +9,7 @@ import pytest
 
 from nanonav.cli import main
 from nanonav.world.geometry import path_clearance
+from nanonav.world.scenes import Scene, Sphere
 
 KEYS = ["planner", "success", "reason", "path_length_mm", "plan_length_mm", "planning_time_s",
         "nodes", "waypoints", "steps", "energy_left", "startup_s", "knowledge", "plan", "path"]
@@ -16,6 +17,13 @@ KEYS = ["planner", "success", "reason", "path_length_mm", "plan_length_mm", "pla
 
 def _length(p: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+@pytest.fixture(scope="module")
+def sphere_scene() -> Scene:
+    """One sphere right on the start-goal line: every planner must go round it."""
+    return Scene((50.0,) * 3, (Sphere((25.0, 25.0, 25.0), 6.0),), (), (8.0, 8.0, 8.0),
+                 (42.0, 42.0, 42.0))
 
 
 @pytest.fixture()
