@@ -29,7 +29,7 @@ from nanonav.planners import (
     warm_up,
 )
 from nanonav.planners.api import DEFAULT_KNOWLEDGE
-from nanonav.planners.swarm import swarm_summary
+from nanonav.planners.swarm.summary import swarm_summary
 from nanonav.world import PhysicsParams, Scene
 
 
@@ -105,7 +105,7 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
     }
 
 
-def _names(choice: str) -> list[str]:
+def planner_names(choice: str) -> list[str]:
     """The navigators ``--planner`` names: one, a comma-separated list, or ``all``."""
     known = available_planners()
     names = [c.strip() for c in choice.split(",") if c.strip()]
@@ -183,8 +183,9 @@ def _table(rows: list[dict[str, Any]], straight: float) -> str:
 def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str, Any]]],
                  as_json: bool) -> None:
     """A swarm's report: one row per robot and navigator, then each navigator's swarm summary
-    (:func:`~nanonav.planners.swarm.swarm_summary`). ``--json``: one object per robot and
-    navigator and nothing else (docs/design.md, *Command line*); the summary follows from them."""
+    (:func:`~nanonav.planners.swarm.summary.swarm_summary`). ``--json``: one object per robot
+    and navigator and nothing else (docs/design.md, *Command line*); the summary follows from
+    them."""
     if as_json:
         for r in rows:
             print(json.dumps(r))
@@ -237,7 +238,7 @@ def run(args: argparse.Namespace) -> int:
         output_file(args.plot, "--plot")
     scene = Scene.load(args.scene)
     learned = _learned_options(args)
-    names = _names(args.planner)
+    names = planner_names(args.planner)
     many = len(names) > 1 or args.planner.strip() == "all"
     sensing = sensing_of(args)
     warm_up()  # numba's one-off start-up is not planning time

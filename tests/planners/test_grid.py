@@ -1,4 +1,6 @@
-"""A*: exact optima on hand-built grids, no_path when sealed, exact clearance of final paths."""
+"""The grid-search toolkit: A*'s compiled search finds exact optima on hand-built grids (against
+brute-force Dijkstra), its goal-field heuristic is admissible and consistent, a sealed goal is
+not found; the move table and the endpoint rule."""
 
 from __future__ import annotations
 
@@ -7,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from nanonav.planners import make_planner
-from nanonav.planners.astar import AStarConfig, AStarPlanner, grid_search
+from nanonav.planners.grid import MOVES, SCALE, endpoint_node, grid_search, move_table
+from nanonav.planners.paths import ClearanceChecker
 from nanonav.world.costfield import W_SCALE as _W_SCALE
 from nanonav.world.costfield import goal_field as _goal_field
-from nanonav.world.geometry import path_clearance
-from nanonav.world.scenes import Box, Scene
+from nanonav.world.grids import inflated_grid
+from nanonav.world.scenes import Scene, Sphere
 
 R2, R3 = math.sqrt(2.0), math.sqrt(3.0)
 
@@ -136,79 +138,33 @@ def test_unreachable_goal_and_blocked_endpoints_give_no_path():
     assert grid_search(free, (2, 0, 0), (4, 4, 4))[0] is False
 
 
-def test_goal_sealed_in_a_box_shell_is_no_path(sealed_scene):
-    result = make_planner("astar").plan(sealed_scene)
-    assert not result.success and result.reason == "no_path"
-    assert "not connected" in result.info["detail"]
-    np.testing.assert_array_equal(result.path, [sealed_scene.start])
+def test_move_table_reverses_and_rounds_lengths_up():
+    offs, length, unit = move_table(12, 4, 0.5)
+    np.testing.assert_array_equal(MOVES[::-1], -MOVES)  # move 25 - q reverses move q
+    np.testing.assert_array_equal(offs, MOVES @ np.array([12, 4, 1]))
+    exact = 0.5 * np.linalg.norm(MOVES, axis=1)
+    assert np.all(length >= SCALE * exact) and np.all(length - SCALE * exact < 1.0)
+    np.testing.assert_allclose(unit * np.linalg.norm(MOVES, axis=1)[:, None], MOVES)
 
 
-def test_paths_keep_d_safe_under_the_exact_test(generated_scenes, sphere_scene):
-    planner = make_planner("astar")
-    for scene in [*generated_scenes, sphere_scene]:
-        r = planner.plan(scene)
-        assert r.success and r.reason == "goal", scene.meta
-        np.testing.assert_array_equal(r.path[0], scene.start)
-        np.testing.assert_array_equal(r.path[-1], scene.goal)
-        assert path_clearance(r.path, scene.obstacles(), scene.size) >= 2.0
-        assert r.waypoints == len(r.path) >= 2
-        assert r.info["resolution_mm"] == 1.0
-        # Smoothing only shortens the grid path.
-        assert r.length_mm <= r.info["raw_length_mm"] + 1e-9
-
-
-def test_goal_field_switch_keeps_the_grid_optimum(generated_scenes):
-    # Switching heuristics on a flood changes which optimal path ties pick, never its cost.
-    octile_only = AStarPlanner(AStarConfig(switch_after=-1))
-    switched = AStarPlanner(AStarConfig(switch_after=0))
-    for scene in generated_scenes:
-        a, b = octile_only.plan(scene), switched.plan(scene)
-        assert a.success and b.success
-        assert not a.info["goal_field"] and b.info["goal_field"]
-        assert b.info["raw_length_mm"] == pytest.approx(a.info["raw_length_mm"], abs=1e-9)
-        assert path_clearance(b.path, scene.obstacles(), scene.size) >= 2.0
-
-
-def test_raw_grid_path_is_already_clear(generated_scenes):
-    # The grid inflation sqrt(d_safe^2 + 3 res^2 / 4) makes every grid edge d_safe-clear.
-    planner = AStarPlanner(AStarConfig(smooth=False))
-    for scene in generated_scenes:
-        r = planner.plan(scene)
-        assert r.success
-        assert path_clearance(r.path, scene.obstacles(), scene.size) >= 2.0
-
-
-def test_empty_workspace_gives_the_straight_line(empty_scene):
-    r = make_planner("astar").plan(empty_scene)
-    assert r.success and r.waypoints == 2
-    assert r.length_mm == pytest.approx(empty_scene.straight_distance)
-
-
-def test_resolution_coarsens_only_when_the_grid_is_too_big(sphere_scene):
-    r = make_planner("astar", max_nodes=20_000).plan(sphere_scene)
-    assert r.success
-    res = r.info["resolution_mm"]
-    assert res > 1.0
-    assert np.prod(r.info["grid_shape"]) <= 20_000
-    assert path_clearance(r.path, sphere_scene.obstacles(), sphere_scene.size) >= 2.0
-
-
-def test_start_closer_than_d_safe_is_refused_cleanly():
-    scene = Scene((30.0,) * 3, (), (Box((5.0, 0.0, 0.0), (6.0, 30.0, 30.0)),), (4.0, 15.0, 15.0),
-                  (20.0, 15.0, 15.0))
-    r = make_planner("astar").plan(scene)
-    assert not r.success and r.reason == "no_path" and "d_safe" in r.info["detail"]
-
-
-def test_deterministic(generated_scenes):
-    planner = make_planner("astar")
-    a, b = planner.plan(generated_scenes[0]), planner.plan(generated_scenes[0])
-    np.testing.assert_array_equal(a.path, b.path)
-    assert a.nodes == b.nodes
-
-
-def test_bad_config_names_the_field():
-    with pytest.raises(ValueError, match="resolution"):
-        AStarConfig(resolution=0.0)
-    with pytest.raises(TypeError):
-        make_planner("astar", not_a_field=1)
+def test_endpoint_node_is_the_nearest_free_node_joined_by_a_clear_hop():
+    scene = Scene((20.0,) * 3, (Sphere((10.0, 10.0, 10.0), 3.0),), (), (4.6, 10.0, 10.0),
+                  (15.0, 15.0, 15.0))
+    checker = ClearanceChecker(scene, 2.0)
+    grid = inflated_grid(scene, 2.0, 1.0)
+    node = endpoint_node(scene.start_array, grid, checker)
+    assert grid.blocked[5, 10, 10]  # the nearest node lies in the sphere's inflation
+    assert node == (4, 10, 10) and not grid.blocked[node]
+    hop = np.stack([scene.start_array, grid.position(np.array([node]))[0]])
+    assert checker.path_ok(hop)
+    # Every free node of the 4^3 block that is nearer is either blocked by the inflation or
+    # not joined by a clear hop.
+    d = np.linalg.norm(grid.position(np.array([node]))[0] - scene.start_array)
+    base = np.floor(scene.start_array).astype(int) - 1
+    for off in np.ndindex(4, 4, 4):
+        other = tuple(base + off)
+        q = grid.position(np.array([other]))[0]
+        if np.linalg.norm(q - scene.start_array) < d - 1e-12 and not grid.blocked[other]:
+            assert not checker.path_ok(np.stack([scene.start_array, q]))
+    # Inside an obstacle's inflation, with every node around blocked: none.
+    assert endpoint_node(np.array([10.0, 10.0, 13.5]), grid, checker) is None
