@@ -7,9 +7,7 @@ import pytest
 
 from nanonav.env.observations import grid_directions
 from nanonav.world import geometry, kernels
-from nanonav.world.flows import FLOW_DTYPE
 from nanonav.world.geometry import Obstacles, fibonacci_directions, pack_obstacles
-from nanonav.world.movers import MOVER_DTYPE
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.physics import step as physics_step
 from nanonav.world.simulator import StepConstants
@@ -93,22 +91,24 @@ def _fly_numba(pos, vel, energy, actions, goal, size, obs: Obstacles, params: Ph
     n = len(pos)
     pos, vel, energy = pos.copy(), vel.copy(), energy.copy()
     width = obs.n_spheres + obs.n_boxes
-    e0 = np.full(n, params.energy_budget(float(size.max())))
-    out = {k: np.zeros(n, dtype=t) for k, t in
-           (("event", np.int8), ("infeasible", np.int64), ("taken", np.int64))}
-    phys = StepConstants.of(params).record()
-    arrays = (obs.centers[None], obs.radii[None], obs.box_min[None], obs.box_max[None])
-    none = (np.zeros(1, dtype=FLOW_DTYPE), np.zeros((1, 1), dtype=MOVER_DTYPE),
-            np.zeros(1, np.int64), np.zeros(1))  # calm: no flow field, no movers
-    kernels.fly(
-        np.arange(n), actions, 1, phys, pos, vel, energy, e0, np.zeros(n, np.int64),
-        np.full(n, 10**6, np.int64), goal, np.tile(size, (n, 1)), np.zeros(n, np.int64),
-        *arrays, *none, np.zeros((n, width), np.int32), np.zeros(n, np.int32),
-        np.full((n, 3), np.inf), 20.0, 5.0, np.full(n, params.noise_std), noise[None],
-        np.zeros(n, np.int64), np.zeros(n), np.zeros(n), np.zeros(n, np.int64),
-        np.full(n, np.inf), out["event"], out["infeasible"], out["taken"], np.zeros((0, 1, 3)),
-    )
-    return pos, vel, energy, out
+    robots = kernels.Robots(
+        pos=pos, vel=vel, energy=energy, e0=np.full(n, params.energy_budget(float(size.max()))),
+        steps=np.zeros(n, np.int64), limit=np.full(n, 10**6, np.int64), goal=goal,
+        size=np.tile(size, (n, 1)), slot=np.zeros(n, np.int64))
+    broad = kernels.BroadPhase(list_idx=np.zeros((n, width), np.int32),
+                               list_n=np.zeros(n, np.int32), list_origin=np.full((n, 3), np.inf),
+                               reach=20.0, skin=5.0)
+    draws = kernels.Noise(std=np.full(n, params.noise_std), samples=noise[None],
+                          ptr=np.zeros(n, np.int64))
+    measures = kernels.Measures(obs_dist=np.zeros(n), path_len=np.zeros(n),
+                                near=np.zeros(n, np.int64), min_clear=np.full(n, np.inf),
+                                d_obs=np.zeros(n))
+    out = kernels.RowOutputs(event=np.zeros(n, np.int8), infeasible=np.zeros(n, np.int64),
+                             taken=np.zeros(n, np.int64), trace=np.zeros((0, 1, 3)))
+    kernels.fly(np.arange(n), actions, 1, StepConstants.of(params).record(), robots=robots,
+                slots=kernels.calm_slots(obs), broad=broad, noise=draws, measures=measures,
+                out=out)
+    return pos, vel, energy, out._asdict()
 
 
 @pytest.mark.parametrize("seed", range(5))

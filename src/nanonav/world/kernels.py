@@ -16,24 +16,110 @@ need only the listed obstacles; a robot that moved further rebuilds its list (an
 A segment shorter than the robot's current obstacle distance cannot touch anything and skips
 the exact test altogether. Rays also skip obstacles whose bounding sphere lies outside the
 ray's cone. ``cache=True`` keeps compile time to the first run on a machine.
+
+**Records.** The flight and sensing kernels take their arrays as named records, grouped by
+meaning (:class:`Robots`, :class:`SceneSlots`, :class:`BroadPhase`, :class:`Noise`,
+:class:`Measures`, :class:`RowOutputs`, :class:`Readout`), and read them by field name, so no
+call depends on an argument order. The constants come as one-element structured arrays
+(``StepConstants``, ``SenseColumns`` of :mod:`nanonav.world.simulator`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.world import geometry
-from nanonav.world.flows import flow_at
+from nanonav.world.flows import FLOW_DTYPE, flow_at
 from nanonav.world.geometry import Obstacles
-from nanonav.world.movers import mover_at, mover_step_hit
+from nanonav.world.movers import MOVER_DTYPE, mover_at, mover_step_hit
 from nanonav.world.physics import ACTION_DIRECTIONS
 
 INF = np.inf
 _DIRS = np.ascontiguousarray(ACTION_DIRECTIONS)
+
+# ------------------------------------------------------------------ records
+# N robots, M scene slots of S spheres, B boxes and K movers. The arrays are their owner's
+# (the simulator's), shared, never copied: the kernels write into them.
+
+
+class Robots(NamedTuple):
+    """Each robot's state, one row per robot."""
+
+    pos: NDArray[np.float64]  # (N, 3) position, mm
+    vel: NDArray[np.float64]  # (N, 3) commanded velocity, mm/s
+    energy: NDArray[np.float64]  # (N,) energy left, a fraction of the budget
+    e0: NDArray[np.float64]  # (N,) the energy budget E_0
+    steps: NDArray[np.int64]  # (N,) physics steps flown this episode
+    limit: NDArray[np.int64]  # (N,) step limit
+    goal: NDArray[np.float64]  # (N, 3) mm
+    size: NDArray[np.float64]  # (N, 3) workspace size, mm
+    slot: NDArray[np.int64]  # (N,) the scene slot the robot flies
+
+
+class SceneSlots(NamedTuple):
+    """Each scene slot's obstacles (padded: far spheres of radius 0, far boxes) and
+    conditions."""
+
+    centers: NDArray[np.float64]  # (M, S, 3) sphere centres, mm
+    radii: NDArray[np.float64]  # (M, S) sphere radii, mm
+    box_min: NDArray[np.float64]  # (M, B, 3) lower box corners, mm
+    box_max: NDArray[np.float64]  # (M, B, 3) upper box corners, mm
+    flows: NDArray[np.void]  # (M,) flow field records (flows.FLOW_DTYPE)
+    movers: NDArray[np.void]  # (M, K) mover records (movers.MOVER_DTYPE)
+    n_movers: NDArray[np.int64]  # (M,) movers in use per slot
+    robot_radius: NDArray[np.float64]  # (M,) the robots' body radius, mm
+
+
+class BroadPhase(NamedTuple):
+    """Each robot's Verlet list (the module docstring) and its reach."""
+
+    list_idx: NDArray[np.int32]  # (N, S + B) listed obstacles, the first list_n[i] valid
+    list_n: NDArray[np.int32]  # (N,)
+    list_origin: NDArray[np.float64]  # (N, 3) where the list was built (inf: never)
+    reach: float  # the sensing range: distances exact below it, rays clipped at it, mm
+    skin: float  # how far a robot moves before its list is rebuilt, mm
+
+
+class Noise(NamedTuple):
+    """Each robot's pre-drawn noise (the simulator's blocks)."""
+
+    std: NDArray[np.float64]  # (N,) per-axis standard deviation per physics step, mm
+    samples: NDArray[np.float64]  # (T, N, 3) standard normal samples, step-major
+    ptr: NDArray[np.int64]  # (N,) each robot's next sample
+
+
+class Measures(NamedTuple):
+    """What the kernels measure about each robot as it flies and senses."""
+
+    obs_dist: NDArray[np.float64]  # (N,) static obstacle distance, clipped at the reach
+    path_len: NDArray[np.float64]  # (N,) flown length, mm
+    near: NDArray[np.int64]  # (N,) physics steps ended closer than d_safe to an obstacle
+    min_clear: NDArray[np.float64]  # (N,) smallest static clearance (obstacles, walls), mm
+    d_obs: NDArray[np.float64]  # (N,) sensed clearance (movers too), mm
+
+
+class RowOutputs(NamedTuple):
+    """What one decision did to each row it flew (indexed like the kernel's ``rows``)."""
+
+    event: NDArray[np.int8]  # the event code that ended the decision (0: still flying)
+    infeasible: NDArray[np.int64]  # proposals beyond the drive limit
+    taken: NDArray[np.int64]  # physics steps flown
+    trace: NDArray[np.float64]  # (rows, interval, 3) position after each step; (0, 1, 3): none
+
+
+class Readout(NamedTuple):
+    """What the sensing kernel writes and how (:class:`nanonav.world.sensing.Readings`)."""
+
+    dirs: NDArray[np.float64]  # (3, R) ray directions (:func:`ray_tables`)
+    inv: NDArray[np.float64]  # (3, R) their inverses, 0 where a component is 0
+    columns: NDArray[np.void]  # a one-element simulator.SenseColumns record
+    low: NDArray[np.float32]  # (dim,) each column's clip bounds
+    high: NDArray[np.float32]  # (dim,)
 
 # ------------------------------------------------------------------ primitives
 
@@ -206,27 +292,36 @@ def _touches_mover(movers, count, si, a, q, t0, dt, robot_radius):
 
 
 @njit(cache=True)
-def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, steps, limit, goal,
-              size, slot, centers, radii, bmin, bmax, flows, movers, n_movers, robot_radius,
-              list_idx, list_n, list_origin, radius, skin, noise_std, noise, noise_ptr, obs_dist,
-              path_len, near, min_clear, event, infeasible, taken, trace):
+def _fly_rows(lo, hi, rows, actions, interval, consts, robots, slots, broad, noise, measures,
+              out):
     """Fly robots ``rows[lo:hi]`` through one decision: ``interval`` physics steps of the
     action ``actions[n]`` for robot ``rows[n]``.
 
     Same physics as :func:`nanonav.world.physics.step` (clip to v_max, drift, noise, energy,
     goal on the segment, out of bounds, exact segment collision; later checks override
-    earlier ones in that order), plus the bookkeeping (steps, path length, near-obstacle
-    count, minimum clearance) and the step limit (event 5, a truncation). ``consts[0]`` holds
-    the physics constants by name (a :class:`nanonav.world.simulator.StepConstants` record).
-    Each slot's flow field (``flows[si]``, :data:`nanonav.world.flows.FLOW_DTYPE`) adds its
-    velocity at the step's start point to the drift; its movers (``movers[si, :n_movers[si]]``,
-    :data:`nanonav.world.movers.MOVER_DTYPE`) are tested exactly against the step's segment
-    (a contact is a collision); ``noise_std[i]`` is robot i's per-axis noise (mm per step).
-    Per-row outputs (``event``, ``infeasible``, ``taken``, ``trace``) are indexed like
-    ``rows``; ``trace`` ``(len(rows), interval, 3)`` receives the position after each step (an
-    empty array: not recorded).
+    earlier ones in that order), plus the bookkeeping (``measures``: path length,
+    near-obstacle count, minimum clearance; ``robots.steps``) and the step limit (event 5, a
+    truncation). ``consts[0]`` holds the physics constants by name (a
+    :class:`nanonav.world.simulator.StepConstants` record). Each slot's flow field
+    (``slots.flows[si]``) adds its velocity at the step's start point to the drift; its movers
+    (``slots.movers[si, :n_movers[si]]``) are tested exactly against the step's segment (a
+    contact is a collision); ``noise.std[i]`` is robot i's per-axis noise (mm per step). The
+    per-row outputs ``out`` are indexed like ``rows``; ``out.trace`` ``(len(rows), interval,
+    3)`` receives the position after each step (an empty array: not recorded).
     """
     c = consts[0]
+    pos, vel, energy, e0 = robots.pos, robots.vel, robots.energy, robots.e0
+    steps, limit, goal, size, slot = (robots.steps, robots.limit, robots.goal, robots.size,
+                                      robots.slot)
+    centers, radii, bmin, bmax = slots.centers, slots.radii, slots.box_min, slots.box_max
+    flows, movers, n_movers, robot_radius = (slots.flows, slots.movers, slots.n_movers,
+                                             slots.robot_radius)
+    list_idx, list_n, list_origin = broad.list_idx, broad.list_n, broad.list_origin
+    radius, skin = broad.reach, broad.skin
+    noise_std, samples, noise_ptr = noise.std, noise.samples, noise.ptr
+    obs_dist, path_len, near, min_clear = (measures.obs_dist, measures.path_len, measures.near,
+                                           measures.min_clear)
+    event, infeasible, taken, trace = out.event, out.infeasible, out.taken, out.trace
     record = trace.shape[0] > 0
     a = np.empty(3)
     d = np.empty(3)
@@ -249,7 +344,7 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, pos, vel, energy, e0, ste
             std = noise_std[i]
             if std > 0.0:
                 for k in range(3):
-                    q[k] += std * noise[noise_ptr[i], i, k]
+                    q[k] += std * samples[noise_ptr[i], i, k]
                 noise_ptr[i] += 1
             for k in range(3):
                 d[k] = q[k] - a[k]
@@ -471,24 +566,30 @@ def _write_ray_speed(i, vel, dirs, t, own, mv, radius, scale, out):
 
 
 @njit(cache=True)
-def _sense_rows(lo, hi, rows, pos, vel, goal, size, energy, steps, limit, slot, centers, radii,
-                bmin, bmax, flows, movers, n_movers, list_idx, list_n, list_origin, radius, skin,
-                dirs, inv, columns, consts, low, high, obs_dist, d_obs, min_clear, out):
+def _sense_rows(lo, hi, rows, robots, slots, broad, readout, consts, measures, out):
     """Observations of ``rows[lo:hi]`` into ``out[lo:hi]`` (float32), as
-    :func:`nanonav.env.observations.observe`.
+    :func:`nanonav.env.observations.observe`, encoded as ``readout`` says.
 
-    ``columns[0]``: the start column of each observation group by name (a
+    ``readout.columns[0]``: the start column of each observation group by name (a
     :class:`nanonav.world.simulator.SenseColumns` record: -1 when absent); ``consts[0]``: the
     physics constants by name (a :class:`nanonav.world.simulator.StepConstants` record).
     Movers are sensed as they are at the robot's time (``steps * dt``): they shorten the rays
-    and the sensed clearance ``d_obs``; with the ``ray_speed`` group each ray also remembers
-    which mover (if any) it hit after the static rays, for that mover's velocity (the chord
-    over the next physics step). Also stores each robot's clipped static obstacle
+    and the sensed clearance ``measures.d_obs``; with the ``ray_speed`` group each ray also
+    remembers which mover (if any) it hit after the static rays, for that mover's velocity
+    (the chord over the next physics step). Also stores each robot's clipped static obstacle
     distance ``obs_dist`` and running minimum static clearance ``min_clear`` (movers are not
     part of those: the flight kernel tests them exactly instead).
     """
-    col = columns[0]
+    col = readout.columns[0]
     c = consts[0]
+    dirs, inv, low, high = readout.dirs, readout.inv, readout.low, readout.high
+    pos, vel, goal, size, slot = robots.pos, robots.vel, robots.goal, robots.size, robots.slot
+    energy, steps, limit = robots.energy, robots.steps, robots.limit
+    centers, radii, bmin, bmax = slots.centers, slots.radii, slots.box_min, slots.box_max
+    flows, movers, n_movers = slots.flows, slots.movers, slots.n_movers
+    list_idx, list_n, list_origin = broad.list_idx, broad.list_n, broad.list_origin
+    radius, skin = broad.reach, broad.skin
+    obs_dist, min_clear, d_obs = measures.obs_dist, measures.min_clear, measures.d_obs
     dim = out.shape[1]
     row = np.empty(dim)
     t = np.empty(dirs.shape[1])
@@ -581,33 +682,60 @@ def robot_contacts(group, start, end, radius, out):
 CHUNK = 256
 
 
+def fly(rows: NDArray[np.int64], actions: NDArray[np.int64], interval: int,
+        consts: NDArray[np.void], robots: Robots, slots: SceneSlots, broad: BroadPhase,
+        noise: Noise, measures: Measures, out: RowOutputs, *, parallel: bool = False) -> None:
+    """Fly robots ``rows`` through one decision (:func:`_fly_rows`); ``parallel``: chunks of
+    robots on all cores (each robot is independent).
+
+    The records reach the compiled code as plain tuples and are named again there: numba's
+    dispatcher types a tuple of arrays in compiled code but a NamedTuple through Python, a
+    per-call cost that would show in a single robot's step."""
+    (_fly_chunks if parallel else _fly_all)(
+        rows, actions, interval, consts, tuple(robots), tuple(slots), tuple(broad),
+        tuple(noise), tuple(measures), tuple(out))
+
+
 @njit(cache=True)
-def fly(*args):
-    """Fly robots ``rows`` through one decision (arguments as :func:`_fly_rows` without
-    lo, hi)."""
-    _fly_rows(0, args[0].shape[0], *args)
+def _fly_all(rows, actions, interval, consts, robots, slots, broad, noise, measures, out):
+    _fly_rows(0, rows.shape[0], rows, actions, interval, consts, Robots(*robots),
+              SceneSlots(*slots), BroadPhase(*broad), Noise(*noise), Measures(*measures),
+              RowOutputs(*out))
 
 
 @njit(cache=True, parallel=True)
-def fly_parallel(*args):
-    """:func:`fly` on all cores: chunks of robots in parallel (each robot is independent)."""
-    n = args[0].shape[0]
+def _fly_chunks(rows, actions, interval, consts, robots, slots, broad, noise, measures, out):
+    r, s, b = Robots(*robots), SceneSlots(*slots), BroadPhase(*broad)
+    z, m, o = Noise(*noise), Measures(*measures), RowOutputs(*out)
+    n = rows.shape[0]
     for c in prange((n + CHUNK - 1) // CHUNK):
-        _fly_rows(c * CHUNK, min(n, (c + 1) * CHUNK), *args)
+        _fly_rows(c * CHUNK, min(n, (c + 1) * CHUNK), rows, actions, interval, consts, r, s, b,
+                  z, m, o)
+
+
+def sense(rows: NDArray[np.int64], robots: Robots, slots: SceneSlots, broad: BroadPhase,
+          readout: Readout, consts: NDArray[np.void], measures: Measures,
+          out: NDArray[np.float32], *, parallel: bool = False) -> None:
+    """Observe robots ``rows`` into ``out`` (:func:`_sense_rows`); ``parallel`` as
+    :func:`fly` (the records travel as there)."""
+    (_sense_chunks if parallel else _sense_all)(
+        rows, tuple(robots), tuple(slots), tuple(broad), tuple(readout), consts,
+        tuple(measures), out)
 
 
 @njit(cache=True)
-def sense(*args):
-    """Observe robots ``rows`` (arguments as :func:`_sense_rows` without lo, hi)."""
-    _sense_rows(0, args[0].shape[0], *args)
+def _sense_all(rows, robots, slots, broad, readout, consts, measures, out):
+    _sense_rows(0, rows.shape[0], rows, Robots(*robots), SceneSlots(*slots), BroadPhase(*broad),
+                Readout(*readout), consts, Measures(*measures), out)
 
 
 @njit(cache=True, parallel=True)
-def sense_parallel(*args):
-    """:func:`sense` on all cores."""
-    n = args[0].shape[0]
+def _sense_chunks(rows, robots, slots, broad, readout, consts, measures, out):
+    r, s, b = Robots(*robots), SceneSlots(*slots), BroadPhase(*broad)
+    ro, m = Readout(*readout), Measures(*measures)
+    n = rows.shape[0]
     for c in prange((n + CHUNK - 1) // CHUNK):
-        _sense_rows(c * CHUNK, min(n, (c + 1) * CHUNK), *args)
+        _sense_rows(c * CHUNK, min(n, (c + 1) * CHUNK), rows, r, s, b, ro, consts, m, out)
 
 
 # ------------------------------------------------------------------ exact segment clearance
@@ -741,20 +869,32 @@ def path_clearance(path: ArrayLike, obstacles: Obstacles, size: ArrayLike) -> fl
 # ------------------------------------------------------------------ generic wrappers
 
 
+def calm_slots(obstacles: Obstacles) -> SceneSlots:
+    """Scene slots of obstacle sets under no conditions (still fluid, no movers, point
+    robots): one slot for an unbatched set, one per row for a batched one."""
+    o = obstacles
+    arrays = ((o.centers, o.radii, o.box_min, o.box_max) if o.batched else
+              (o.centers[None], o.radii[None], o.box_min[None], o.box_max[None]))
+    c, r, lo, hi = (np.ascontiguousarray(x, dtype=np.float64) for x in arrays)
+    m = len(r)
+    return SceneSlots(centers=c, radii=r, box_min=lo, box_max=hi,
+                      flows=np.zeros(m, dtype=FLOW_DTYPE),
+                      movers=np.zeros((m, 1), dtype=MOVER_DTYPE),
+                      n_movers=np.zeros(m, dtype=np.int64), robot_radius=np.zeros(m))
+
+
 def _slots(obstacles: Obstacles, n: int) -> tuple[NDArray[np.int64], tuple[NDArray, ...]]:
-    """Slot index per query and slot arrays: one shared slot, or one per row when batched."""
-    if obstacles.batched:
-        slot = np.arange(n, dtype=np.int64)
-        arrays = (obstacles.centers, obstacles.radii, obstacles.box_min, obstacles.box_max)
-    else:
-        slot = np.zeros(n, dtype=np.int64)
-        arrays = (obstacles.centers[None], obstacles.radii[None], obstacles.box_min[None],
-                  obstacles.box_max[None])
-    return slot, tuple(np.ascontiguousarray(x, dtype=np.float64) for x in arrays)
+    """Slot index per query (one shared slot, or one per row when batched) and the slots,
+    as a plain tuple (see :func:`fly`)."""
+    slot = (np.arange(n, dtype=np.int64) if obstacles.batched
+            else np.zeros(n, dtype=np.int64))
+    return slot, tuple(calm_slots(obstacles))
 
 
 @njit(cache=True)
-def _ray_cast_rows(o, dirs, inv, size, max_range, slot, centers, radii, bmin, bmax, out):
+def _ray_cast_rows(o, dirs, inv, size, max_range, slot, packed, out):
+    slots = SceneSlots(*packed)
+    centers, radii, bmin, bmax = slots.centers, slots.radii, slots.box_min, slots.box_max
     n = o.shape[0]
     m = radii.shape[1] + bmin.shape[1]
     list_idx = np.empty((n, m), dtype=np.int32)
@@ -781,13 +921,16 @@ def ray_cast(
     u = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 3)
     s = np.ascontiguousarray(np.broadcast_to(np.asarray(size, dtype=np.float64), (len(o), 3)))
     out = np.empty((len(o), len(u)))
-    slot, arrays = _slots(obstacles, len(o))
-    _ray_cast_rows(o, *ray_tables(u), s, float(max_range), slot, *arrays, out)
+    slot, slots = _slots(obstacles, len(o))
+    dirs, inv = ray_tables(u)
+    _ray_cast_rows(o, dirs, inv, s, float(max_range), slot, slots, out)
     return out
 
 
 @njit(cache=True)
-def _segment_hits_rows(p0, p1, slot, centers, radii, bmin, bmax, out):
+def _segment_hits_rows(p0, p1, slot, packed, out):
+    slots = SceneSlots(*packed)
+    centers, radii, bmin, bmax = slots.centers, slots.radii, slots.box_min, slots.box_max
     d = np.empty(3)
     for i in range(p0.shape[0]):
         for k in range(3):
@@ -805,13 +948,15 @@ def segment_hits(p0: ArrayLike, p1: ArrayLike, obstacles: Obstacles) -> NDArray[
     a = np.ascontiguousarray(p0, dtype=np.float64).reshape(-1, 3)
     b = np.ascontiguousarray(p1, dtype=np.float64).reshape(-1, 3)
     out = np.empty(len(a), dtype=np.bool_)
-    slot, arrays = _slots(obstacles, len(a))
-    _segment_hits_rows(a, b, slot, *arrays, out)
+    slot, slots = _slots(obstacles, len(a))
+    _segment_hits_rows(a, b, slot, slots, out)
     return out
 
 
 @njit(cache=True)
-def _distance_rows(pts, slot, centers, radii, bmin, bmax, out):
+def _distance_rows(pts, slot, packed, out):
+    slots = SceneSlots(*packed)
+    centers, radii, bmin, bmax = slots.centers, slots.radii, slots.box_min, slots.box_max
     for i in range(pts.shape[0]):
         d = INF
         for j in range(radii.shape[1] + bmin.shape[1]):
@@ -824,6 +969,6 @@ def obstacle_distance(points: ArrayLike, obstacles: Obstacles) -> NDArray[np.flo
     """Same as :func:`nanonav.world.geometry.obstacle_distance`."""
     p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.empty(len(p))
-    slot, arrays = _slots(obstacles, len(p))
-    _distance_rows(p, slot, *arrays, out)
+    slot, slots = _slots(obstacles, len(p))
+    _distance_rows(p, slot, slots, out)
     return out

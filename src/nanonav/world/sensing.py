@@ -121,13 +121,14 @@ class Readings:
 
     def __init__(self, columns: NDArray[np.void], directions: FloatArray, low: FloatArray,
                  high: FloatArray) -> None:
-        from nanonav.world.kernels import ray_tables
+        from nanonav.world.kernels import Readout, ray_tables
 
-        self.columns = columns
-        self.dirs, self.inv_dirs = ray_tables(directions)
-        self.low = np.ascontiguousarray(low, dtype=np.float32)
-        self.high = np.ascontiguousarray(high, dtype=np.float32)
-        self.dim = len(self.low)
+        dirs, inv = ray_tables(directions)
+        #: All of it as the sensing kernel takes it.
+        self.readout = Readout(dirs=dirs, inv=inv, columns=columns,
+                               low=np.ascontiguousarray(low, dtype=np.float32),
+                               high=np.ascontiguousarray(high, dtype=np.float32))
+        self.dim = len(self.readout.low)
 
 
 @dataclass(frozen=True)

@@ -165,21 +165,15 @@ class SlotTable:
         self.movers = np.zeros((m, max(k, 1)), dtype=MOVER_DTYPE)
         self.n_movers = np.zeros(m, dtype=np.int64)
         self.robot_radius = np.zeros(m)
+        #: The same arrays as the kernels take them.
+        self.record = kernels.SceneSlots(
+            centers=self.centers, radii=self.radii, box_min=self.box_min, box_max=self.box_max,
+            flows=self.flows, movers=self.movers, n_movers=self.n_movers,
+            robot_radius=self.robot_radius)
 
     @property
     def width(self) -> int:
         return self.radii.shape[1] + self.box_min.shape[1]
-
-    @property
-    def arrays(self) -> tuple[NDArray[np.float64], ...]:
-        """(centres, radii, box_min, box_max): the slot arrays the kernels take."""
-        return self.centers, self.radii, self.box_min, self.box_max
-
-    @property
-    def conditions(self) -> tuple[NDArray, ...]:
-        """(flows, movers, n_movers, robot_radius): each slot's flow field record, mover
-        records with their count, and robot radius, as the flight kernel takes them."""
-        return self.flows, self.movers, self.n_movers, self.robot_radius
 
     def _resize(self, s: int, b: int, m: int, k: int) -> None:
         old = (self.centers, self.radii, self.box_min, self.box_max, self.flows, self.movers,
@@ -313,6 +307,20 @@ class Simulator:
         self.ended = np.zeros(n, dtype=bool)  # its episode has ended (it left the workspace)
         self._groups = 0  # swarm ids handed out so far
         self._no_trace = np.zeros((0, 1, 3))  # the kernels' "not recorded"
+        # The kernels' records over these arrays (an array replaced later is replaced in its
+        # record too: see _place).
+        self._robots = kernels.Robots(
+            pos=self.pos, vel=self.vel, energy=self.energy, e0=self.e0, steps=self.steps,
+            limit=self.limit, goal=self.goal, size=self.size, slot=self.slot)
+        self._broad = self._broad_phase()
+        self._draws = kernels.Noise(std=self.noise_std, samples=self.noise, ptr=self.noise_ptr)
+        self._measures = kernels.Measures(
+            obs_dist=self.obs_dist, path_len=self.path_len, near=self.near,
+            min_clear=self.min_clear, d_obs=self.d_obs)
+
+    def _broad_phase(self) -> kernels.BroadPhase:
+        return kernels.BroadPhase(list_idx=self.list_idx, list_n=self.list_n,
+                                  list_origin=self.list_origin, reach=self.range, skin=self.skin)
 
     def obstacles(self, rows: NDArray[np.integer] | slice = slice(None)) -> Obstacles:
         """Batched obstacle sets of ``rows`` (copies, one per robot)."""
@@ -394,6 +402,7 @@ class Simulator:
         if grew:  # lists index the old layout: widen and rebuild them
             self.list_idx = np.zeros((self.n, self.slots.width), dtype=np.int32)
             self.list_origin[:] = np.inf
+            self._broad = self._broad_phase()
 
     def start(self, rows: NDArray[np.integer], entries: list[SceneEntry]) -> None:
         """Start new episodes in ``rows``: each robot at rest at its scene's start, full energy."""
@@ -476,12 +485,9 @@ class Simulator:
         ``min_clear``) and their broad-phase lists."""
         idx = np.asarray(rows, dtype=np.int64)
         out = np.empty((len(idx), readings.dim), dtype=np.float32)
-        sense = kernels.sense_parallel if len(idx) >= self.parallel_from else kernels.sense
-        sense(idx, self.pos, self.vel, self.goal, self.size, self.energy, self.steps,
-              self.limit, self.slot, *self.slots.arrays, self.slots.flows, self.slots.movers,
-              self.slots.n_movers, self.list_idx, self.list_n, self.list_origin, self.range,
-              self.skin, readings.dirs, readings.inv_dirs, readings.columns, self.consts,
-              readings.low, readings.high, self.obs_dist, self.d_obs, self.min_clear, out)
+        kernels.sense(idx, robots=self._robots, slots=self.slots.record, broad=self._broad,
+                      readout=readings.readout, consts=self.consts, measures=self._measures,
+                      out=out, parallel=len(idx) >= self.parallel_from)
         return out
 
     # --------------------------------------------------------------- stepping
@@ -535,52 +541,45 @@ class Simulator:
         if not 1 <= k <= self.interval:
             raise SimulatorError(f"interval: must be in [1, {self.interval}], got {k}")
         self._ensure_noise(idx, k)
-        event = np.zeros(m, dtype=np.int8)
-        infeasible = np.zeros(m, dtype=np.int64)
-        taken = np.zeros(m, dtype=np.int64)
-        trace = np.zeros((m, k, 3)) if record else self._no_trace
+        out = self._outputs(m, k, record)
         swarm = self.group[idx] >= 0
         if not swarm.any():  # robots on their own: today's loop, bit for bit
-            self._fly(idx, a, k, event, infeasible, taken, trace)
+            self._fly(idx, a, k, out)
         else:
             alone = np.flatnonzero(~swarm)
             if alone.size:
-                out = self._outputs(alone.size, k, record)
-                self._fly(idx[alone], a[alone], k, *out)
-                for dst, src in zip((event, infeasible, taken), out, strict=False):
-                    dst[alone] = src
+                part = self._outputs(alone.size, k, record)
+                self._fly(idx[alone], a[alone], k, part)
+                out.event[alone], out.infeasible[alone] = part.event, part.infeasible
+                out.taken[alone] = part.taken
                 if record:
-                    trace[alone] = out[3]
-            self._advance_swarms(idx, a, k, np.flatnonzero(swarm), event, infeasible, taken,
-                                 trace)
+                    out.trace[alone] = part.trace
+            self._advance_swarms(idx, a, k, np.flatnonzero(swarm), out)
         if rows is None:
-            self.infeasible += infeasible
+            self.infeasible += out.infeasible
             self.decisions += 1
         else:
-            self.infeasible[idx] += infeasible
+            self.infeasible[idx] += out.infeasible
             self.decisions[idx] += 1
-        self.ended[idx[event != Event.NONE]] = True
-        return Advance(event, infeasible, taken, trace if record else None)
+        self.ended[idx[out.event != Event.NONE]] = True
+        return Advance(out.event, out.infeasible, out.taken, out.trace if record else None)
 
-    def _outputs(self, m: int, k: int, record: bool) -> tuple[NDArray, ...]:
-        """Fresh per-row outputs (event, infeasible, taken, trace) for ``m`` rows."""
-        return (np.zeros(m, dtype=np.int8), np.zeros(m, dtype=np.int64),
-                np.zeros(m, dtype=np.int64), np.zeros((m, k, 3)) if record else self._no_trace)
+    def _outputs(self, m: int, k: int, record: bool) -> kernels.RowOutputs:
+        """Fresh per-row outputs for ``m`` rows (a trace of ``k`` steps when ``record``)."""
+        return kernels.RowOutputs(
+            event=np.zeros(m, dtype=np.int8), infeasible=np.zeros(m, dtype=np.int64),
+            taken=np.zeros(m, dtype=np.int64),
+            trace=np.zeros((m, k, 3)) if record else self._no_trace)
 
-    def _fly(self, idx, a, k, event, infeasible, taken, trace) -> None:
+    def _fly(self, idx: NDArray[np.int64], a: NDArray[np.int64], k: int,
+             out: kernels.RowOutputs) -> None:
         """One decision of ``k`` steps for rows ``idx`` on the configured back end."""
         if self.backend == "numba":
-            fly = kernels.fly_parallel if len(idx) >= self.parallel_from else kernels.fly
-            fly(
-                idx, a, k, self.consts, self.pos, self.vel, self.energy, self.e0, self.steps,
-                self.limit, self.goal, self.size, self.slot, *self.slots.arrays,
-                *self.slots.conditions, self.list_idx, self.list_n, self.list_origin,
-                self.range, self.skin, self.noise_std, self.noise, self.noise_ptr,
-                self.obs_dist, self.path_len, self.near, self.min_clear, event, infeasible,
-                taken, trace,
-            )
+            kernels.fly(idx, a, k, self.consts, robots=self._robots, slots=self.slots.record,
+                        broad=self._broad, noise=self._draws, measures=self._measures, out=out,
+                        parallel=len(idx) >= self.parallel_from)
         else:
-            self._advance_numpy(idx, a, k, event, infeasible, taken, trace)
+            self._advance_numpy(idx, a, k, out)
 
     def contacts(self, rows: NDArray[np.int64], before: NDArray[np.float64]) -> NDArray[np.int64]:
         """Robot-robot contacts of the step just flown by ``rows`` (from ``before``, ``(M,
@@ -594,31 +593,37 @@ class Simulator:
             out = robot_contacts(group, before, self.pos[rows], radius)
         return np.where(out >= 0, rows[np.maximum(out, 0)], -1)
 
-    def _advance_swarms(self, idx, a, k, sub, event, infeasible, taken, trace) -> None:
-        """Lockstep decision for the swarm rows ``idx[sub]``: each physics step flies all of
-        them one step, then tests their pairs; a contact ends both robots' episodes."""
+    def _advance_swarms(self, idx: NDArray[np.int64], a: NDArray[np.int64], k: int,
+                        sub: NDArray[np.int64], out: kernels.RowOutputs) -> None:
+        """Lockstep decision for the swarm rows ``idx[sub]`` (their outputs into ``out[sub]``):
+        each physics step flies all of them one step, then tests their pairs; a contact ends
+        both robots' episodes."""
         active = sub
+        record = len(out.trace) > 0
         for j in range(k):
             rows = idx[active]
             before = self.pos[rows].copy()
-            out = self._outputs(len(rows), 1, len(trace) > 0)
-            self._fly(rows, a[active], 1, *out)
-            ev, inf, tk, tr = out
+            step = self._outputs(len(rows), 1, record)
+            self._fly(rows, a[active], 1, step)
+            ev = step.event
             hit = self.contacts(rows, before)
             touched = hit >= 0
             ev[touched] = Event.COLLISION
             first = touched & (self.robot_hit[rows] < 0)
             self.robot_hit[rows[first]] = hit[first]
-            event[active] = ev
-            infeasible[active] += inf
-            taken[active] += tk
-            if len(trace):
-                trace[active, j] = tr[:, 0]
+            out.event[active] = ev
+            out.infeasible[active] += step.infeasible
+            out.taken[active] += step.taken
+            if record:
+                out.trace[active, j] = step.trace[:, 0]
             active = active[ev == Event.NONE]
             if active.size == 0:
                 break
 
-    def _advance_numpy(self, idx, actions, interval, event, infeasible, taken, trace) -> None:
+    def _advance_numpy(self, idx: NDArray[np.int64], actions: NDArray[np.int64], interval: int,
+                       out: kernels.RowOutputs) -> None:
+        """The NumPy reference of :func:`kernels.fly`: :func:`physics_step` per physics step."""
+        event, infeasible, taken, trace = out.event, out.infeasible, out.taken, out.trace
         active = np.ones(len(idx), dtype=bool)
         for j in range(interval):
             sub = np.flatnonzero(active)
@@ -644,27 +649,27 @@ class Simulator:
                                  for k, (sc, r) in enumerate(zip(scenes, rows, strict=True))],
                                 dtype=bool)
 
-            out = physics_step(
+            res = physics_step(
                 self.pos[rows], self.vel[rows], self.energy[rows], actions[sub], self.goal[rows],
                 obstacles=o, size=self.size[rows], params=self.physics,
                 rng=_Noise(noise),  # type: ignore[arg-type]
                 flow=flow, noise_std=self.noise_std[rows], energy_budget=self.e0[rows],
                 contacts=contacts,
             )
-            self.path_len[rows] += np.linalg.norm(out.position - self.pos[rows], axis=1)
-            self.pos[rows], self.vel[rows] = out.position, out.velocity
-            self.energy[rows] = out.energy
+            self.path_len[rows] += np.linalg.norm(res.position - self.pos[rows], axis=1)
+            self.pos[rows], self.vel[rows] = res.position, res.velocity
+            self.energy[rows] = res.energy
             self.steps[rows] += 1
             taken[sub] += 1
-            infeasible[sub] += ~out.feasible
+            infeasible[sub] += ~res.feasible
             if len(trace):
-                trace[sub, j] = out.position
-            od = np.minimum(obstacle_distance(out.position, o), self.range)
+                trace[sub, j] = res.position
+            od = np.minimum(obstacle_distance(res.position, o), self.range)
             self.obs_dist[rows] = od
             self.near[rows] += od < self.physics.d_safe
-            clear = np.minimum(od, wall_distance(out.position, self.size[rows]))
+            clear = np.minimum(od, wall_distance(res.position, self.size[rows]))
             self.min_clear[rows] = np.minimum(self.min_clear[rows], clear)
-            ev = out.event.copy()
+            ev = res.event.copy()
             ev[(ev == Event.NONE) & (self.steps[rows] >= self.limit[rows])] = Event.STEP_LIMIT
             event[sub] = ev
             active[sub] = ev == Event.NONE
