@@ -40,11 +40,11 @@ def test_paper_preset_env_uses_the_paper_reward_and_goal_radius():
     cfg = config_from_preset("paper", "idqn", 0)
     env = make_vector_env(cfg.env, cfg.dqn.gamma, n_envs=2)
     try:
-        batch = env._batch  # the shared simulator state behind the vector env
-        assert batch.physics.goal_radius == 0.1
+        batch = env._batch  # the robots behind the vector env
+        assert batch.sim.physics.goal_radius == 0.1
         assert batch.reward == "paper" and batch.observation == "paper"
         assert batch.reward_config == PaperRewardConfig(phys_form="printed", goal_radius_mm=0.1)
-        assert batch.interval == 1
+        assert batch.sim.interval == 1
         assert env.single_observation_space.shape == (10,)  # the paper's 10-value state
     finally:
         env.close()

@@ -112,7 +112,7 @@ def test_a_mover_coming_head_on_closes_at_both_speeds(backend):
     obs, *_ = env.step(PLUS_X)
     lay = env.observation_layout
     speed, rays = obs[lay["ray_speed"]], obs[lay["rays"]]
-    v_max = env.unwrapped._batch.physics.v_max
+    v_max = env.unwrapped._batch.sim.physics.v_max
     ahead = _ray((1, 0, 0))
     assert rays[ahead] < 1.0  # it sees the mover, 14.3 mm ahead
     assert speed[ahead] == pytest.approx((0.2 + 0.5) / (2 * v_max), rel=1e-5)
@@ -129,7 +129,7 @@ def test_a_static_obstacle_ahead_closes_at_the_robots_speed_along_the_ray(backen
     obs, *_ = env.step(PLUS_X)
     lay = env.observation_layout
     speed, rays = obs[lay["ray_speed"]], obs[lay["rays"]]
-    v_max = env.unwrapped._batch.physics.v_max
+    v_max = env.unwrapped._batch.sim.physics.v_max
     v = np.array([0.2, 0.0, 0.0])
     hit = rays < 1.0
     assert hit[_ray((1, 0, 0))] and hit.sum() >= 1
@@ -158,11 +158,11 @@ def test_numba_and_numpy_backends_agree_on_closing_speeds(backends_agree):
     for _ in range(30):
         for b in batches:
             for k, v in state.items():
-                getattr(b, k)[:] = v
+                getattr(b.sim, k)[:] = v
         fast, ref = (b.observe() for b in batches)
         np.testing.assert_allclose(fast, ref, atol=1e-6)
         lay = envs[0].observation_layout
-        static = (state["vel"] @ cfg.directions().T) / (2 * batches[0].physics.v_max)
+        static = (state["vel"] @ cfg.directions().T) / (2 * batches[0].sim.physics.v_max)
         near = fast[:, lay["rays"]] < 1.0
         seen.append(np.abs(fast[:, lay["ray_speed"]] - static)[near].max(initial=0.0))
         state = dict(pos=rng.uniform(-1.0, 51.0, (6, 3)), vel=rng.uniform(-0.6, 0.6, (6, 3)),

@@ -115,9 +115,9 @@ def test_the_geodesic_term_is_a_potential_difference_of_the_cost_to_go():
     env = NanoNavEnv(scenes=[WALL], physics=CALM, decision_interval=2, reward_config=cfg)
     env.reset(seed=0)
     field = CostField(WALL)
-    before = field.cost(env.unwrapped._batch.pos[:1].copy())[0]
+    before = field.cost(env.unwrapped._batch.sim.pos[:1].copy())[0]
     r = env.step(22)[1]
-    after = field.cost(env.unwrapped._batch.pos[:1].copy())[0]
+    after = field.cost(env.unwrapped._batch.sim.pos[:1].copy())[0]
     assert r == pytest.approx((before - after) / cfg.distance_scale_mm, abs=1e-9)
 
 

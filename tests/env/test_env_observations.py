@@ -123,13 +123,13 @@ def test_kernel_observations_equal_numpy_reference(kind):
     cfg = ObservationConfig(sensing_range_mm=12.0)
     env = NanoNavVectorEnv(64, scenes=[scene], observation=kind, obs_config=cfg)
     env.reset(seed=0)
-    b = env._batch
+    b = env._batch.sim
     rng = np.random.default_rng(5)
     b.pos[:] = rng.uniform(-1.0, 51.0, size=(64, 3))  # some inside obstacles, some outside
     b.vel[:] = rng.uniform(-0.5, 0.5, size=(64, 3))
     b.energy[:] = rng.uniform(0, 1, 64)
     b.steps[:] = rng.integers(0, 200, 64)
-    fast = b.observe()
+    fast = env._batch.observe()
     ref = observe(kind, cfg, position=b.pos, velocity=b.vel, goal=b.goal, size=b.size,
                   energy=b.energy, steps=b.steps, step_limit=b.limit, obstacles=b.obstacles(),
                   physics=b.physics)

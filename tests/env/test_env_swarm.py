@@ -104,7 +104,7 @@ def test_a_robot_that_ends_waits_until_its_swarm_restarts() -> None:
     assert reward[0] == 0.0 and not term[0] and not trunc[0]
     np.testing.assert_array_equal(env.positions[0], parked)
     np.testing.assert_array_equal(obs2[0], obs[0])
-    env._batch.limit[1:] = env._batch.steps[1:] + 1  # end the other two next step
+    env._batch.sim.limit[1:] = env._batch.sim.steps[1:] + 1  # end the other two next step
     obs3, _, term, trunc, info = env.step(actions)
     assert (trunc[1:]).all() and not trunc[0]
     assert not info["waiting"].any()  # the swarm has restarted, all three flying

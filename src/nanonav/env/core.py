@@ -1,10 +1,11 @@
 """The environments' robots: the one simulator plus scenes, observations and rewards.
 
-:class:`RobotBatch` is a :class:`~nanonav.world.simulator.Simulator` (the only code that moves
-a robot) that also draws each robot's scenes from a :class:`~nanonav.env.scenes.SceneSource`,
+:class:`RobotBatch` holds a :class:`~nanonav.world.simulator.Simulator` (``sim``, the only code
+that moves a robot) and draws each robot's scenes from a :class:`~nanonav.env.scenes.SceneSource`,
 observes (:class:`Observer`) and pays rewards (:mod:`nanonav.env.rewards`). Both Gymnasium
 environments run on it; sub-environment ``i`` of a vector env equals a scalar env with the same
-generator, step for step (robot ``i`` draws its scene choices and its noise from ``rngs[i]``).
+generator, step for step (robot ``i`` draws its scene choices and its noise from
+``sim.rngs[i]``).
 
 **Swarms** (``EnvConfig.swarm_size`` K > 1): rows ``[bK, (b + 1)K)`` fly one swarm scene of K
 ``robots`` together (:meth:`~nanonav.world.simulator.Simulator.start_swarm`), its scene drawn
@@ -142,20 +143,25 @@ class Observer:
             out[:, sl] = np.clip(values, self.low[sl], self.high[sl])
 
 
-class RobotBatch(Simulator):
-    """N robots flying scenes drawn from ``source``, observed and rewarded per ``config``."""
+class RobotBatch:
+    """N robots flying scenes drawn from ``source``, observed and rewarded per ``config``.
+
+    The robots' state (positions, velocities, energy, counters, scenes, generators) is the
+    simulator's, :attr:`sim`; the batch adds the episode book-keeping around it (goal
+    distances, cost to go, swarms' waiting rows)."""
 
     def __init__(self, n: int, source: SceneSource, config: EnvConfig) -> None:
         if not isinstance(config, EnvConfig):
             raise EnvConfigError("config: must be an EnvConfig")
         try:
-            super().__init__(
+            self.sim = Simulator(
                 n, config.physics, interval=config.decision_interval,
                 sensing_range_mm=float(config.obs_config.sensing_range_mm),
                 max_counts=source.max_counts(), backend=config.backend,
                 parallel=config.parallel)
         except SimulatorError as exc:
             raise EnvConfigError(str(exc)) from None
+        self.n = self.sim.n
         self.config = config
         self.source = source
         self.observer = Observer(config.observation, config.obs_config)
@@ -163,7 +169,7 @@ class RobotBatch(Simulator):
         self.obs_config = config.obs_config
         self.reward = config.reward
         self.reward_config = config.reward_config or rew_mod.default_config(config.reward)
-        rew_mod.compute_reward(self.reward, _empty_inputs(), self.reward_config, self.physics)
+        rew_mod.compute_reward(self.reward, _empty_inputs(), self.reward_config, config.physics)
         self.layout = self.observer.layout
         self.obs_low, self.obs_high = self.observer.low, self.observer.high
         self.obs_dim = self.observer.dim
@@ -185,7 +191,7 @@ class RobotBatch(Simulator):
 
     def seed(self, rngs: list[np.random.Generator], rows: list[int] | None = None) -> None:
         """Give robots new generators (all, or ``rows``); drops their noise and scene banks."""
-        super().seed(rngs, rows)
+        self.sim.seed(rngs, rows)
         self.source.restart(list(rows) if rows is not None else None)
 
     def reset_rows(self, rows: NDArray[np.integer], forced: list[SceneEntry] | None = None) -> None:
@@ -195,18 +201,20 @@ class RobotBatch(Simulator):
         if self.swarm_size > 1:
             self._reset_swarms(rows, forced)
             return
-        entries = [forced[k] if forced is not None else self.source.next(int(r), self.rngs[r])
+        rngs = self.sim.rngs
+        entries = [forced[k] if forced is not None else self.source.next(int(r), rngs[r])
                    for k, r in enumerate(rows)]
-        self.start(rows, entries)
+        self.sim.start(rows, entries)
         self._started(rows, [e.scene for e in entries])
 
     def _started(self, rows: NDArray[np.int64], scenes: list[Scene]) -> None:
         """Book-keeping of new episodes in ``rows``: goal distances and cost fields."""
-        self.d_goal[rows] = np.linalg.norm(self.goal[rows] - self.pos[rows], axis=1)
+        pos = self.sim.pos[rows]
+        self.d_goal[rows] = np.linalg.norm(self.sim.goal[rows] - pos, axis=1)
         self.d_goal_start[rows] = self.d_goal[rows]
         self.waiting[rows] = False
         if self.fields is not None:
-            self.fields.assign(rows, scenes, self.pos[rows])
+            self.fields.assign(rows, scenes, pos)
 
     def _reset_swarms(self, rows: NDArray[np.int64], forced: list[SceneEntry] | None) -> None:
         k = self.swarm_size
@@ -220,7 +228,7 @@ class RobotBatch(Simulator):
                                  f"got {len(forced)}")
         for b, lead in enumerate(leaders.tolist()):
             entry = (forced[b] if forced is not None
-                     else self.source.next(lead, self.rngs[lead]))
+                     else self.source.next(lead, self.sim.rngs[lead]))
             count = len(entry.scene.robots)
             if count != k:
                 raise EnvConfigError(
@@ -228,7 +236,7 @@ class RobotBatch(Simulator):
                     f"{entry.seed if entry.seed is not None else '(file)'} has {count} "
                     f"robots (draw scenes with robots={k}, or set swarm_size to theirs)")
             block = np.arange(lead, lead + k)
-            self.start_swarm(block, entry)
+            self.sim.start_swarm(block, entry)
             self._started(block, self._swarm_scenes(entry))
 
     def _swarm_scenes(self, entry: SceneEntry) -> list[Scene]:
@@ -236,53 +244,58 @@ class RobotBatch(Simulator):
         return self._robot_scenes.get(entry, lambda e: [
             robot_scene(e.scene, j) for j in range(len(swarm_robots(e.scene)))])
 
-    def check_actions(self, actions: Any, n: int | None = None) -> NDArray[np.int64]:
-        try:
-            return super().check_actions(actions, n)
-        except SimulatorError as exc:
-            raise EnvConfigError(str(exc)) from None
-
     def observe(self, rows: NDArray[np.integer] | None = None) -> NDArray[np.float32]:
         """Observations of ``rows`` (all by default); with a cost field, also the rows' cost
         to go (``self.cost``, mm; the straight distance where the field has no value)."""
+        sim = self.sim
         if self.fields is None:
-            return self.observer(self, rows)
-        idx = self._all if rows is None else np.asarray(rows, dtype=np.int64)
-        pos, goal = self.pos[idx], self.goal[idx]
+            return self.observer(sim, rows)
+        idx = sim._all if rows is None else np.asarray(rows, dtype=np.int64)
+        pos, goal = sim.pos[idx], sim.goal[idx]
         cost, direction = self.fields.read(idx, pos)
         straight = np.linalg.norm(goal - pos, axis=1)
         self.cost[idx] = np.where(np.isfinite(cost), cost, straight)
         guidance = (obs_mod.guidance_values(cost, direction, self.fields.start_cost[idx], pos,
                                             goal) if "guidance" in self.layout else None)
-        return self.observer(self, idx, guidance)
+        return self.observer(sim, idx, guidance)
+
+    def _advance(self, actions: Any, waited: NDArray[np.bool_]) -> tuple[NDArray, ...]:
+        """One decision of every robot not waiting: (event, infeasible, taken) over all N."""
+        sim = self.sim
+        try:
+            if not waited.any():
+                return sim.advance(actions)[:3]  # checks the actions
+            a = sim.check_actions(actions)
+        except SimulatorError as exc:
+            raise EnvConfigError(str(exc)) from None
+        flown = np.flatnonzero(~waited)  # robots that left a swarm still flying do not fly
+        event = np.zeros(self.n, dtype=np.int8)
+        infeasible = np.zeros(self.n, dtype=np.int64)
+        taken = np.zeros(self.n, dtype=np.int64)
+        adv = sim.advance(a[flown], flown)
+        event[flown], infeasible[flown], taken[flown] = adv.event, adv.infeasible, adv.taken
+        return event, infeasible, taken
 
     def step(self, actions: Any, autoreset: bool = True) -> DecisionResult:
         """One decision for all robots; ended ones restart in the same step when ``autoreset``
         (their last observation is then in ``final_obs``)."""
-        d_prev, e_prev, c_prev = self.d_goal.copy(), self.energy.copy(), self.cost.copy()
+        sim = self.sim
+        d_prev, e_prev, c_prev = self.d_goal.copy(), sim.energy.copy(), self.cost.copy()
         waited = self.waiting.copy()
-        if waited.any():  # robots that left a swarm still flying do not fly
-            a = self.check_actions(actions)
-            flown = np.flatnonzero(~waited)
-            event = np.zeros(self.n, dtype=np.int8)
-            infeasible = np.zeros(self.n, dtype=np.int64)
-            taken = np.zeros(self.n, dtype=np.int64)
-            adv = self.advance(a[flown], flown)
-            event[flown], infeasible[flown], taken[flown] = adv.event, adv.infeasible, adv.taken
-        else:
-            event, infeasible, taken, _ = self.advance(actions)  # checks the actions
-        diff = self.goal - self.pos
+        event, infeasible, taken = self._advance(actions, waited)
+        diff = sim.goal - sim.pos
         self.d_goal = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         obs = self.observe()
+        physics = sim.physics
         inputs = rew_mod.RewardInputs(
-            d_goal_prev=d_prev, d_goal=self.d_goal.copy(), d_obs=self.d_obs.copy(),
-            resistance=self.physics.k_d * np.sqrt(np.einsum("ij,ij->i", self.vel, self.vel)),
-            energy_prev=e_prev, energy=self.energy.copy(), infeasible=infeasible, taken=taken,
+            d_goal_prev=d_prev, d_goal=self.d_goal.copy(), d_obs=sim.d_obs.copy(),
+            resistance=physics.k_d * np.sqrt(np.einsum("ij,ij->i", sim.vel, sim.vel)),
+            energy_prev=e_prev, energy=sim.energy.copy(), infeasible=infeasible, taken=taken,
             event=event, d_goal_start=self.d_goal_start.copy(),
             cost_prev=c_prev if self.geodesic else None,
             cost=self.cost.copy() if self.geodesic else None,
         )
-        reward = rew_mod.compute_reward(self.reward, inputs, self.reward_config, self.physics)
+        reward = rew_mod.compute_reward(self.reward, inputs, self.reward_config, physics)
         reward[waited] = 0.0
         terminated = (event != _NONE) & (event != _STEP_LIMIT)
         truncated = event == _STEP_LIMIT
@@ -304,27 +317,28 @@ class RobotBatch(Simulator):
 
     def episode_info(self, rows: NDArray[np.int64], event: NDArray[np.int8]) -> dict[str, Any]:
         """Per-episode metrics of the ended ``rows`` as arrays over all N, with masks."""
+        sim = self.sim
         mask = np.zeros(self.n, dtype=bool)
         mask[rows] = True
         mask.flags.writeable = False  # one mask shared by every key
-        steps = np.maximum(self.steps[rows], 1)
-        ents = [self.entries[r] for r in rows]
+        steps = np.maximum(sim.steps[rows], 1)
+        ents = [sim.entries[r] for r in rows]
         values: dict[str, Any] = {
             "reason": _REASON[event[rows]],
             "success": event[rows] == _GOAL,
-            "path_length_mm": self.path_len[rows],
+            "path_length_mm": sim.path_len[rows],
             "straight_distance_mm": (np.array([e.straight_distance for e in ents])
                                      if self.swarm_size == 1 else self.d_goal_start[rows]),
-            "robot_contact": self.robot_hit[rows] >= 0,
-            "energy_left": self.energy[rows],
-            "steps": self.steps[rows],
-            "decisions": self.decisions[rows],
-            "infeasible_actions": self.infeasible[rows],
-            "feasible_fraction": 1.0 - self.infeasible[rows] / steps,
-            "near_steps": self.near[rows],
-            "near_fraction": self.near[rows] / steps,
-            "min_clearance_mm": self.min_clear[rows],
-            "position": self.pos[rows],
+            "robot_contact": sim.robot_hit[rows] >= 0,
+            "energy_left": sim.energy[rows],
+            "steps": sim.steps[rows],
+            "decisions": sim.decisions[rows],
+            "infeasible_actions": sim.infeasible[rows],
+            "feasible_fraction": 1.0 - sim.infeasible[rows] / steps,
+            "near_steps": sim.near[rows],
+            "near_fraction": sim.near[rows] / steps,
+            "min_clearance_mm": sim.min_clear[rows],
+            "position": sim.pos[rows],
             "scene_seed": np.array([e.seed for e in ents], dtype=np.int64),
             "kind": np.array([e.kind for e in ents], dtype=object),
             "difficulty": np.array([e.difficulty for e in ents], dtype=object),

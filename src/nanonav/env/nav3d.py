@@ -207,12 +207,12 @@ class NanoNavEnv(gym.Env[NDArray[np.float32], np.int64]):
     @property
     def position(self) -> NDArray[np.float64]:
         """The robot's current position (mm), a copy."""
-        return self._batch.pos[0].copy()
+        return self._batch.sim.pos[0].copy()
 
     @property
     def scene(self) -> Scene | None:
         """The current episode's scene (None before the first reset)."""
-        entry = self._batch.entries[0]
+        entry = self._batch.sim.entries[0]
         return entry.scene if entry is not None else None
 
     def set_scenario_sampler(self, sampler: ScenarioSampler | None) -> None:
@@ -224,7 +224,7 @@ class NanoNavEnv(gym.Env[NDArray[np.float32], np.int64]):
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Start an episode. ``options={"scene": Scene | path}`` flies that scene instead."""
         super().reset(seed=seed)
-        if seed is not None or self._batch.rngs[0] is not self.np_random:
+        if seed is not None or self._batch.sim.rngs[0] is not self.np_random:
             self._batch.seed([self.np_random])
         forced = None
         if options and options.get("scene") is not None:
@@ -232,7 +232,7 @@ class NanoNavEnv(gym.Env[NDArray[np.float32], np.int64]):
         self._batch.reset_rows(np.zeros(1, dtype=np.int64), forced)
         obs = self._batch.observe()[0]
         self._running = True
-        self._trajectory = [self._batch.pos[0].copy()]
+        self._trajectory = [self._batch.sim.pos[0].copy()]
         return obs, {}
 
     def step(
@@ -249,7 +249,7 @@ class NanoNavEnv(gym.Env[NDArray[np.float32], np.int64]):
             info["position"] = info["position"].copy()
             self._running = False
         if self.render_mode is not None:
-            self._trajectory.append(self._batch.pos[0].copy())
+            self._trajectory.append(self._batch.sim.pos[0].copy())
         return res.obs[0], float(res.reward[0]), terminated, truncated, info
 
     def render(self) -> NDArray[np.uint8] | None:
@@ -309,18 +309,18 @@ class NanoNavVectorEnv(VectorEnv):
     def positions(self) -> NDArray[np.float64]:
         """Every robot's current position (mm), ``(num_envs, 3)``, a copy (after an autoreset:
         the new episode's start; the ended episode's last one is ``final_info["position"]``)."""
-        return self._batch.pos.copy()
+        return self._batch.sim.pos.copy()
 
     @property
     def velocities(self) -> NDArray[np.float64]:
         """Every robot's current velocity (mm/s), ``(num_envs, 3)``, a copy (after an
         autoreset: the new episode's, zero)."""
-        return self._batch.vel.copy()
+        return self._batch.sim.vel.copy()
 
     @property
     def scenes(self) -> list[Scene | None]:
         """Each sub-environment's current scene."""
-        return [e.scene if e is not None else None for e in self._batch.entries]
+        return [e.scene if e is not None else None for e in self._batch.sim.entries]
 
     def set_scenario_sampler(self, sampler: ScenarioSampler | None) -> None:
         """Change the curriculum stage; each sub-environment uses it from its next reset."""
@@ -362,7 +362,7 @@ class NanoNavVectorEnv(VectorEnv):
             ]
         self._batch.reset_rows(np.arange(n), forced)
         if self.render_mode is not None:
-            self._trajectories = [[p.copy()] for p in self._batch.pos]
+            self._trajectories = [[p.copy()] for p in self._batch.sim.pos]
         return self._batch.observe(), {}
 
     def step(
@@ -385,7 +385,7 @@ class NanoNavVectorEnv(VectorEnv):
             infos["waiting"] = self._batch.waiting.copy()
             infos["_waiting"] = np.ones(self.num_envs, dtype=bool)
         if self.render_mode is not None:
-            for i, p in enumerate(self._batch.pos):
+            for i, p in enumerate(self._batch.sim.pos):
                 if res.terminated[i] or res.truncated[i]:
                     self._trajectories[i] = []
                 self._trajectories[i].append(p.copy())
@@ -399,6 +399,6 @@ class NanoNavVectorEnv(VectorEnv):
 
         return tuple(
             render_rgb(e.scene, np.array(t))
-            for e, t in zip(self._batch.entries, self._trajectories, strict=True)
+            for e, t in zip(self._batch.sim.entries, self._trajectories, strict=True)
             if e is not None
         )
