@@ -100,7 +100,7 @@ class Measures(NamedTuple):
     path_len: NDArray[np.float64]  # (N,) flown length, mm
     near: NDArray[np.int64]  # (N,) physics steps ended closer than d_safe to an obstacle
     min_clear: NDArray[np.float64]  # (N,) smallest static clearance (obstacles, walls), mm
-    d_obs: NDArray[np.float64]  # (N,) sensed clearance (movers too), mm
+    d_obs: NDArray[np.float64]  # (N,) sensed clearance (walls, obstacles, movers), mm
 
 
 class RowOutputs(NamedTuple):
