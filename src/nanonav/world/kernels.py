@@ -20,7 +20,9 @@ ray's cone. ``cache=True`` keeps compile time to the first run on a machine.
 **Records.** The flight and sensing kernels take their arrays as named records, grouped by
 meaning (:class:`Robots`, :class:`SceneSlots`, :class:`BroadPhase`, :class:`Noise`,
 :class:`Measures`, :class:`RowOutputs`, :class:`Readout`), and read them by field name, so no
-call depends on an argument order. The constants come as one-element structured arrays
+call depends on an argument order. A kernel reads each field once per call and hands the
+per-robot helpers the arrays they use: a field read inside a helper called once per robot costs
+reference counting that numba keeps. The constants come as one-element structured arrays
 (``StepConstants``, ``SenseColumns`` of :mod:`nanonav.world.simulator`).
 """
 
@@ -120,6 +122,7 @@ class Readout(NamedTuple):
     columns: NDArray[np.void]  # a one-element simulator.SenseColumns record
     low: NDArray[np.float32]  # (dim,) each column's clip bounds
     high: NDArray[np.float32]  # (dim,)
+
 
 # ------------------------------------------------------------------ primitives
 
