@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
 def _swarm(args: argparse.Namespace, out: Path, physics: PhysicsParams) -> None:
     """An 8-robot swap swarm (every pair crosses head-on) on a simple 100 mm sphere scene."""
     from nanonav.planners import fly_swarm, make_planner
-    from nanonav.planners.swarm import swarm_summary
+    from nanonav.planners.swarm.summary import swarm_summary
     from nanonav.world.conditions.draw import generate_with
     from nanonav.world.conditions.menu import CONDITIONS
 

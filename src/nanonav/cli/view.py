@@ -46,11 +46,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _selected(choice: str) -> list[str]:
     """The navigators named by ``--planner`` (``all``, or a comma-separated list)."""
-    from nanonav.cli.plan import _names
+    from nanonav.cli.plan import planner_names
 
     if not any(c.strip() for c in choice.split(",")):
         raise UsageError("--planner: give at least one navigator name, or all")
-    return _names(choice)
+    return planner_names(choice)
 
 
 def _conditions(scene, end_s: float, dt: float):

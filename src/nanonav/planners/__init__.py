@@ -1,10 +1,13 @@
 """Navigators: one interface (:mod:`nanonav.planners.api`), the one table of navigators
-(:mod:`nanonav.planners.registry`), the one flight loop and the path tracker
-(:mod:`nanonav.planners.flight`), path helpers (:mod:`nanonav.planners.paths`), and the
-classical navigators.
+(:mod:`nanonav.planners.registry`), the one flight loop (:mod:`nanonav.planners.flight`), the
+path tracker (:mod:`nanonav.planners.tracker`), path helpers (:mod:`nanonav.planners.paths`),
+the grid-search toolkit (:mod:`nanonav.planners.grid`) and the classical navigators, by
+family: :mod:`nanonav.planners.geometric` (A*, RRT*, APF), :mod:`nanonav.planners.closed_loop`
+(greedy, replan, D* Lite, SIPP and the replanning machinery they share) and
+:mod:`nanonav.planners.swarm` (independent, prioritized, ORCA, the swarm summary).
 
 Importing this package registers every classical navigator. The others (the learned ones of
-:mod:`nanonav.agents`, a user's plugins) register through the ``nanonav.navigators`` entry
+the package's learning side, a user's plugins) register through the ``nanonav.navigators`` entry
 points when the table is first read past the classical names, so naming ``astar`` never
 imports torch and this package names none of them.
 """
@@ -40,16 +43,17 @@ from nanonav.world.geometry import path_length
 # The classical navigators register themselves on import, in the table's order: the
 # geometric planners, the closed-loop ones, the swarm navigators. Every other navigator comes
 # in through the entry points (nanonav.planners.registry).
-for _name in ("astar", "rrt_star", "apf", "greedy", "replan", "dstar", "sipp", "swarm",
-              "orca"):
+for _name in ("geometric.astar", "geometric.rrt_star", "geometric.apf", "closed_loop.greedy",
+              "closed_loop.replan", "closed_loop.dstar", "closed_loop.sipp",
+              "swarm.independent", "swarm.prioritized", "swarm.orca"):
     importlib.import_module(f"nanonav.planners.{_name}")
 
 
 def warm_up() -> None:
     """Load the compiled kernels (simulator, clearance, A*, RRT*) once, outside any timing."""
-    from nanonav.planners.astar import warm_up as _astar_warm_up
     from nanonav.planners.flight import warm_up as _flight_warm_up
-    from nanonav.planners.rrt_star import warm_up as _rrt_warm_up
+    from nanonav.planners.geometric.astar import warm_up as _astar_warm_up
+    from nanonav.planners.geometric.rrt_star import warm_up as _rrt_warm_up
 
     _flight_warm_up()
     _astar_warm_up()

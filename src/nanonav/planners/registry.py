@@ -8,7 +8,7 @@ CLI (its order and ``nanonav navigators``), the demo and the reports read this t
 else lists navigator names.
 
 The classical navigators register when :mod:`nanonav.planners` is imported. Every other one,
-the learned navigators of :mod:`nanonav.agents` included, comes in through the entry-point
+the package's own learned navigators included, comes in through the entry-point
 group ``nanonav.navigators`` (:data:`ENTRY_POINTS`): each entry point names a module (or an
 object in one) that registers its navigators when imported, so this package names none of
 them, and a user's own package plugs in the same way.
@@ -165,8 +165,8 @@ def make_planner(name: str, **kwargs: Any) -> Any:
 
 def label(name: str) -> str:
     """What reports print for navigator ``name``: its table label; for a suite's variant of a
-    navigator, ``<name>-<variant>`` (``dqn-argmax``, ``gidqn-bare``), the navigator's label and
-    the variant (``DQN argmax``); anything else as it is."""
+    navigator, ``<name>-<variant>`` (``astar-bare``), the navigator's label and the variant
+    (``A* bare``); anything else as it is."""
     if name not in _TABLE:
         _load_entry_points()
     if name in _TABLE:

@@ -1,19 +1,19 @@
-"""``replan``: A* on what the navigator knows, replanned from where the robot is as it flies;
-and ``astar-ff``: A* planned once, flown by the flow-compensating tracker.
+"""``replan``: A* on what the navigator knows, replanned from where the robot is as it flies.
 
 At ``map`` knowledge (the obstacles only) ``replan`` runs A*'s compiled search
-(:mod:`nanonav.planners.astar`) from scratch on the inflated grid from the robot's node, every
-``replan_every`` decisions and whenever the robot is farther than ``tolerance_mm`` from its
-path; the tracker subtracts the drift it measures at the robot from its command (see
-:mod:`nanonav.planners.replanning`). Movers it was not told about are unknown to it.
+(:func:`nanonav.planners.grid.astar_search`) from scratch on the inflated grid from the robot's
+node, every ``replan_every`` decisions and whenever the robot is farther than ``tolerance_mm``
+from its path; the tracker subtracts the drift it measures at the robot from its command (see
+:mod:`nanonav.planners.closed_loop.replanning`). Movers it was not told about are unknown to
+it.
 
 At ``full`` knowledge the flow field is known, and the edge costs become travel times under it
 (:class:`FlowGrid`): the grid form of Zermelo's minimum-time problem, an edge with the current
 cheap, one against a current stronger than the drive impassable (the cost model is in
-:mod:`nanonav.planners.dstar`). The flow is steady and the obstacles are known, so nothing the
-search depends on changes while the robot flies: the search is D* Lite's, which after the
-first search answers a replan from a new position by expanding only the few nodes its moved
-start needs, and returns the same optimal travel-time path a search from scratch would. The
+:mod:`nanonav.planners.closed_loop.dstar`). The flow is steady and the obstacles are known, so
+nothing the search depends on changes while the robot flies: the search is D* Lite's, which
+after the first search answers a replan from a new position by expanding only the few nodes its
+moved start needs, and returns the same optimal travel-time path a search from scratch would. The
 drive speed it plans with is ``drive_fraction`` of v_max (the tracker brakes before turns, so
 it rarely flies at full speed; planning with a margin keeps it off edges it could only just
 hold). The grid path is straightened only locally (``smooth_window`` nodes), so a shortcut
@@ -31,11 +31,10 @@ from functools import partial
 
 import numpy as np
 
-from nanonav.planners.astar import AStarConfig, AStarPlanner
-from nanonav.planners.dstar import DStarLite, IncrementalGrid
-from nanonav.planners.flight import TrackerConfig
-from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
-from nanonav.planners.replanning import ReplanConfig, ReplanController, SceneGrid
+from nanonav.planners.closed_loop.dstar import DStarLite, IncrementalGrid
+from nanonav.planners.closed_loop.replanning import ReplanConfig, ReplanController, SceneGrid
+from nanonav.planners.geometric.astar import AStarConfig
+from nanonav.planners.registry import NavigatorInfo, registered
 from nanonav.world.conditions.flows import flow_velocity
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
@@ -102,25 +101,8 @@ class ReplanNavigator:
 def make_replan(*, resolution: float = 1.0, replan_every: int = 20, tolerance_mm: float = 1.0,
                 compensate_flow: bool = True, drive_fraction: float = 0.9) -> ReplanNavigator:
     """Registry factory: ``make_planner("replan", replan_every=20)`` (keywords as in
-    :class:`~nanonav.planners.replanning.ReplanConfig`, the grid ``resolution`` in mm, and
-    ``drive_fraction`` as in :class:`ReplanNavigator`)."""
+    :class:`~nanonav.planners.closed_loop.replanning.ReplanConfig`, the grid ``resolution`` in
+    mm, and ``drive_fraction`` as in :class:`ReplanNavigator`)."""
     return ReplanNavigator(ReplanConfig(replan_every=replan_every, tolerance_mm=tolerance_mm,
                                         compensate_flow=compensate_flow),
                            AStarConfig(resolution=resolution), drive_fraction)
-
-
-class FlowCompensatedAStar(AStarPlanner):
-    """``astar-ff``: A*'s plan, planned once, flown by the tracker with flow compensation
-    (``TrackerConfig.compensate_flow``); the registered ``astar`` flies without it."""
-
-    name = "astar-ff"
-    tracker = TrackerConfig(compensate_flow=True)
-
-
-@registered(NavigatorInfo(
-    "astar-ff", "geometric", "A* (flow-comp.)", GEOMETRIC_KNOWLEDGE,
-    "A*'s plan flown by the tracker with the measured drift compensated"))
-def make_astar_ff(**kwargs: float) -> FlowCompensatedAStar:
-    """Registry factory: keyword arguments are :class:`~nanonav.planners.astar.AStarConfig`
-    fields."""
-    return FlowCompensatedAStar(**kwargs)
