@@ -144,3 +144,25 @@ def test_planner_takes_a_comma_separated_list(scene_file, capsys):
     assert [o["planner"] for o in objs] == ["astar", "greedy"]  # in order, once each
     assert main(["plan", str(scene_file), "--planner", "astar,nope"]) == 2
     assert "--planner: unknown planner 'nope'" in capsys.readouterr().err
+
+
+def test_a_non_finite_result_is_refused_never_printed_as_a_number(scene_file, capsys,
+                                                                  monkeypatch):
+    """JSON has no NaN or Infinity: a result holding one (which no bounded input should
+    produce) exits 1 with one line naming where it is, and prints no row at all."""
+    import nanonav.cli.plan as plan_cli
+
+    result_object = plan_cli.result_object
+
+    def broken(outcome, **kwargs):
+        row = result_object(outcome, **kwargs)
+        if row["planner"] == "greedy":
+            row["path"][1][2] = float("inf")
+        return row
+
+    monkeypatch.setattr(plan_cli, "result_object", broken)
+    assert main(["plan", str(scene_file), "--planner", "astar,greedy", "--json"]) == 1
+    out, err = capsys.readouterr()
+    assert out == ""  # not even astar's row: all or nothing
+    assert err.count("\n") == 1
+    assert "--json: greedy: path[1][2] is inf, which JSON cannot hold" in err

@@ -52,7 +52,12 @@ def test_show_draws_the_scene(tmp_path: Path, capsys) -> None:
      (["--movers", "1", "--mover-radius", "60"], "--mover-radius: 60 mm does not fit"),
      (["--gates", "50"], "--gates: gate 0 of 50, centred 2% of the way along the start-goal"),
      (["--gates", "1000"], "--gates: gate 0 of 1000"), (["--kind", "nope"], "--kind: unknown"),
-     (["--robots", "0"], "--robots"), (["--disturbance-pe", "0"], "--disturbance-pe")],
+     (["--robots", "0"], "--robots"), (["--disturbance-pe", "0"], "--disturbance-pe"),
+     # what a scene file may not hold (issue 28)
+     (["--flow", "abc", "--flow-speed", "0.5", "--wavelength", "1e-310"],
+      "--wavelength: must be at least 0.1 mm in a 100 mm workspace"),
+     (["--disturbance-pe", "1e-300"], "--disturbance-pe"),
+     (["--gates", "1", "--gate-period", "0.1"], "--gate-period: a 15 mm swing every 0.1 s")],
 )
 def test_bad_conditions_exit_2_with_one_line(tmp_path: Path, capsys, args: list[str],
                                               field: str) -> None:

@@ -381,5 +381,6 @@ def test_batched_obstacles_in_a_step_equal_per_robot_steps() -> None:
 
 
 def test_event_reasons_are_the_design_strings() -> None:
-    assert {e.reason for e in Event} == {"running", "goal", "collision", "energy", "timeout"}
+    assert {e.reason for e in Event} == {"running", "goal", "collision", "energy", "timeout",
+                                         "non_finite"}
     assert Event.STEP_LIMIT.reason == "timeout"

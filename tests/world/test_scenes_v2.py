@@ -151,7 +151,7 @@ coord = st.floats(10.0, 90.0)
 @st.composite
 def scenes(draw: st.DrawFn) -> Scene:
     flow = draw(st.sampled_from([
-        None, UniformFlow((draw(coord), 0.0, -draw(coord))),
+        None, UniformFlow((draw(st.floats(-50, 50)), 0.0, -draw(st.floats(-50, 50)))),
         PoiseuilleFlow("z", "slit", draw(st.floats(-2, 2)), "x"),
         TaylorGreenFlow(draw(st.floats(0, 2)), draw(st.floats(1, 99))),
         ABCFlow(draw(st.floats(0, 2)), draw(st.floats(1, 99)), draw(st.floats(0.1, 3)), 0.0,
@@ -160,7 +160,7 @@ def scenes(draw: st.DrawFn) -> Scene:
     movers = tuple(
         Mover((draw(coord), draw(coord), 50.0 + 20 * i), r,
               LinearMotion((draw(st.floats(-5, 5)), 0.1, 0.0)) if i % 2 else
-              OscillateMotion((draw(st.floats(-9, 9)), 1.0, 0.0), draw(st.floats(0.5, 90)),
+              OscillateMotion((draw(st.floats(-9, 9)), 1.0, 0.0), draw(st.floats(0.6, 90)),
                               draw(st.floats(-7, 7))))
         for i in range(draw(st.integers(0, 2))))
     return Scene((100.0, 100.0, 100.0), (), (), (5.0, 5.0, 5.0), (95.0, 95.0, 5.0),
@@ -176,6 +176,23 @@ def test_round_trip_is_exact_for_random_scenes(scene: Scene) -> None:
     again = Scene.from_json(text)
     assert again == scene
     assert again.to_json() == text
+
+
+@pytest.mark.parametrize("weights", [(1e300, 1.0, 1.0), (1e-320, 0.0, 0.0),
+                                     (1e308, 1e308, -1e308), (3.0, 1e-320, 2.0)])
+def test_abc_weights_of_any_finite_size_give_a_finite_field(weights) -> None:
+    """Only the weights' ratios matter: none overflows or vanishes when normalised, and the
+    compiled field equals the NumPy one."""
+    from nanonav.world.conditions.flows import flow_velocities, flow_velocity, pack_flows
+
+    a, b, c = weights
+    scene = from_dict(edited("flow", {"type": "abc", "speed": 0.6, "wavelength": 50.0,
+                                      "A": a, "B": b, "C": c}))
+    p = np.random.default_rng(0).uniform(0, 100, (64, 3))
+    u = flow_velocity(scene.flow, p, scene.size)
+    assert np.all(np.isfinite(u)) and np.abs(u).max() <= 0.6 * 3
+    np.testing.assert_array_equal(flow_velocities(pack_flows([scene.flow], [scene.size]), 0, p),
+                                  u)
 
 
 def test_scene_physics_applies_limits_and_noise() -> None:
@@ -224,6 +241,14 @@ FLOW_CASES = [
     ("flow", {"type": "abc", "speed": True, "wavelength": 50}, "flow.speed"),
     ("flow", {"type": "abc", "speed": 0.5, "wavelength": 50, "B": float("nan")}, "flow.B"),
     ("flow", {"type": "abc", "speed": 0.5, "wavelength": 50, "A": 0, "B": 0, "C": 0}, "flow.A"),
+    # bounded (issue 28): at most 100 v_max, a wavelength of at least L / MAX_CELLS
+    ("flow", {"type": "uniform", "velocity": [1e300, 0, 0]}, "flow.velocity"),
+    ("flow", {"type": "uniform", "velocity": [60, -60, 60]}, "flow.velocity"),
+    ("flow", {"type": "poiseuille", "axis": "x", "profile": "pipe", "max_speed": -1e3},
+     "flow.max_speed"),
+    ("flow", {"type": "taylor_green", "speed": 1e308, "wavelength": 50}, "flow.speed"),
+    ("flow", {"type": "taylor_green", "speed": 0.1, "wavelength": 1e-310}, "flow.wavelength"),
+    ("flow", {"type": "abc", "speed": 0.1, "wavelength": 0.09}, "flow.wavelength"),
 ]
 
 
@@ -253,6 +278,12 @@ MOVER_CASES = [
     ("movers[1].center", [6.0, 5.0, 5.0], "movers[1].center"),  # on the start at t = 0
     ("movers[0].center", [92.0, 92.0, 92.0], "movers[0].center"),  # within d_safe of the goal
     ("movers[0].center", [7.0, 92.0, 7.0], "movers[0].center"),  # on robots[1].start
+    # bounded (issue 28): top speed at most 100 v_max, a swing within the workspace
+    ("movers[0].motion.velocity", [1e15, 0.0, 0.0], "movers[0].motion.velocity"),
+    ("movers[1].motion.amplitude", [0.0, 150.0, 0.0], "movers[1].motion.amplitude[1]"),
+    ("movers[1].motion.period", 1e-4, "movers[1].motion.period"),
+    ("movers[1].motion.period", 0.5, "movers[1].motion.period"),  # 15 mm: 188 mm/s
+    ("movers[1].radius", 1e308, "movers[1].radius"),
 ]
 
 
@@ -293,6 +324,7 @@ ROBOT_CASES = [
     ("robots[1].goal", [95.0, 95.0, 92.1], "robots[1].goal"),
     ("robot_radius", -0.1, "robot_radius"),
     ("robot_radius", "big", "robot_radius"),
+    ("robot_radius", 1e308, "robot_radius"),
 ]
 
 
@@ -324,6 +356,8 @@ OTHER_CASES = [
     ("limits", {"energy_lengths": -2.0}, "limits.energy_lengths"),
     ("limits", {"energy_lengths": "10"}, "limits.energy_lengths"),
     ("limits", {"step_lengths": 1e400}, "limits.step_lengths"),
+    ("limits", {"step_lengths": 1e-310}, "limits.step_lengths"),  # no step at all
+    ("noise", {"disturbance_D": 1e300}, "noise.disturbance_D"),
 ]
 
 

@@ -206,6 +206,92 @@ def test_a_mover_that_sweeps_through_a_resting_robot_ends_its_episode_in_collisi
     assert sim.advance(np.array([13])).event[0] == Event.COLLISION  # 45 -> 85: it swept by
 
 
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_a_mover_at_1e15_mm_per_s_is_a_blur_that_ends_the_flight_at_once(backend):
+    """Issue 28: a 1e15 mm/s mover hung the simulator (every wall reflection walked). Its axes
+    cross their span ~1e13 times a step, so it is taken as filling its box: a collision on
+    the first step (a Python-built scene; no file may hold it)."""
+    from dataclasses import replace
+
+    from nanonav.world.conditions.movers import LinearMotion, Mover
+    from nanonav.world.physics import Event
+
+    mover = Mover((20.0, 20.0, 80.0), 3.0, LinearMotion((1e15, -7e14, 3e14)))
+    scene = replace(Scene((100.0,) * 3, (), (), (50.0,) * 3, (90.0,) * 3), movers=(mover,))
+    sim = Simulator(1, PhysicsParams(brownian=False), interval=4, backend=backend)
+    sim.seed([np.random.default_rng(0)])
+    sim.start(np.arange(1), [SceneEntry.of(scene)])
+    adv = sim.advance(np.array([13]))
+    assert adv.event[0] == Event.COLLISION and adv.taken[0] == 1
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_an_oscillator_back_in_place_each_whole_second_still_hits_a_resting_robot(backend):
+    """Issue 28: a 1 s oscillator is at the same place at every whole second, so the chord of
+    each 1 s step stands still; its swing through the robot between them is a collision."""
+    from dataclasses import replace
+
+    from nanonav.world.conditions.movers import Mover, OscillateMotion
+    from nanonav.world.physics import Event
+
+    # Centre 65 mm, swing 15 mm along x, phase 0: at whole seconds at 65 mm (10 mm beyond the
+    # 5 mm reach of the robot at 50 mm), at t = 0.75 s at 50 mm, right through it.
+    mover = Mover((65.0, 50.0, 50.0), 5.0, OscillateMotion((15.0, 0.0, 0.0), 1.0))
+    scene = replace(Scene((100.0,) * 3, (), (), (50.0,) * 3, (90.0,) * 3), movers=(mover,))
+    sim = Simulator(1, PhysicsParams(brownian=False), backend=backend)
+    sim.seed([np.random.default_rng(0)])
+    sim.start(np.arange(1), [SceneEntry.of(scene)])
+    assert sim.advance(np.array([13])).event[0] == Event.COLLISION
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("case", ["noise", "flow"])
+def test_a_state_beyond_float_range_ends_the_episode_with_its_own_reason(backend, case):
+    """Issue 28: a step whose position leaves float range (here an infinite noise, or a
+    Taylor-Green wavelength of 1e-310, whose k is infinite: no scene file may hold either)
+    ends the episode as NON_FINITE ('non_finite') where the robot was, instead of flying NaN
+    to the step limit; the compiled kernel and the NumPy reference alike."""
+    from dataclasses import replace
+
+    from nanonav.world.conditions.flows import TaylorGreenFlow
+    from nanonav.world.physics import Event
+
+    scene = Scene((100.0,) * 3, (), (), (50.0,) * 3, (90.0,) * 3)
+    physics = PhysicsParams()
+    if case == "noise":
+        physics = PhysicsParams(disturbance_d=1e308)  # a noise std of sqrt(2e308) = inf
+    else:
+        scene = replace(scene, flow=TaylorGreenFlow(0.5, 1e-310))
+    sim = Simulator(1, physics, interval=5, backend=backend)
+    sim.seed([np.random.default_rng(0)])
+    sim.start(np.arange(1), [SceneEntry.of(scene)])
+    with np.errstate(all="ignore"):
+        adv = sim.advance(np.array([26]), record=True)
+    assert adv.event[0] == Event.NON_FINITE and Event.NON_FINITE.reason == "non_finite"
+    assert adv.taken[0] == 1 and sim.steps[0] == 1
+    np.testing.assert_array_equal(sim.pos[0], scene.start)  # where the step began
+    np.testing.assert_array_equal(adv.trace[0, 0], scene.start)
+    assert sim.path_len[0] == 0.0 and np.isfinite(sim.energy[0]) and sim.energy[0] < 1.0
+
+
+def test_a_flight_that_leaves_float_range_reports_it_finite():
+    """The whole way up: the flight ends 'non_finite' with a finite trajectory, so plan's JSON
+    can say so."""
+    from dataclasses import replace
+
+    from nanonav.planners import make_planner, solve
+    from nanonav.world.conditions.flows import TaylorGreenFlow
+    from nanonav.world.sensing import Sensing
+
+    scene = replace(Scene((100.0,) * 3, (), (), (50.0,) * 3, (90.0,) * 3),
+                    flow=TaylorGreenFlow(0.5, 1e-310))
+    with np.errstate(all="ignore"):
+        out = solve(make_planner("astar"), scene, seed=0, sensing=Sensing("map"))
+    ex = out.execution
+    assert ex.reason == "non_finite" and not ex.success and ex.steps == 1
+    assert np.all(np.isfinite(ex.trajectory)) and np.isfinite(ex.path_length_mm)
+
+
 def test_scene_limits_set_the_step_and_energy_budget_of_its_robots():
     from dataclasses import replace
 

@@ -3,7 +3,9 @@
 Each subcommand module exposes ``register(subparsers)``, which adds its parser and sets
 ``func`` (``args -> int``). Bad input raises :class:`UsageError` (or a ``ValueError`` such as
 :class:`~nanonav.world.scenes.SceneError`) and exits 2 with one line on stderr; an unexpected
-failure exits 1 with one line (set ``NANONAV_DEBUG=1`` for the traceback).
+failure exits 1 with one line (set ``NANONAV_DEBUG=1`` for the traceback). Every JSON a
+subcommand prints goes through :func:`json_text`: strict JSON, or :class:`NonFiniteResult`
+(exit 1) naming the value JSON cannot hold, never ``NaN`` or ``Infinity`` on stdout.
 """
 
 from __future__ import annotations
@@ -11,10 +13,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import json
+import math
 import os
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from nanonav.world.files import OutputError, check_writable
 
@@ -26,6 +31,40 @@ SUBCOMMANDS = ("scene", "plan", "view", "train", "eval", "bench", "report", "dem
 
 class UsageError(ValueError):
     """Bad input from the user; the message names the argument and the fix."""
+
+
+class NonFiniteResult(RuntimeError):
+    """A result to print as JSON holds a number JSON cannot (NaN, an infinity): a bug, since
+    every input that could lead there is refused (exit 1, the value's place named)."""
+
+
+def json_text(obj: Any, *, indent: int | None = None, what: str = "") -> str:
+    """``obj`` as strict JSON text (``allow_nan=False``), or :class:`NonFiniteResult` naming
+    the first non-finite number (``path[1][2]``, after ``what`` says whose) instead of
+    printing it."""
+    try:
+        return json.dumps(obj, allow_nan=False, indent=indent)
+    except ValueError:
+        where = _nonfinite(obj, "")
+        if where is None:
+            raise
+        raise NonFiniteResult(f"--json: {what}{where[0] or 'the value'} is {where[1]}, which "
+                              "JSON cannot hold (nothing printed)") from None
+
+
+def _nonfinite(obj: Any, where: str) -> tuple[str, float] | None:
+    """Where the first non-finite float below ``obj`` is, and its value (None: nowhere)."""
+    if isinstance(obj, dict):
+        items: Any = ((f"{where}.{k}" if where else str(k), v) for k, v in obj.items())
+    elif isinstance(obj, list | tuple):
+        items = ((f"{where}[{i}]", v) for i, v in enumerate(obj))
+    else:
+        return None if not isinstance(obj, float) or math.isfinite(obj) else (where, obj)
+    for place, value in items:
+        found = _nonfinite(value, place)
+        if found is not None:
+            return found
+    return None
 
 
 def output_file(path: str, option: str) -> Path:

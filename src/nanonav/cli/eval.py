@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
-from nanonav.cli import UsageError
+from nanonav.cli import UsageError, json_text
 from nanonav.cli.options import BATCH, EPISODES, GENERATE_SIZE, SEED, TOLERANCE
 from nanonav.world.generators import DIFFICULTIES, families
 
@@ -72,7 +71,7 @@ def _eval(args: argparse.Namespace) -> int:
                "shield": not args.no_shield, "tolerance": tolerance}
     report = eval_summary(name, rows, batch=min(args.batch, args.episodes), setting=setting)
     if args.json:
-        print(json.dumps(report, allow_nan=False))
+        print(json_text(report))
     else:
         lo, hi = report["success_ci95"]
         path_mm = report["mean_path_mm"]

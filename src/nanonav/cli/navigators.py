@@ -9,7 +9,8 @@ learned model.
 from __future__ import annotations
 
 import argparse
-import json
+
+from nanonav.cli import json_text
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     table = navigators()
     if args.json:
         for info in table:
-            print(json.dumps(info.as_dict()))
+            print(json_text(info.as_dict()))
         return 0
     header = (f"{'name':<12} {'family':<12} {'knowledge':<16} {'models':<8} {'shipped model':<14} "
               "summary")

@@ -9,7 +9,6 @@ with each plan and its executed trajectory.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -17,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from nanonav.cli import UsageError, output_file, writing
+from nanonav.cli import UsageError, json_text, output_file, writing
 from nanonav.cli.options import BUDGET_S, SEED, TOLERANCE, add_sensing, sensing_of
 from nanonav.planners import (
     Outcome,
@@ -180,6 +179,11 @@ def _table(rows: list[dict[str, Any]], straight: float) -> str:
     return "\n".join(lines)
 
 
+def _whose(row: dict[str, Any]) -> str:
+    """A row's owner, as a refusal to print it names it (``greedy robot 3: ``)."""
+    return row["planner"] + (f" robot {row['robot']}" if "robot" in row else "") + ": "
+
+
 def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str, Any]]],
                  as_json: bool) -> None:
     """A swarm's report: one row per robot and navigator, then each navigator's swarm summary
@@ -187,8 +191,7 @@ def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str
     and navigator and nothing else (docs/design.md, *Command line*); the summary follows from
     them."""
     if as_json:
-        for r in rows:
-            print(json.dumps(r))
+        print("\n".join(json_text(r, what=_whose(r)) for r in rows))  # all or nothing
         return
     head = (f"{'planner':<12} {'robot':>5} {'success':<7} {'reason':<9} {'touched':>7} "
             f"{'flown mm':>9} {'steps':>6} {'energy':>6}")
@@ -267,8 +270,7 @@ def run(args: argparse.Namespace) -> int:
     if scene.robots:
         _print_swarm(rows, swarm_rows, args.json)
     elif args.json:
-        for r in rows:
-            print(json.dumps(r))
+        print("\n".join(json_text(r, what=_whose(r)) for r in rows))  # all or nothing
     else:
         print(f"scene {args.scene}: {scene.n_obstacles} obstacles, "
               f"start-goal {scene.straight_distance:.2f} mm")

@@ -11,19 +11,21 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 
-from nanonav.cli import UsageError, output_file, writing
+from nanonav.cli import UsageError, json_text, output_file, writing
 from nanonav.cli.options import GENERATE_SIZE, SEED, finite_number, integer
 from nanonav.world import ScenarioSpec, Scene, families, generate
 from nanonav.world.conditions.draw import FLOWS, LAYOUTS, ConditionsSpec, apply_conditions
 from nanonav.world.conditions.flows import PROFILES, rms_speed
+from nanonav.world.conditions.movers import MAX_MOVERS, MIN_PERIOD_S
+from nanonav.world.conditions.noise import MIN_PECLET
+from nanonav.world.conditions.robots import MAX_ROBOT_RADIUS_MM, MAX_ROBOTS
 from nanonav.world.generators import DIFFICULTIES
-from nanonav.world.physics import PhysicsParams
+from nanonav.world.physics import MAX_SPEED_V_MAX, PhysicsParams
 
-SPEED = finite_number(0.0, 100.0, unit="v_max")
+SPEED = finite_number(0.0, MAX_SPEED_V_MAX, unit="v_max")
 LENGTH = finite_number(0.0, 10_000.0, lo_open=True, unit="mm")
-COUNT = integer(0, 1000)
+COUNT = integer(0, MAX_MOVERS)
 _DEFAULT = ConditionsSpec()
 
 
@@ -69,12 +71,13 @@ def _conditions_options(g: argparse.ArgumentParser) -> None:
     c.add_argument("--gate-amplitude", type=finite_number(0.0, 10_000.0, unit="mm"),
                    default=None, help=f"gate swing across the line, mm (default "
                    f"{d.gate_amplitude:g})")
-    c.add_argument("--gate-period", type=finite_number(0.0, 1e6, lo_open=True, unit="s"),
+    c.add_argument("--gate-period", type=finite_number(MIN_PERIOD_S, 1e6, unit="s"),
                    default=None, help=f"gate period, s (default {d.gate_period:g})")
-    c.add_argument("--disturbance-pe", type=finite_number(0.0, 1e12, lo_open=True),
+    c.add_argument("--disturbance-pe", type=finite_number(MIN_PECLET, 1e12),
                    default=None, help="add disturbance diffusion of this Peclet number")
-    c.add_argument("--robots", type=integer(1, 1000), default=1, help="robots (>1: a swarm)")
-    c.add_argument("--robot-radius", type=finite_number(0.0, 100.0, unit="mm"),
+    c.add_argument("--robots", type=integer(1, MAX_ROBOTS), default=1,
+                   help="robots (>1: a swarm)")
+    c.add_argument("--robot-radius", type=finite_number(0.0, MAX_ROBOT_RADIUS_MM, unit="mm"),
                    default=None, help=f"swarm robot body radius, mm (default "
                    f"{d.robot_radius:g})")
     c.add_argument("--robot-layout", choices=LAYOUTS, default=None,
@@ -167,7 +170,7 @@ def _show(args: argparse.Namespace) -> int:
         output_file(args.out, "-o/--out")
     scene = Scene.load(args.scene)
     print(
-        json.dumps(
+        json_text(
             {
                 "size": scene.size,
                 "spheres": len(scene.spheres),

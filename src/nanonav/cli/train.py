@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
-from nanonav.cli import UsageError
+from nanonav.cli import UsageError, json_text
 from nanonav.cli.options import CHECKPOINT_EVERY_S, MINUTES, N_ENVS, SEED, STEPS, THREADS
 
 
@@ -70,7 +69,7 @@ def _train(args: argparse.Namespace) -> int:
     if args.init_from is not None:
         config = dataclasses.replace(config, init_from=args.init_from)
     if args.print_config:
-        print(json.dumps({"preset": args.preset, **config.to_dict()}, indent=2))
+        print(json_text({"preset": args.preset, **config.to_dict()}, indent=2))
         return 0
     if config.init_from is not None and not args.resume:  # before the run folder is made
         from nanonav.agents.train import init_model
@@ -79,7 +78,7 @@ def _train(args: argparse.Namespace) -> int:
                    f"init_from (of preset {args.preset})")
     budget = Budget(steps=args.steps, minutes=args.minutes)
     result = train(config, budget, args.out, resume=args.resume, progress=not args.no_progress)
-    print(json.dumps({"out": str(result.out), "transitions": result.transitions,
+    print(json_text({"out": str(result.out), "transitions": result.transitions,
                       "updates": result.updates, "episodes": result.episodes,
                       "elapsed_s": round(result.elapsed_s, 1),
                       "success_rate_last200": (round(result.success_rate, 4)

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from nanonav.world.sensing import Percept, Sensing, SensorSuite
 
 #: The reasons a plan or an execution ends with (docs/design.md).
-REASONS = ("goal", "collision", "timeout", "energy", "no_path")
+REASONS = ("goal", "collision", "timeout", "energy", "no_path", "non_finite")
 #: What a navigator may be told (docs/design.md, *Knowledge*).
 KNOWLEDGE = LEVELS
 DEFAULT_KNOWLEDGE = DEFAULT_LEVEL

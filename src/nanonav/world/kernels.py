@@ -285,6 +285,16 @@ def _collides(i, si, a, d, seg, centers, radii, bmin, bmax, radius, skin, list_i
 
 
 @njit(cache=True, inline="always")
+def _finite_or_stay(q, a):
+    """Whether the step's end ``q`` is finite; if not (beyond float range), ``q`` becomes its
+    start ``a``: the robot stays and the episode ends there (event 6)."""
+    if math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(q[2]):
+        return True
+    q[0], q[1], q[2] = a[0], a[1], a[2]
+    return False
+
+
+@njit(cache=True, inline="always")
 def _touches_mover(movers, count, si, a, q, t0, dt, robot_radius):
     """Whether the step a -> q during [t0, t0 + dt] touches one of slot si's movers."""
     for j in range(count):
@@ -301,8 +311,9 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, robots, slots, broad, noi
     action ``actions[n]`` for robot ``rows[n]``.
 
     Same physics as :func:`nanonav.world.physics.step` (clip to v_max, drift, noise, energy,
-    goal on the segment, out of bounds, exact segment collision; later checks override
-    earlier ones in that order), plus the bookkeeping (``measures``: path length,
+    goal on the segment, out of bounds, exact segment collision, a position beyond float range
+    (event 6, the robot staying put); later checks override earlier ones in that order), plus
+    the bookkeeping (``measures``: path length,
     near-obstacle count, minimum clearance; ``robots.steps``) and the step limit (event 5, a
     truncation). ``consts[0]`` holds the physics constants by name (a
     :class:`nanonav.world.simulator.StepConstants` record). Each slot's flow field
@@ -349,6 +360,7 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, robots, slots, broad, noi
                 for k in range(3):
                     q[k] += std * samples[noise_ptr[i], i, k]
                 noise_ptr[i] += 1
+            finite = _finite_or_stay(q, a)
             for k in range(3):
                 d[k] = q[k] - a[k]
             ne = max(energy[i] - (c.k_d * speed * speed + c.idle_power) * c.dt / e0[i], 0.0)
@@ -365,6 +377,7 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, robots, slots, broad, noi
             if n_movers[si] and _touches_mover(movers, n_movers[si], si, a, q, steps[i] * c.dt,
                                                c.dt, robot_radius[si]):
                 ev = 2
+            ev = ev if finite else 6  # the worst: nothing else of this step is real
             for k in range(3):
                 pos[i, k] = q[k]
                 if record:

@@ -36,12 +36,18 @@ NOOP_ACTION = 13
 #: The clearance (mm) rewards, generators and classical planners keep from obstacles and walls:
 #: the one default every ``d_safe`` field starts from.
 D_SAFE = 2.0
+#: The fastest a scene's flow or mover may go, in units of v_max: what ``scene generate``'s
+#: speed options and ``ConditionsSpec`` accept and, as :data:`MAX_SPEED_MM_S`, what a scene
+#: file may hold (one step at it crosses a 100 mm workspace).
+MAX_SPEED_V_MAX = 100.0
 
 FlowField = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 
 class Event(IntEnum):
-    """Why a robot's episode ended at a physics step (``NONE``: it goes on)."""
+    """Why a robot's episode ended at a physics step (``NONE``: it goes on). ``NON_FINITE``:
+    the step left float range (a flow or a noise no scene file may hold, in a scene built in
+    Python), and the robot stays where the step began."""
 
     NONE = 0
     GOAL = 1
@@ -49,6 +55,7 @@ class Event(IntEnum):
     OUT_OF_BOUNDS = 3
     ENERGY = 4
     STEP_LIMIT = 5
+    NON_FINITE = 6
 
     @property
     def reason(self) -> str:
@@ -63,6 +70,7 @@ _REASONS = {
     Event.OUT_OF_BOUNDS: "collision",
     Event.ENERGY: "energy",
     Event.STEP_LIMIT: "timeout",
+    Event.NON_FINITE: "non_finite",
 }
 
 
@@ -151,6 +159,11 @@ class PhysicsParams:
         return ACTION_DIRECTIONS * self.dv
 
 
+#: :data:`MAX_SPEED_V_MAX` in mm/s at the default physics (scene files hold mm/s), with room
+#: for the 9 digits a generated file keeps.
+MAX_SPEED_MM_S = MAX_SPEED_V_MAX * PhysicsParams().v_max * (1.0 + 1e-9)
+
+
 @dataclass(frozen=True)
 class StepOutcome:
     """Result of one batched physics step (arrays over N robots)."""
@@ -236,9 +249,11 @@ def step(
 
     The collision test is exact on the whole segment p -> p' (no tunnelling, touching counts).
     The goal counts when the segment passes within ``goal_radius`` of it, so a fast robot cannot
-    skip it. When several things happen in one step the worst wins: collision, then leaving the
-    workspace, then the goal, then running out of energy (arriving on the last drop counts).
-    The step limit is the caller's (it is a truncation, not an event of the physics).
+    skip it. When several things happen in one step the worst wins: a position beyond float
+    range (``NON_FINITE``: the robot stays at p, and its step is tested as standing still
+    there), then collision, then leaving the workspace, then the goal, then running out of
+    energy (arriving on the last drop counts). The step limit is the caller's (it is a
+    truncation, not an event of the physics).
 
     ``size`` is ``(3,)`` or per robot ``(N, 3)``; each robot's energy budget is that of its own
     workspace (side = its largest extent) unless ``energy_budget`` (E_0 per robot, pN mm) says
@@ -253,6 +268,9 @@ def step(
     std = params.noise_std if noise_std is None else np.asarray(noise_std)[:, None]
     if np.any(std > 0):
         new_pos = new_pos + std * rng.standard_normal((n, 3))
+    broken = ~np.all(np.isfinite(new_pos), axis=1)
+    if np.any(broken):
+        new_pos = np.where(broken[:, None], position, new_pos)
     speed = np.linalg.norm(v, axis=-1)
     # Per-robot budget: robots of one batch may fly workspaces of different sizes.
     if energy_budget is None:
@@ -277,4 +295,5 @@ def step(
     if contacts is not None:
         hit = hit | contacts(position, new_pos)
     event[hit] = Event.COLLISION
+    event[broken] = Event.NON_FINITE
     return StepOutcome(new_pos, v, new_energy, feasible, params.k_d * speed, event)

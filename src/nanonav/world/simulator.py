@@ -331,8 +331,9 @@ class Simulator:
     def sensed_movers(self, rows: NDArray[np.integer]) -> SensedBodies:
         """The movers the range sensors of robots ``rows`` see (NumPy reference of the sensing
         kernel): where they are at each robot's time t = ``steps * dt``, and their velocity
-        taken as the chord over the next physics step, (c(t + dt) - c(t)) / dt (exact for a
-        linear mover between reflections; the contact test's model of an oscillating one)."""
+        taken as the chord over the next physics step, (c(t + dt) - c(t)) / dt: its mean
+        velocity over that step (exact for a linear mover between reflections; an oscillator
+        whose period divides dt reads as still, though the contact test follows its swing)."""
         idx = np.asarray(rows, dtype=np.int64)
         k = int(self.slots.n_movers[self.slot[idx]].max()) if len(idx) else 0
         centers = np.full((len(idx), k, 3), FAR)

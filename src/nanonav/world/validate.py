@@ -16,6 +16,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 
 class SceneError(ValueError):
     """A scene (file or value) breaks a validation rule; the message names the field."""
@@ -86,12 +88,15 @@ def choice(value: Any, name: str, options: tuple[str, ...]) -> str:
     return value
 
 
-def nonempty_list(value: Any, name: str) -> list[Any]:
-    """A list with at least one item (an empty one is a key to leave out)."""
+def nonempty_list(value: Any, name: str, *, most: int | None = None) -> list[Any]:
+    """A list with at least one item (an empty one is a key to leave out) and at most
+    ``most`` (None: any number)."""
     if not isinstance(value, list):
         raise SceneError(f"{name}: must be a list, got {type(value).__name__}")
     if not value:
         raise SceneError(f"{name}: must not be empty (leave the key out instead)")
+    if most is not None and len(value) > most:
+        raise SceneError(f"{name}: at most {most} entries, got {len(value)}")
     return value
 
 
@@ -149,9 +154,10 @@ class Rule:
             return isinstance(value, bool)
         if self.kind == "choice":
             return any(value == c and type(value) is type(c) for c in self.choices)
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if isinstance(value, bool | np.bool_) or not isinstance(
+                value, int | float | np.integer | np.floating):
             return False
-        if self.kind == "whole" and not isinstance(value, int):
+        if self.kind == "whole" and not isinstance(value, int | np.integer):
             return False
         if not math.isfinite(value):
             return False

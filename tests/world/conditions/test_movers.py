@@ -10,10 +10,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nanonav.world.conditions.movers import (
+    CHORD_TOLERANCE_MM,
+    MAX_REFLECTIONS,
+    MAX_SUBSTEPS,
     LinearMotion,
     Mover,
     OscillateMotion,
+    band_axes,
+    chord_deviation,
+    chord_substeps,
     closest_approach,
+    linear_step_pieces,
     mover_hits,
     mover_hits_compiled,
     mover_position,
@@ -32,7 +39,8 @@ def random_mover(rng: np.random.Generator, fast: float = 30.0) -> Mover:
     if rng.random() < 0.6:
         return Mover(c, r, LinearMotion(tuple(float(v) for v in rng.normal(0, fast, 3))))
     amp = tuple(float(a) for a in rng.normal(0, 6, 3))
-    return Mover(c, r, OscillateMotion(amp, float(rng.uniform(0.5, 30)), float(rng.uniform(-7, 7))))
+    period = float(np.exp(rng.uniform(np.log(0.1), np.log(30.0))))
+    return Mover(c, r, OscillateMotion(amp, period, float(rng.uniform(-7, 7))))
 
 
 def stepped_reflection(mover: Mover, t_end: float, h: float) -> np.ndarray:
@@ -97,20 +105,84 @@ def test_oscillation_follows_its_formula() -> None:
     np.testing.assert_allclose(mover_position(mover, t, SIZE), want, atol=1e-12)
 
 
-def test_an_oscillating_mover_stays_near_its_chord() -> None:
-    """The bound the module docstring quotes for testing oscillating movers on the chord."""
+def test_an_oscillating_mover_stays_within_its_chord_deviation() -> None:
+    """The bound the contact test widens each chord by (module docstring), on whole steps and
+    on sub-steps, periods from 0.1 s to 30 s: the true sine never leaves the chord of a piece
+    of length h by more than chord_deviation(|A|, omega, h)."""
     rng = np.random.default_rng(2)
-    for _ in range(40):
-        mover = random_mover(rng)
-        if isinstance(mover.motion, LinearMotion):
-            continue
-        t0, dt = float(rng.uniform(0, 100)), float(rng.uniform(0.1, 2.0))
-        t = np.linspace(t0, t0 + dt, 2001)
+    for _ in range(60):
+        amp = rng.normal(0, 6, 3)
+        mover = Mover((10.0, 15.0, 12.0), 1.0, OscillateMotion(
+            tuple(amp), float(np.exp(rng.uniform(np.log(0.1), np.log(30.0)))),
+            float(rng.uniform(-7, 7))))
+        t0, h = float(rng.uniform(0, 100)), float(rng.choice([1.0, rng.uniform(0.001, 2.0)]))
+        t = np.linspace(t0, t0 + h, 2001)
         c = mover_position(mover, t, SIZE)
-        chord = c[0] + ((t - t0) / dt)[:, None] * (c[-1] - c[0])
-        bound = np.linalg.norm(mover.motion.amplitude) * math.pi**2 * dt**2 / (
-            2 * mover.motion.period**2)
+        chord = c[0] + ((t - t0) / h)[:, None] * (c[-1] - c[0])
+        bound = chord_deviation(float(np.linalg.norm(amp)), 2 * math.pi / mover.motion.period, h)
         assert np.linalg.norm(c - chord, axis=1).max() <= bound * (1 + 1e-9) + 1e-12
+
+
+def test_sub_steps_keep_the_chord_deviation_within_the_tolerance() -> None:
+    for amp, period in [(15.0, 1.0), (15.0, 40.0), (0.0004, 0.01), (30.0, 0.1), (1e-9, 1e-6)]:
+        omega = 2 * math.pi / period
+        n, dev = chord_substeps(amp, omega, 1.0)
+        assert 1 <= n <= MAX_SUBSTEPS and dev <= CHORD_TOLERANCE_MM
+        assert dev == chord_deviation(amp, omega, 1.0 / n)
+        if n > 1:  # and no fewer would do
+            assert chord_deviation(amp, omega, 1.0 / (n - 1)) > CHORD_TOLERANCE_MM
+    assert chord_substeps(15.0, 2 * math.pi, 1.0)[0] == 273  # the docstring's 1 s gate
+    assert chord_substeps(15.0, 2 * math.pi / 40, 1.0)[0] == 7  # and 40 s gate
+    # Past MAX_SUBSTEPS the deviation is what the sub-steps leave (the reach widens by it).
+    n, dev = chord_substeps(500.0, 2 * math.pi / 0.01, 1.0)
+    assert n == MAX_SUBSTEPS and dev == chord_deviation(500.0, 2 * math.pi / 0.01,
+                                                        1.0 / MAX_SUBSTEPS) > CHORD_TOLERANCE_MM
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_oscillator_contact_against_a_finely_sampled_sine(seed: int) -> None:
+    """Oscillators with periods from 0.1 dt to 5 dt and swings up to 30 mm, robots flying
+    through their paths: the compiled test equals the NumPy reference; every contact a fine
+    sampling of the true sine sees is found; and no contact is reported where the sampling
+    keeps the pair farther apart than reach + 2 CHORD_TOLERANCE_MM + slack. That is the
+    tolerance the test allows: the module reports contact up to twice the chord deviation
+    (each chord widened by it, the sine up to it inside), and the sampling's minimum lies
+    above the true one by at most ``slack``, half the relative travel between two samples.
+    Swings stay within 30 mm so the sub-steps never reach MAX_SUBSTEPS (dev <= tolerance)."""
+    rng = np.random.default_rng(seed)
+    robot_r, dt, n_samples = 0.4, float(rng.choice([1.0, 0.5])), 40001
+    checked = missed_by_the_chord = 0
+    for _ in range(12):
+        amp = rng.normal(0, 1, 3)
+        amp *= rng.uniform(0.5, 30.0) / np.linalg.norm(amp)
+        period = float(dt * np.exp(rng.uniform(np.log(0.1), np.log(5.0))))
+        mover = Mover((10.0, 15.0, 12.0), float(rng.uniform(0.3, 4.0)),
+                      OscillateMotion(tuple(amp), period, float(rng.uniform(-7, 7))))
+        t0 = float(rng.integers(0, 500)) * dt
+        # Robots near the mover's segment, so that many steps come close to contact.
+        a = (np.array(mover.center) + rng.uniform(-1, 1, (30, 1)) * amp
+             + rng.normal(0, mover.radius + 1.0, (30, 3)))
+        b = a + rng.normal(0, 1.5, (30, 3))
+        hits = mover_hits(a, b, t0, dt, [mover], SIZE, robot_r)
+        recs, counts = pack_movers([[mover]], [SIZE])
+        np.testing.assert_array_equal(
+            mover_hits_compiled(recs, counts, 0, a, b, t0, dt, robot_r), hits)
+        t = np.linspace(t0, t0 + dt, n_samples)
+        s = ((t - t0) / dt)[None, :, None]
+        c = mover_position(mover, t, SIZE)
+        d = np.linalg.norm(a[:, None] + s * (b - a)[:, None] - c[None], axis=-1).min(axis=1)
+        omega = 2 * math.pi / period
+        speed = np.linalg.norm(b - a, axis=1) / dt + np.linalg.norm(amp) * omega
+        slack = 0.5 * speed * dt / (n_samples - 1)
+        reach = mover.radius + robot_r
+        assert np.all(hits[d <= reach] == 0), "sampled contact missed"
+        assert np.all(hits[d > reach + 2 * CHORD_TOLERANCE_MM + slack] == -1), \
+            "contact reported where none is"
+        checked += int(np.sum((d <= reach) | (d > reach + 2 * CHORD_TOLERANCE_MM + slack)))
+        chord = closest_approach(a, b, c[0], c[-1])  # the step's chord alone, as before
+        missed_by_the_chord += int(np.sum((d <= reach) & (chord > reach)))
+    assert checked >= 300
+    assert missed_by_the_chord > 0  # the sample holds contacts a step's chord cannot see
 
 
 def test_closest_approach_is_the_minimum_over_the_interval() -> None:
@@ -149,8 +221,8 @@ def test_a_reflection_inside_the_step_is_not_cut_short() -> None:
 def test_never_tunnels_against_a_finely_sampled_reference(seed: int) -> None:
     """Fast robots and movers (up to ~100 mm per step, several reflections per step): wherever
     a fine sampling of the step sees contact the test does, and it never reports contact that
-    the sampling puts clearly apart (the margin is the motion between two samples). Linear
-    movers are sampled on their true (reflected) motion, oscillating ones on the step's chord."""
+    the sampling puts clearly apart (the margin is the motion between two samples, and for an
+    oscillator twice the chord tolerance). Every mover is sampled on its true motion."""
     rng = np.random.default_rng(seed)
     robot_r = 0.4
     n_samples = 20001
@@ -165,18 +237,70 @@ def test_never_tunnels_against_a_finely_sampled_reference(seed: int) -> None:
             mover_hits_compiled(recs, counts, 0, a, b, t0, dt, robot_r), hits)
         t = np.linspace(t0, t0 + dt, n_samples)
         s = ((t - t0) / dt)[None, :, None]
-        if isinstance(mover.motion, LinearMotion):
-            c = mover_position(mover, t, SIZE)
-        else:  # the contract's model of an oscillating mover within a step: its chord
-            c0, c1 = mover_position(mover, [t0, t0 + dt], SIZE)
-            c = c0 + s[0] * (c1 - c0)
+        c = mover_position(mover, t, SIZE)
         d = np.linalg.norm(a[:, None] + s * (b - a)[:, None] - c[None], axis=-1).min(axis=1)
         speed = np.linalg.norm(b - a, axis=1) + np.abs(np.diff(c, axis=0)).sum(1).max() * (
             n_samples - 1)
         slack = speed / (n_samples - 1)
+        if isinstance(mover.motion, OscillateMotion):
+            slack = slack + 2 * CHORD_TOLERANCE_MM
         reach = mover.radius + robot_r
         assert np.all(hits[d <= reach] == 0), "sampled contact missed (tunnelling)"
         assert np.all(hits[d > reach + slack] == -1), "contact reported where none is"
+
+
+@pytest.mark.parametrize("speed", [1e4, 1e9, 1e15])
+def test_a_fast_mover_is_walked_in_bounded_pieces(speed: float) -> None:
+    """Issue 28: the walk cost grew with the speed (1e9 mm/s: 43 s a flight, 1e15: hung).
+    Along x it now sweeps a band; y crosses its span 60 times a step and is walked (as the
+    reference's reflection times say); the pieces a step tests stay within
+    3 (MAX_REFLECTIONS + 2) + 1 whatever the speed, and the kernel equals the reference."""
+    size = np.array([40.0, 30.0, 30.0])
+    mover = Mover((20.0, 4.0, 4.0), 2.0, LinearMotion((speed, 60 * 26.0, 0.0)))
+    assert band_axes(mover, 1.0, size).tolist() == [True, False, False]
+    recs, counts = pack_movers([[mover]], [size])
+    rng = np.random.default_rng(0)
+    a = np.column_stack([rng.uniform(0, 40, 20), rng.uniform(0, 30, 20), rng.uniform(9, 28, 20)])
+    b = a + rng.normal(0, 1.0, (20, 3))
+    hits = mover_hits(a, b, 7.0, 1.0, [mover], size, 0.5)
+    np.testing.assert_array_equal(mover_hits_compiled(recs, counts, 0, a, b, 7.0, 1.0, 0.5),
+                                  hits)
+    assert np.all(hits == -1)  # z keeps them apart: every step is walked to its end
+    reflections = reflection_times(mover, 7.0, 8.0, size)
+    assert 59 <= len(reflections) <= 61  # y's, not x's
+    for i in range(len(a)):
+        pieces = linear_step_pieces(recs[0, 0], *a[i], *b[i], 7.0, 1.0, 0.5)
+        assert len(reflections) + 1 <= pieces <= len(reflections) + 3  # + x's band edges
+        assert pieces <= 3 * (MAX_REFLECTIONS + 2) + 1
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_band_axis_never_misses_a_contact(seed: int) -> None:
+    """A mover with 0.5 mm of room along x crosses it 200 times a step: that band axis is
+    taken as filling its span, so every contact a fine sampling of the true motion sees is
+    found, and one is reported only within the band's width (plus the sampling slack)."""
+    rng = np.random.default_rng(seed)
+    size = np.array([8.5, 30.0, 30.0])
+    mover = Mover((4.0, 15.0, 15.0), 4.0, LinearMotion((100.0, float(rng.uniform(-3, 3)),
+                                                         float(rng.uniform(-3, 3)))))
+    assert band_axes(mover, 1.0, size).tolist() == [True, False, False]
+    a = np.column_stack([rng.uniform(0, 8.5, 200), rng.uniform(5, 25, 200),
+                         rng.uniform(5, 25, 200)])
+    b = a + rng.normal(0, 1.0, (200, 3))
+    hits = mover_hits(a, b, 3.0, 1.0, [mover], size, 0.3)
+    recs, counts = pack_movers([[mover]], [size])
+    np.testing.assert_array_equal(mover_hits_compiled(recs, counts, 0, a, b, 3.0, 1.0, 0.3),
+                                  hits)
+    n_samples = 400001
+    t = np.linspace(3.0, 4.0, n_samples)
+    c = mover_position(mover, t, size)
+    d = np.array([np.linalg.norm(a[i] + ((t - 3.0)[:, None]) * (b[i] - a[i]) - c,
+                                 axis=1).min() for i in range(len(a))])
+    slack = 0.5 * (np.linalg.norm(b - a, axis=1) + 101.0) / (n_samples - 1)
+    reach = mover.radius + 0.3
+    assert np.all(hits[d <= reach] == 0), "sampled contact missed"
+    assert np.all(hits[d > reach + 0.5 + slack] == -1), "contact reported beyond the band"
+    assert (d <= reach).sum() > 5 and (d > reach + 0.5 + slack).sum() > 5
 
 
 @settings(max_examples=40, deadline=None)

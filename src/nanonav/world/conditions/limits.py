@@ -18,6 +18,9 @@ KEYS = ("limits",)
 #: Largest episode budget a scene may ask for, in workspace lengths: with the largest
 #: workspace a scene may have it bounds every flight's step count.
 MAX_LIMIT_LENGTHS = 100.0
+#: Smallest, in workspace lengths: a tenth of the workspace still gives every flight at least
+#: one step (a budget of 1e-310 L rounded to a step limit of none).
+MIN_LIMIT_LENGTHS = 0.1
 
 
 @dataclass(frozen=True)
@@ -44,7 +47,8 @@ def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, An
         return {}
     raw = data["limits"]
     keys(raw, "limits", set(), frozenset({"step_lengths", "energy_lengths"}))
-    return {"limits": Limits(*(bounded(raw[k], f"limits.{k}", high=MAX_LIMIT_LENGTHS)
+    return {"limits": Limits(*(bounded(raw[k], f"limits.{k}", low=MIN_LIMIT_LENGTHS,
+                                       strict=False, high=MAX_LIMIT_LENGTHS)
                                if k in raw else None
                                for k in ("step_lengths", "energy_lengths")))}
 

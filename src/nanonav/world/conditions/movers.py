@@ -21,21 +21,46 @@ the relative position d(s) = d0 + s e (s in [0, 1]) is linear, |d(s)|^2 is a qua
 minimum over [0, 1] is at s* = clip(-d0.e / e.e, 0, 1), and the pair touches when
 |d(s*)| <= reach: exact at any speed (no sampling, no tunnelling). A linear mover that
 reflects within the step is not linear over it, so the step is split at its reflection times
-(where x reaches a multiple of W_k on some axis) and each piece is tested. An oscillating
-mover is tested along the chord c(t0) -> c(t0 + dt), the contract's model of a mover within a
-step; the true sine leaves its chord by at most |amplitude| pi^2 dt^2 / (2 period^2) (the
-linear-interpolation bound dt^2 max|c''| / 8; 0.05 mm for a 15 mm, 40 s gate at dt = 1 s).
+(where x reaches a multiple of W_k on some axis) and each piece is tested. A mover so fast, or
+with so little room, that an axis crosses its span more than :data:`MAX_REFLECTIONS` (64)
+times in one step (never at the speeds a scene file may hold unless W_k < 1.6 mm) is not
+walked reflection by reflection there: that *band* axis is taken as filling [r, r + W_k]
+over the step, its coordinate the band's point nearest the robot's (so the step is cut where
+the robot's coordinate crosses the band's edges instead). That is a lower bound on the
+distance, off by at most W_k < |v_k| dt / 64: no contact is missed, and a step's work is at
+most 3 (64 + 2) + 1 pieces, whatever the speed (a mover at 1e15 mm/s walked 1e15
+reflections a step).
+
+An oscillating mover is not linear over any piece, but it moves on the segment centre +-
+amplitude, and on a sub-step of length h its true position leaves the chord of that sub-step
+by at most :func:`chord_deviation` ``= min(2 |A|, |A| (omega h)^2 / 8)`` mm (linear
+interpolation's error h^2 max|c''| / 8 with |c''| <= |A| omega^2, and never more than the
+segment's length 2 |A|). So the step is cut into n equal sub-steps (:func:`chord_substeps`),
+enough that this deviation delta stays below :data:`CHORD_TOLERANCE_MM` (1 um: far below a
+step's Brownian displacement), and each sub-step's chord is tested against ``reach + delta``;
+the whole step's chord, tested against ``reach`` plus its own deviation, rules a step out
+first. A true contact (centres within ``reach`` at some instant) is therefore always found,
+and a contact is reported only where the centres come within ``reach + 2 delta``. Where that
+would take more than :data:`MAX_SUBSTEPS` sub-steps (a mover swinging centimetres hundreds of
+times a second), the sub-steps stop there and delta is whatever they leave: still never a
+missed contact. A period of 1 s at dt = 1 s, whose chord is a single point, needs 273
+sub-steps for a 15 mm swing, a 40 s gate 7.
 
 :func:`mover_positions` and :func:`mover_hits` are the NumPy reference (all the reflection
-times of a step are collected and sorted); :func:`mover_at` and :func:`mover_step_hit` are the
-compiled forms for one mover (``inline='always'``, for the simulator's kernel), which walk the
-reflections one by one; :func:`mover_hits_compiled` runs them for a batch. Records
-(:data:`MOVER_DTYPE`, named fields) are packed per scene slot by :func:`pack_movers`.
+times of a step are collected and sorted; an oscillator's sub-steps tested at once);
+:func:`mover_at` and :func:`mover_step_hit` are the compiled forms for one mover
+(``inline='always'``, for the simulator's kernel), which walk the reflections and sub-steps one
+by one; :func:`mover_hits_compiled` runs them for a batch. Records (:data:`MOVER_DTYPE`, named
+fields) are packed per scene slot by :func:`pack_movers`.
 
 The module owns the scene file's ``movers`` key: :func:`read` parses it with the one-line,
 field-naming rules of :mod:`nanonav.world.validate`, :func:`write` writes it back and
 :func:`check` tests the placement rule once the scene exists (at t = 0 no mover within
-``d_safe`` of a start or goal beyond contact).
+``d_safe`` of a start or goal beyond contact). Every number is bounded on reading: a radius
+at most the workspace's largest side, a top speed (|v|, or 2 pi |A| / period) at most
+:data:`~nanonav.world.physics.MAX_SPEED_MM_S` (100 v_max, as ``scene generate`` takes it), a
+swing no wider than the workspace on each axis and a period of at least :data:`MIN_PERIOD_S`;
+and a scene has at most :data:`MAX_MOVERS` movers.
 """
 
 from __future__ import annotations
@@ -49,7 +74,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
-from nanonav.world.physics import D_SAFE
+from nanonav.world.physics import D_SAFE, MAX_SPEED_MM_S, MAX_SPEED_V_MAX
 from nanonav.world.validate import SceneError, bounded, choice, keys, nonempty_list, number, vec3
 
 Vec3 = tuple[float, float, float]
@@ -92,6 +117,12 @@ class Mover:
 
 #: The scene-file keys this module reads and writes.
 KEYS = ("movers",)
+#: The most movers a scene may have (``scene generate``'s ``--movers`` and ``--gates``
+#: together): each is tested against every robot at every step.
+MAX_MOVERS = 1000
+#: The shortest period an oscillating mover may have, s: a thousandth of the default physics
+#: step (and omega t stays a meaningful phase over any episode).
+MIN_PERIOD_S = 1e-3
 
 
 def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, Any]:
@@ -99,8 +130,9 @@ def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, An
     workspace of ``size`` (mm; none when absent)."""
     if "movers" not in data:
         return {}
+    items = nonempty_list(data["movers"], "movers", most=MAX_MOVERS)
     return {"movers": tuple(mover_from_dict(m, f"movers[{i}]", size)
-                            for i, m in enumerate(nonempty_list(data["movers"], "movers")))}
+                            for i, m in enumerate(items))}
 
 
 def write(scene: Any) -> dict[str, Any]:
@@ -123,18 +155,35 @@ def check(scene: Any) -> None:
                                  f"from {name}, must be at least d_safe = {D_SAFE:g} mm")
 
 
-def motion_from_dict(raw: Any, name: str) -> Motion:
-    """A motion law from its scene-file object (``name``: its field path)."""
+def motion_from_dict(raw: Any, name: str, size: tuple[float, float, float]) -> Motion:
+    """A motion law from its scene-file object (``name``: its field path) in a workspace of
+    ``size`` (mm)."""
     if not isinstance(raw, dict):
         raise SceneError(f"{name}: must be an object, got {type(raw).__name__}")
     kind = choice(raw.get("type"), f"{name}.type", ("linear", "oscillate"))
     if kind == "linear":
         keys(raw, name, {"type", "velocity"})
-        return LinearMotion(vec3(raw["velocity"], f"{name}.velocity"))
+        velocity = vec3(raw["velocity"], f"{name}.velocity")
+        _top_speed(math.hypot(*velocity), f"{name}.velocity")
+        return LinearMotion(velocity)
     keys(raw, name, {"type", "amplitude", "period"}, frozenset({"phase"}))
-    return OscillateMotion(vec3(raw["amplitude"], f"{name}.amplitude"),
-                           bounded(raw["period"], f"{name}.period"),
-                           number(raw.get("phase", 0.0), f"{name}.phase"))
+    amplitude = vec3(raw["amplitude"], f"{name}.amplitude")
+    for k, (a, side) in enumerate(zip(amplitude, size, strict=True)):
+        if abs(a) > side:
+            raise SceneError(f"{name}.amplitude[{k}]: a swing must fit the workspace (at most "
+                             f"{side:g} mm in size on this axis), got {a:g}")
+    period = bounded(raw["period"], f"{name}.period", low=MIN_PERIOD_S, strict=False)
+    _top_speed(2.0 * math.pi * math.hypot(*amplitude) / period, f"{name}.period",
+               f" (2 pi |amplitude| / period, with |amplitude| {math.hypot(*amplitude):g} mm)")
+    return OscillateMotion(amplitude, period, number(raw.get("phase", 0.0), f"{name}.phase"))
+
+
+def _top_speed(speed: float, name: str, how: str = "") -> None:
+    """Refuse a mover whose top speed (mm/s) passes
+    :data:`~nanonav.world.physics.MAX_SPEED_MM_S`, naming ``name``."""
+    if speed > MAX_SPEED_MM_S:
+        raise SceneError(f"{name}: the mover's top speed{how} must be at most "
+                         f"{MAX_SPEED_MM_S:.6g} mm/s ({MAX_SPEED_V_MAX:g} v_max), got {speed:g}")
 
 
 def mover_from_dict(raw: Any, name: str, size: tuple[float, float, float]) -> Mover:
@@ -144,8 +193,8 @@ def mover_from_dict(raw: Any, name: str, size: tuple[float, float, float]) -> Mo
     keys(raw, name, {"type", "center", "radius", "motion"})
     choice(raw["type"], f"{name}.type", ("sphere",))
     center = vec3(raw["center"], f"{name}.center")
-    radius = bounded(raw["radius"], f"{name}.radius")
-    motion = motion_from_dict(raw["motion"], f"{name}.motion")
+    radius = bounded(raw["radius"], f"{name}.radius", high=max(size))
+    motion = motion_from_dict(raw["motion"], f"{name}.motion", size)
     if isinstance(motion, LinearMotion):  # it reflects off the walls: it must fit between them
         if 2.0 * radius > min(size):
             raise SceneError(f"{name}.radius: a linear mover must fit the workspace "
@@ -207,18 +256,34 @@ def mover_positions(movers: Sequence[Mover], t: float, size: ArrayLike) -> NDArr
     return out
 
 
-def reflection_times(mover: Mover, t0: float, t1: float, size: ArrayLike) -> NDArray[np.float64]:
+def band_axes(mover: Mover, dt: float, size: ArrayLike) -> NDArray[np.bool_]:
+    """The axes ``(3,)`` on which a linear mover crosses its span more than
+    :data:`MAX_REFLECTIONS` times in a step of ``dt`` s (none for an oscillating one): there
+    its coordinate is taken as filling the span (module docstring)."""
+    m = mover.motion
+    if not isinstance(m, LinearMotion):
+        return np.zeros(3, dtype=bool)
+    size_a = np.broadcast_to(np.asarray(size, dtype=np.float64), (3,))
+    spans = [float(size_a[k]) - 2.0 * mover.radius for k in range(3)]
+    return np.array([span > 0.0 and abs(v) * dt > MAX_REFLECTIONS * span
+                     for v, span in zip(m.velocity, spans, strict=True)])
+
+
+def reflection_times(mover: Mover, t0: float, t1: float, size: ArrayLike,
+                     skip: ArrayLike | None = None) -> NDArray[np.float64]:
     """Sorted times in (t0, t1) at which a linear mover reflects off a wall (empty for an
-    oscillating one): where (c_k(0) - r) + v_k t is a multiple of W_k."""
+    oscillating one): where (c_k(0) - r) + v_k t is a multiple of W_k, on every axis but those
+    ``skip`` marks (default: its band axes over a step of t1 - t0)."""
     m = mover.motion
     if not isinstance(m, LinearMotion):
         return np.zeros(0)
+    skip = band_axes(mover, t1 - t0, size) if skip is None else np.asarray(skip, dtype=bool)
     size_a = np.broadcast_to(np.asarray(size, dtype=np.float64), (3,))
     r = mover.radius
     times = []
     for k in range(3):
         v, span = m.velocity[k], float(size_a[k]) - 2.0 * r
-        if v == 0.0 or span <= 0.0:
+        if v == 0.0 or span <= 0.0 or skip[k]:
             continue
         x0 = mover.center[k] - r
         x_a, x_b = sorted((x0 + v * t0, x0 + v * t1))
@@ -274,13 +339,62 @@ def mover_hits(
     hit = np.full(len(a), -1, dtype=np.int64)
     for j in range(len(movers) - 1, -1, -1):  # the lowest index is written last
         mover = movers[j]
-        t = np.concatenate([[t0], reflection_times(mover, t0, t0 + dt, size), [t0 + dt]])
+        reach = mover.radius + robot_radius
+        if isinstance(mover.motion, OscillateMotion):
+            hit[_arc_hits(a, b, t0, dt, mover, size, reach)] = j
+        else:
+            hit[_linear_hits(a, b, t0, dt, mover, size, reach)] = j
+    return hit
+
+
+def _linear_hits(a: NDArray[np.float64], b: NDArray[np.float64], t0: float, dt: float,
+                 mover: Mover, size: ArrayLike, reach: float) -> NDArray[np.bool_]:
+    """Which robots flying ``a[i] -> b[i]`` touch the linear ``mover`` during the step: each
+    piece between its reflections (and, with band axes, the robot's crossings of their
+    edges) the minimum of a quadratic (module docstring)."""
+    bands = band_axes(mover, dt, size)
+    t = np.concatenate([[t0], reflection_times(mover, t0, t0 + dt, size, bands), [t0 + dt]])
+    if not bands.any():  # the same breakpoints for every robot
         c = mover_position(mover, t, size)
         s = (t - t0) / dt
         p = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]  # robot at the breakpoints
         dist = closest_approach(p[:, :-1], p[:, 1:], c[None, :-1], c[None, 1:])
-        hit[np.min(dist, axis=1) <= mover.radius + robot_radius] = j
-    return hit
+        return np.min(dist, axis=1) <= reach
+    r = mover.radius
+    hi = r + (np.broadcast_to(np.asarray(size, dtype=np.float64), (3,)) - 2.0 * r)  # r + W_k
+    w = (b - a) / dt
+    out = np.zeros(len(a), dtype=bool)
+    for i in range(len(a)):
+        cross = [t0 + (edge - a[i, k]) / w[i, k] for k in np.flatnonzero(bands) if w[i, k] != 0
+                 for edge in (r, float(hi[k]))]
+        ti = np.sort(np.concatenate([t, [x for x in cross if t0 < x < t0 + dt]]))
+        s = (ti - t0) / dt
+        p = a[i] + s[:, None] * (b[i] - a[i])
+        c = mover_position(mover, ti, size)
+        c[:, bands] = np.clip(p[:, bands], r, hi[bands])
+        out[i] = closest_approach(p[:-1], p[1:], c[:-1], c[1:]).min() <= reach
+    return out
+
+
+def _arc_hits(a: NDArray[np.float64], b: NDArray[np.float64], t0: float, dt: float,
+              mover: Mover, size: ArrayLike, reach: float) -> NDArray[np.bool_]:
+    """Which robots flying ``a[i] -> b[i]`` touch the oscillating ``mover`` during the step:
+    the whole step's chord within ``reach`` plus its deviation, then the sub-steps' chords
+    within ``reach`` plus theirs (module docstring)."""
+    m = mover.motion
+    assert isinstance(m, OscillateMotion)
+    amp, omega = float(np.linalg.norm(m.amplitude)), 2.0 * math.pi / m.period
+    n, dev = chord_substeps(amp, omega, dt)
+    ends = mover_position(mover, np.array([t0, t0 + dt]), size)
+    near = closest_approach(a, b, ends[0], ends[1]) <= reach + chord_deviation(amp, omega, dt)
+    if n == 1 or not near.any():
+        return near
+    t = t0 + (np.arange(n + 1) * dt) / n
+    c = mover_position(mover, t, size)
+    s = (t - t0) / dt
+    p = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]
+    dist = closest_approach(p[:, :-1], p[:, 1:], c[None, :-1], c[None, 1:])
+    return near & (np.min(dist, axis=1) <= reach + dev)
 
 
 # ------------------------------------------------------------------ compiled form
@@ -367,6 +481,37 @@ def mover_at(m, t):
     return m.c0, m.c1, m.c2
 
 
+#: The most an oscillating mover's true position may leave the chords it is tested along
+#: within a step, mm (module docstring): 1 um, below a step's Brownian displacement (about
+#: 4 um) and far below any body's radius.
+CHORD_TOLERANCE_MM = 1e-3
+#: The most sub-steps an oscillating mover's step is cut into (bounds a step's work).
+MAX_SUBSTEPS = 4096
+#: The most times a linear mover's axis may cross its span within a step and be walked
+#: reflection by reflection; past it the axis is a band (bounds a step's work).
+MAX_REFLECTIONS = 64
+
+
+@njit(cache=True, inline="always")
+def chord_deviation(amp, omega, h):
+    """The farthest (mm) an oscillator of amplitude norm ``amp`` (mm) and angular frequency
+    ``omega`` (1/s) gets from the chord of a sub-step of ``h`` s: min(2 amp, amp (omega h)^2 /
+    8)."""
+    return min(2.0 * amp, amp * (omega * h) * (omega * h) / 8.0)
+
+
+@njit(cache=True, inline="always")
+def chord_substeps(amp, omega, dt):
+    """Equal sub-steps ``n`` of a step of ``dt`` s that keep an oscillator's chord deviation
+    within :data:`CHORD_TOLERANCE_MM` (at most :data:`MAX_SUBSTEPS`), and that deviation, mm."""
+    whole = chord_deviation(amp, omega, dt)
+    if not whole > CHORD_TOLERANCE_MM:
+        return 1, whole
+    x = omega * dt * math.sqrt(amp / (8.0 * CHORD_TOLERANCE_MM))
+    n = MAX_SUBSTEPS if not x < MAX_SUBSTEPS else max(math.ceil(x), 1)
+    return n, chord_deviation(amp, omega, dt / n)
+
+
 @njit(cache=True, inline="always")
 def _closest_sq(d0, d1, d2, e0, e1, e2):
     """min over s in [0, 1] of |d + s e|^2."""
@@ -395,55 +540,150 @@ def _first_j(x0, v, span, t0):
     return math.floor(x) + 1.0 if v > 0.0 else math.ceil(x) - 1.0
 
 
+@njit(cache=True, inline="always")
+def _arc_hit(m, a0, a1, a2, b0, b1, b2, t0, dt, reach):
+    """:func:`mover_step_hit` for an oscillating mover: the whole step's chord within reach
+    plus its deviation, then each sub-step's chord within reach plus theirs (module
+    docstring), in :func:`_arc_hits`' order."""
+    amp = 0.5 * m.swing
+    n, dev = chord_substeps(amp, m.omega, dt)
+    c0, c1, c2 = mover_at(m, t0)
+    n0, n1, n2 = mover_at(m, t0 + dt)
+    r = reach + chord_deviation(amp, m.omega, dt)
+    if _closest_sq(a0 - c0, a1 - c1, a2 - c2, (b0 - a0) - (n0 - c0), (b1 - a1) - (n1 - c1),
+                   (b2 - a2) - (n2 - c2)) > r * r:
+        return False
+    if n == 1:
+        return True
+    r = reach + dev
+    w0, w1, w2 = (b0 - a0) / dt, (b1 - a1) / dt, (b2 - a2) / dt  # robot velocity
+    p0, p1, p2 = a0, a1, a2
+    for j in range(1, n + 1):
+        s1 = t0 + (j * dt) / n
+        n0, n1, n2 = mover_at(m, s1)
+        q0, q1, q2 = a0 + (s1 - t0) * w0, a1 + (s1 - t0) * w1, a2 + (s1 - t0) * w2
+        if _closest_sq(p0 - c0, p1 - c1, p2 - c2, (q0 - p0) - (n0 - c0),
+                       (q1 - p1) - (n1 - c1), (q2 - p2) - (n2 - c2)) <= r * r:
+            return True
+        p0, p1, p2, c0, c1, c2 = q0, q1, q2, n0, n1, n2
+    return False
+
+
 @njit(cache=True)
 def mover_step_hit(m, a0, a1, a2, b0, b1, b2, t0, dt, robot_radius):
     """Whether a robot flying (a0, a1, a2) -> (b0, b1, b2) (mm) during [t0, t0 + dt] touches
     the mover record ``m`` (centres within radius + robot_radius), exactly.
 
     A cull comes first: neither centre can get farther from where it started than its travel
-    in the step (the mover's ``min(speed dt, swing)``, the robot's |b - a|), so a pair
-    farther apart than reach plus both travels cannot touch (one distance, no reflections).
+    in the step (the mover's ``min(speed dt, swing)``, the robot's |b - a|; an oscillator's
+    chords stay as near, and are tested against reach plus their deviation), so a pair
+    farther apart than that reach plus both travels cannot touch (one distance, no
+    reflections, no sub-steps).
     """
     reach = m.radius + robot_radius
     reach2 = reach * reach
-    t1 = t0 + dt
-    s0 = t0
     c0, c1, c2 = mover_at(m, t0)
     e0, e1, e2 = a0 - c0, a1 - c1, a2 - c2
     f0, f1, f2 = b0 - a0, b1 - a1, b2 - a2
-    bound = reach + min(m.speed * dt, m.swing) + math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    dev = chord_deviation(0.5 * m.swing, m.omega, dt) if m.kind == MOVER_OSCILLATE else 0.0
+    bound = (reach + dev + min(m.speed * dt, m.swing)
+             + math.sqrt(f0 * f0 + f1 * f1 + f2 * f2))
     if e0 * e0 + e1 * e1 + e2 * e2 > bound * bound:
         return False
-    if m.kind != MOVER_LINEAR:  # oscillate (or empty): the chord of the step
-        n0, n1, n2 = mover_at(m, t1)
-        return _closest_sq(a0 - c0, a1 - c1, a2 - c2, (b0 - a0) - (n0 - c0),
-                           (b1 - a1) - (n1 - c1), (b2 - a2) - (n2 - c2)) <= reach2
+    if m.kind == MOVER_OSCILLATE:
+        return _arc_hit(m, a0, a1, a2, b0, b1, b2, t0, dt, reach)
+    if m.kind != MOVER_LINEAR:  # empty: a sphere standing at its centre
+        return _closest_sq(e0, e1, e2, f0, f1, f2) <= reach2
+    return _linear_hit(m, a0, a1, a2, b0, b1, b2, t0, dt, reach2)[0]
+
+
+@njit(cache=True, inline="always")
+def _is_band(v, span, dt):
+    """Whether a linear mover's axis (velocity v mm/s, travel span mm) crosses its span more
+    than :data:`MAX_REFLECTIONS` times in a step of dt s: a band axis (module docstring)."""
+    return span > 0.0 and abs(v) * dt > MAX_REFLECTIONS * span
+
+
+@njit(cache=True, inline="always")
+def _axis_next(band, x0, v, span, j, a, w, r, t0, s0):
+    """One axis's next breakpoint after s0 (inf: none): its next reflection, or on a band axis
+    the next time the robot's coordinate a + (t - t0) w crosses an edge of [r, r + span]."""
+    if not band:
+        return _next_wall(x0, v, span, j)
+    out = math.inf
+    if w != 0.0:
+        for edge in (r, r + span):
+            t = t0 + (edge - a) / w
+            if s0 < t < out:
+                out = t
+    return out
+
+
+@njit(cache=True, inline="always")
+def _axis_at(band, c, p, r, span):
+    """One axis of the mover as a piece takes it: its centre c, or on a band axis the point of
+    the band [r, r + span] nearest the robot's coordinate p."""
+    return min(max(p, r), r + span) if band else c
+
+
+@njit(cache=True, inline="always")
+def _axis_past(band, k, s1, j, v):
+    """The wall index an axis aims at next once the walk reached s1 (``k``: its breakpoint):
+    the next multiple of the span past a reflection (even where rounding left s1 at the last
+    one), unchanged otherwise."""
+    if band or k > s1:
+        return j
+    return j + (1.0 if v > 0.0 else -1.0)
+
+
+@njit(cache=True)
+def _linear_hit(m, a0, a1, a2, b0, b1, b2, t0, dt, reach2):
+    """A linear mover's exact test (module docstring): the step walked piece by piece, cut at
+    the reflections of its ordinary axes and at the robot's crossings of its band axes' edges;
+    returns (touched, pieces tested), at most 3 (MAX_REFLECTIONS + 2) + 1 pieces."""
     r = m.radius
+    band0, band1, band2 = _is_band(m.v0, m.span0, dt), _is_band(m.v1, m.span1, dt), \
+        _is_band(m.v2, m.span2, dt)
     x0, x1, x2 = m.c0 - r, m.c1 - r, m.c2 - r
     j0 = _first_j(x0, m.v0, m.span0, t0)
     j1 = _first_j(x1, m.v1, m.span1, t0)
     j2 = _first_j(x2, m.v2, m.span2, t0)
     w0, w1, w2 = (b0 - a0) / dt, (b1 - a1) / dt, (b2 - a2) / dt  # robot velocity
+    t1 = t0 + dt
+    s0 = t0
+    c0, c1, c2 = mover_at(m, t0)
+    c0 = _axis_at(band0, c0, a0, r, m.span0)
+    c1 = _axis_at(band1, c1, a1, r, m.span1)
+    c2 = _axis_at(band2, c2, a2, r, m.span2)
+    pieces = 0
     while s0 < t1:
-        k0 = _next_wall(x0, m.v0, m.span0, j0)
-        k1 = _next_wall(x1, m.v1, m.span1, j1)
-        k2 = _next_wall(x2, m.v2, m.span2, j2)
+        k0 = _axis_next(band0, x0, m.v0, m.span0, j0, a0, w0, r, t0, s0)
+        k1 = _axis_next(band1, x1, m.v1, m.span1, j1, a1, w1, r, t0, s0)
+        k2 = _axis_next(band2, x2, m.v2, m.span2, j2, a2, w2, r, t0, s0)
         s1 = min(min(k0, k1), min(k2, t1))
-        n0, n1, n2 = mover_at(m, s1)
         p0, p1, p2 = a0 + (s0 - t0) * w0, a1 + (s0 - t0) * w1, a2 + (s0 - t0) * w2
         q0, q1, q2 = a0 + (s1 - t0) * w0, a1 + (s1 - t0) * w1, a2 + (s1 - t0) * w2
+        n0, n1, n2 = mover_at(m, s1)
+        n0 = _axis_at(band0, n0, q0, r, m.span0)
+        n1 = _axis_at(band1, n1, q1, r, m.span1)
+        n2 = _axis_at(band2, n2, q2, r, m.span2)
+        pieces += 1
         if _closest_sq(p0 - c0, p1 - c1, p2 - c2, (q0 - p0) - (n0 - c0),
                        (q1 - p1) - (n1 - c1), (q2 - p2) - (n2 - c2)) <= reach2:
-            return True
-        # Past a wall: aim at the next multiple (j moves on even where rounding left s1 = s0).
-        if k0 <= s1:
-            j0 += 1.0 if m.v0 > 0.0 else -1.0
-        if k1 <= s1:
-            j1 += 1.0 if m.v1 > 0.0 else -1.0
-        if k2 <= s1:
-            j2 += 1.0 if m.v2 > 0.0 else -1.0
+            return True, pieces
+        j0 = _axis_past(band0, k0, s1, j0, m.v0)
+        j1 = _axis_past(band1, k1, s1, j1, m.v1)
+        j2 = _axis_past(band2, k2, s1, j2, m.v2)
         s0, c0, c1, c2 = s1, n0, n1, n2
-    return False
+    return False, pieces
+
+
+@njit(cache=True)
+def linear_step_pieces(m, a0, a1, a2, b0, b1, b2, t0, dt, robot_radius):
+    """The pieces (:func:`_linear_hit`) the exact test of a linear mover record ``m`` walks for
+    one robot's step, culls aside: a step's work, whatever the mover's speed."""
+    reach = m.radius + robot_radius
+    return _linear_hit(m, a0, a1, a2, b0, b1, b2, t0, dt, reach * reach)[1]
 
 
 @njit(cache=True, parallel=True)

@@ -4,6 +4,8 @@
 (:func:`nanonav.world.scenes.scene_physics`), so the simulator's per-step random displacement
 grows; reports quote it as the Peclet number Pe = v_max * 1 mm / D. The noise itself is drawn
 in the one simulator (:mod:`nanonav.world.simulator`, blocks of standard normals per robot).
+A file's D is at most :data:`MAX_DISTURBANCE_D` (Pe at least :data:`MIN_PECLET`, as ``scene
+generate --disturbance-pe`` takes it).
 """
 
 from __future__ import annotations
@@ -11,10 +13,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from nanonav.world.physics import PhysicsParams
 from nanonav.world.validate import bounded, keys
 
 #: The scene-file keys this module reads and writes.
 KEYS = ("noise",)
+#: The smallest Peclet number a disturbance may have: at Pe = 0.01 a step's random
+#: displacement is about 14 mm per axis, past any navigator's reach.
+MIN_PECLET = 0.01
+#: The largest ``disturbance_D`` (mm^2/s), v_max * 1 mm / :data:`MIN_PECLET` (as the
+#: generator turns a Peclet number into D).
+MAX_DISTURBANCE_D = PhysicsParams().v_max * 1.0 / MIN_PECLET
 
 
 @dataclass(frozen=True)
@@ -36,7 +45,7 @@ def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, An
         return {}
     keys(data["noise"], "noise", {"disturbance_D"})
     return {"noise": Noise(bounded(data["noise"]["disturbance_D"], "noise.disturbance_D",
-                                   strict=False))}
+                                   strict=False, high=MAX_DISTURBANCE_D))}
 
 
 def write(scene: Any) -> dict[str, Any]:

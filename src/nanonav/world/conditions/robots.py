@@ -41,6 +41,11 @@ class Robot:
 
 #: The scene-file keys this module reads and writes.
 KEYS = ("robots", "robot_radius")
+#: The largest body radius a scene's robots may have, mm (``scene generate --robot-radius``).
+MAX_ROBOT_RADIUS_MM = 100.0
+#: The most robots a swarm scene may have (``scene generate --robots``): each flies in every
+#: decision and every pair is tested at every step.
+MAX_ROBOTS = 1000
 
 
 def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, Any]:
@@ -48,10 +53,11 @@ def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, An
     ``robot_radius`` keys (none when absent)."""
     out: dict[str, Any] = {}
     if "robots" in data:
-        out["robots"] = tuple(_robot(r, f"robots[{i}]")
-                              for i, r in enumerate(nonempty_list(data["robots"], "robots")))
+        items = nonempty_list(data["robots"], "robots", most=MAX_ROBOTS)
+        out["robots"] = tuple(_robot(r, f"robots[{i}]") for i, r in enumerate(items))
     if "robot_radius" in data:
-        out["robot_radius"] = bounded(data["robot_radius"], "robot_radius", strict=False)
+        out["robot_radius"] = bounded(data["robot_radius"], "robot_radius", strict=False,
+                                      high=MAX_ROBOT_RADIUS_MM)
     return out
 
 
