@@ -8,9 +8,13 @@
 * ``replan`` decision cost at 100 mm (``map`` knowledge, mixed difficult, ABC flow 0.6 v_max):
   the median decision and the median decision that replanned;
 * ``sipp`` plan with 6 movers at 100 mm: the first plan of each flight (the mover table, the
-  intervals and the search), and the flights' outcomes.
+  intervals and the search), and the flights' outcomes;
+* ``sipp`` plan against the number of movers (6 to 1,000, the most a scene may hold) at 100 mm:
+  the first plan's time, the safe-interval states it made and the time per state (the zone
+  index keeps a node's intervals to the movers near it, so a state should not cost more with
+  more movers; the plans themselves grow as the movers crowd the workspace).
 
-    .venv/bin/python benchmarks/closed_loop.py [--scenes 5]
+    .venv/bin/python benchmarks/closed_loop.py [--scenes 5] [--movers 6,30,100,300,1000]
 """
 
 from __future__ import annotations
@@ -134,7 +138,7 @@ def sipp_figures(n: int) -> None:
     for seed in range(n):
         scene = generate_with(ScenarioSpec(size=100.0, kind="mixed", difficulty="medium",
                                            seed=seed), cond)
-        grid = SippGrid(view(scene, "full"), AStarConfig(), SippConfig(), PhysicsParams())
+        grid = SippGrid(view(scene, "full").scene, AStarConfig(), SippConfig(), PhysicsParams())
         tic = time.perf_counter()
         grid.timed_path(scene.start_array, 0.0)
         first.append(time.perf_counter() - tic)
@@ -145,18 +149,47 @@ def sipp_figures(n: int) -> None:
           f"reached the goal, {hits} collided")
 
 
+def sipp_mover_figures(n: int, counts: list[int]) -> None:
+    print("sipp first plan against the number of movers at 100 mm (mixed medium, movers of "
+          "2 mm at 0.3 v_max):")
+    for count in counts:
+        times, states, found = [], [], 0
+        for seed in range(n):
+            scene = generate_with(ScenarioSpec(size=100.0, kind="mixed", difficulty="medium",
+                                               seed=seed),
+                                  ConditionsSpec(movers=count, mover_radius=2.0))
+            grid = SippGrid(scene, AStarConfig(), SippConfig(), PhysicsParams())
+            tic = time.perf_counter()
+            found += grid.timed_path(scene.start_array, 0.0) is not None
+            times.append(time.perf_counter() - tic)
+            states.append(grid.states)
+        per_state = statistics.median(t / s for t, s in zip(times, states, strict=True))
+        print(f"  {count:>5} movers: plan {_ms(times)}; states median "
+              f"{statistics.median(states):.0f}; {1e6 * per_state:.2f} us per state; "
+              f"{found}/{n} found a plan")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=5, help="scenes per figure")
+    ap.add_argument("--movers", default="6,30,100,300,1000",
+                    help="mover counts of the sipp scaling figure")
+    ap.add_argument("--only", choices=("dstar", "replan", "sipp", "sipp-movers"),
+                    default=None, help="print one figure only")
     args = ap.parse_args()
     warm_up()
     dstar_warm_up()
     solve(make_planner("sipp"), generate_with(ScenarioSpec(size=50.0, kind="sphere",
           difficulty="simple", seed=0), ConditionsSpec(movers=1)), seed=0, sensing=Sensing("full"))
     print(reference_line())
-    dstar_figures(args.scenes)
-    replan_figures(args.scenes)
-    sipp_figures(args.scenes)
+    figures = {"dstar": lambda: dstar_figures(args.scenes),
+               "replan": lambda: replan_figures(args.scenes),
+               "sipp": lambda: sipp_figures(args.scenes),
+               "sipp-movers": lambda: sipp_mover_figures(
+                   args.scenes, [int(c) for c in args.movers.split(",")])}
+    for name, figure in figures.items():
+        if args.only in (None, name):
+            figure()
     print(reference_line())
 
 

@@ -9,7 +9,9 @@ travel in half a bin. The maximal runs of safe bins are the node's safe interval
 horizon (``horizon_s``) every node counts as safe (the robot plans again long before). A node's
 intervals are computed the first time the search reaches it, from the movers' positions at every bin
 (:func:`nanonav.world.conditions.movers.mover_position`), culled by each mover's bounding box over
-chunks of 16 bins.
+chunks of 16 bins; and only the movers whose box reaches the node's cell are looked at
+(:func:`zone_index`: a uniform grid listing, per chunk, the boxes in each cell), so a node costs
+what the movers near it cost, not what all of a scene's up to 1,000 movers would.
 
 **Search.** A state is a (node, safe interval) pair, its cost the earliest arrival time.
 Moving to a neighbour takes ``length / (speed_fraction v_max)``; the robot may wait in its
@@ -47,9 +49,14 @@ from nanonav.world.conditions.movers import LinearMotion, mover_position
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept, Sensing, SensorSuite
+from nanonav.world.validate import check_settings, nonnegative, positive, real, whole
 
 FloatArray = NDArray[np.float64]
 _CHUNK = 16  # bins per mover bounding box
+#: The most cells per axis of the zone index (:func:`zone_index`), and the most cells one
+#: zone's chunk box is listed in before it is listed once for every cell of its chunk.
+INDEX_CELLS = 32
+INDEX_MOST = 512
 
 
 @dataclass(frozen=True)
@@ -67,49 +74,107 @@ class SippConfig:
         max_states: safe-interval states a plan may create before it gives up.
     """
 
-    speed_fraction: float = 0.6
-    bin_s: float = 1.0
-    horizon_s: float = 300.0
-    slack_mm: float = 1.0
-    replan_every: int = 10
-    lookahead_s: float = 2.0
-    max_states: int = 1 << 19
+    speed_fraction: float = real(0.6, low=0.0, high=1.0, low_open=True)
+    bin_s: float = positive(1.0)
+    horizon_s: float = positive(300.0)
+    slack_mm: float = nonnegative(1.0)
+    replan_every: int = whole(10, low=1)
+    lookahead_s: float = positive(2.0)
+    max_states: int = whole(1 << 19, low=16)
 
     def __post_init__(self) -> None:
-        for name in ("speed_fraction", "bin_s", "horizon_s", "lookahead_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: must be a finite number > 0, got {value}")
-        if self.speed_fraction > 1:
-            raise ValueError(f"speed_fraction: must be <= 1, got {self.speed_fraction}")
-        if not (math.isfinite(self.slack_mm) and self.slack_mm >= 0):
-            raise ValueError(f"slack_mm: must be a finite number >= 0 mm, got {self.slack_mm}")
-        if self.replan_every < 1 or self.max_states < 16:
-            raise ValueError("replan_every: must be >= 1; max_states: must be >= 16")
+        check_settings(self)
 
 
 # --------------------------------------------------------------------- compiled search
 
 
+@numba.njit(cache=True, inline="always")
+def _cells(lo, hi, extent, g, cell):
+    """The cells ``[i0, i1]`` (clamped to ``[0, g - 1]``) of one axis that a box ``[lo, hi]``
+    (mm) reaches into, nodes lying in ``[0, extent]``; ``i0 > i1``: it reaches no node."""
+    if hi < 0.0 or lo > extent:
+        return 1, 0
+    return _cell(lo, g, cell), _cell(hi, g, cell)
+
+
+@numba.njit(cache=True, inline="always")
+def _cell(x, g, cell):
+    """The cell (of g, ``cell`` mm wide from 0) holding the coordinate x, clamped into the
+    grid."""
+    u = x / cell
+    if u <= 0.0:
+        return 0
+    return g - 1 if u >= g - 1 else int(u)
+
+
 @numba.njit(cache=True)
-def _intervals(c, shape, res, pos, reach2, lo, hi, t0, bin_s, pool_a, pool_b, used):
+def _zone_lists(lo, hi, extent, g, cell, most):
+    """For each chunk of bins and each of the g^3 cells, the zones whose chunk box reaches
+    into the cell (CSR: ``start`` ``(chunks (g^3 + 1) + 1,)``, ``items``); a box over more
+    than ``most`` cells is listed once per chunk, in the chunk's last list (every cell's)."""
+    nz, nch = lo.shape[0], lo.shape[1]
+    per = g * g * g + 1
+    start = np.zeros(nch * per + 1, np.int64)
+    fill = np.zeros(nch * per, np.int64)
+    items = np.empty(0, np.int64)
+    for fill_in in (False, True):
+        if fill_in:
+            for q in range(nch * per):
+                start[q + 1] = start[q] + fill[q]
+            items = np.empty(start[-1], np.int64)
+            fill[:] = start[:-1]
+        for m in range(nz):
+            for ch in range(nch):
+                i0, i1 = _cells(lo[m, ch, 0], hi[m, ch, 0], extent[0], g, cell)
+                j0, j1 = _cells(lo[m, ch, 1], hi[m, ch, 1], extent[1], g, cell)
+                k0, k1 = _cells(lo[m, ch, 2], hi[m, ch, 2], extent[2], g, cell)
+                n = (i1 - i0 + 1) * (j1 - j0 + 1) * (k1 - k0 + 1)
+                if i0 > i1 or j0 > j1 or k0 > k1:
+                    continue
+                if n > most:
+                    _list(items, fill, ch * per + per - 1, m, fill_in)
+                    continue
+                for i in range(i0, i1 + 1):
+                    for j in range(j0, j1 + 1):
+                        for k in range(k0, k1 + 1):
+                            _list(items, fill, ch * per + (i * g + j) * g + k, m, fill_in)
+    return start, items
+
+
+@numba.njit(cache=True, inline="always")
+def _list(items, fill, q, m, fill_in):
+    """Count zone ``m`` in list ``q`` (first pass), or write it there (second)."""
+    if fill_in:
+        items[fill[q]] = m
+    fill[q] += 1
+
+
+@numba.njit(cache=True)
+def _intervals(c, shape, res, pos, reach2, lo, hi, index, t0, bin_s, pool_a, pool_b, used):
     """Append node ``c``'s safe intervals (absolute times, s) to the pool at ``used``; returns
-    the new ``used`` (-1: the pool is full)."""
+    the new ``used`` (-1: the pool is full). ``index``: :func:`zone_index`'s lists (only the
+    zones listed in the node's cell, or for every cell, can reach it)."""
+    start, items, g, cell = index
     ny, nz = shape[1], shape[2]
     x = (c // (ny * nz)) * res
     y = ((c // nz) % ny) * res
     z = (c % nz) * res
+    own = (_cell(x, g, cell) * g + _cell(y, g, cell)) * g + _cell(z, g, cell)
+    per = g * g * g + 1
     nb = pos.shape[1]
     unsafe = np.zeros(nb, np.bool_)
-    for m in range(pos.shape[0]):
-        for ch in range(lo.shape[1]):
-            if not (lo[m, ch, 0] <= x <= hi[m, ch, 0] and lo[m, ch, 1] <= y <= hi[m, ch, 1]
-                    and lo[m, ch, 2] <= z <= hi[m, ch, 2]):
-                continue
-            for b in range(ch * _CHUNK, min(nb, (ch + 1) * _CHUNK)):
-                dx, dy, dz = pos[m, b, 0] - x, pos[m, b, 1] - y, pos[m, b, 2] - z
-                if dx * dx + dy * dy + dz * dz < reach2[m]:
-                    unsafe[b] = True
+    for ch in range(lo.shape[1]):
+        for q in (ch * per + own, ch * per + per - 1):
+            for e in range(start[q], start[q + 1]):
+                m = items[e]
+                if not (lo[m, ch, 0] <= x <= hi[m, ch, 0] and lo[m, ch, 1] <= y <= hi[m, ch, 1]
+                        and lo[m, ch, 2] <= z <= hi[m, ch, 2]):
+                    continue
+                for b in range(ch * _CHUNK, min(nb, (ch + 1) * _CHUNK)):
+                    dx, dy, dz = pos[m, b, 0] - x, pos[m, b, 1] - y, pos[m, b, 2] - z
+                    if dx * dx + dy * dy + dz * dz < reach2[m]:
+                        unsafe[b] = True
     b = 0
     while b <= nb:
         while b < nb and unsafe[b]:
@@ -129,7 +194,7 @@ def _intervals(c, shape, res, pos, reach2, lo, hi, t0, bin_s, pool_a, pool_b, us
 
 @numba.njit(cache=True)
 def _sipp(  # noqa: C901  (one search loop in one piece)
-        free, shape, res, start, t_start, goal, speed, pos, reach2, lo, hi, t0, bin_s,
+        free, shape, res, start, t_start, goal, speed, pos, reach2, lo, hi, index, t0, bin_s,
         max_states):
     """Safe-interval A*; returns (status, states used, goal state, state cell, arrival,
     parent). status: 1 found, 0 no path, -1 out of states."""
@@ -151,7 +216,8 @@ def _sipp(  # noqa: C901  (one search loop in one piece)
     used = 0
     # The start node: its safe intervals, the one holding t_start (if the robot is inside an
     # unsafe zone already, a short interval from now: it must leave).
-    used = _intervals(start, shape, res, pos, reach2, lo, hi, t0, bin_s, pool_a, pool_b, used)
+    used = _intervals(start, shape, res, pos, reach2, lo, hi, index, t0, bin_s, pool_a, pool_b,
+                      used)
     first[start], count[start] = 0, used
     s0 = -1
     for j in range(used):
@@ -196,7 +262,7 @@ def _sipp(  # noqa: C901  (one search loop in one piece)
             if not free[v]:
                 continue
             if first[v] < 0:
-                new = _intervals(v, shape, res, pos, reach2, lo, hi, t0, bin_s, pool_a,
+                new = _intervals(v, shape, res, pos, reach2, lo, hi, index, t0, bin_s, pool_a,
                                  pool_b, used)
                 if new < 0:
                     return -1, used, -1, cell, arrive, parent
@@ -277,6 +343,23 @@ def chunk_boxes(pos: FloatArray, reach: FloatArray | float) -> tuple[FloatArray,
     return lo, hi
 
 
+def zone_index(lo: FloatArray, hi: FloatArray, shape: tuple[int, ...], res: float
+               ) -> tuple[NDArray[np.int64], NDArray[np.int64], int, float]:
+    """Which unsafe zones (chunk boxes ``lo``, ``hi`` ``(zones, chunks, 3)`` mm) can reach which
+    nodes of a grid of ``shape`` and step ``res`` (mm): a uniform grid of cells half a median
+    box wide (at most :data:`INDEX_CELLS` per axis) listing, per chunk, the zones whose box
+    reaches into each cell, so a node's intervals test the zones near it, not every zone.
+    Returns ``(start, items, cells per axis, cell side mm)`` for the search."""
+    extent = (np.asarray(shape, dtype=np.float64) - 1.0) * res
+    sides = (hi - lo).max(axis=2).ravel()
+    sides = sides[np.isfinite(sides)]
+    side = max(float(np.median(sides)) if sides.size else res, res)
+    g = int(np.clip(np.ceil(2.0 * extent.max() / side), 1, INDEX_CELLS))
+    cell = max(float(extent.max()), res) / g
+    start, items = _zone_lists(lo, hi, extent, g, cell, INDEX_MOST)
+    return start, items, g, cell
+
+
 class SippGrid(SceneGrid):
     """A*'s grid of the static obstacles plus the movers' motion laws; plans timed paths."""
 
@@ -320,11 +403,12 @@ class SippGrid(SceneGrid):
         tic = time.perf_counter()
         shape = self.grid.blocked.shape
         pos, reach2, lo, hi = self._mover_table(t)
+        index = zone_index(lo, hi, shape, self.resolution)
         status, used, s, cell, arrive, parent = _sipp(
             self.free, np.array(shape, np.int64), self.resolution,
             int(np.ravel_multi_index(node, shape)), float(t),
             int(np.ravel_multi_index(self.goal_node, shape)), self.speed, pos, reach2, lo, hi,
-            float(t), self.sipp.bin_s, self.sipp.max_states)
+            index, float(t), self.sipp.bin_s, self.sipp.max_states)
         self.search_time_s += time.perf_counter() - tic
         self.states += int(used)
         if status != 1:
