@@ -35,6 +35,7 @@ from nanonav.world.conditions.draw import ConditionsSpec, generate_with
 from nanonav.world.conditions.menu import pick
 from nanonav.world.generators import DIFFICULTIES, EVAL_SEED_OFFSET, ScenarioSpec, generate
 from nanonav.world.scenes import Scene
+from nanonav.world.seeds import curriculum_pool_rng
 from nanonav.world.validate import check_settings, flag, fraction, real, whole
 
 #: The conditions domain randomisation draws from, uniformly (strengths in units of v_max):
@@ -179,7 +180,7 @@ class Curriculum:
             return self._draw(index, rng)
         pool = self._pools.get(index)
         if pool is None:  # the stage's pool, the same for every run with this seed
-            draw = np.random.default_rng([self.seed, index])
+            draw = curriculum_pool_rng(self.seed, index)
             pool = self._pools[index] = [self._draw(index, draw) for _ in range(n)]
         k = int(rng.integers(n))
         scene = self._scenes.get((index, k))

@@ -52,6 +52,7 @@ from nanonav.agents.settings import (  # noqa: F401  (re-exported: the training 
     policy_layout,
 )
 from nanonav.world.files import FolderLock, atomic_save, atomic_write_text, fsync_dir
+from nanonav.world.seeds import resumed_env_seed, training_streams
 from nanonav.world.validate import check_settings, flag, nonnegative, one_of, positive, whole
 
 ALGOS = ("dqn", "idqn")
@@ -454,7 +455,7 @@ class _Run:
         torch.set_num_threads(config.torch_threads)
 
         # Seeds: one child each for the env, the learner and the network init.
-        env_ss, learner_ss, net_ss = np.random.SeedSequence(config.seed).spawn(3)
+        env_ss, learner_ss, net_seed = training_streams(config.seed)
         self.curriculum = Curriculum(config.curriculum, seed=config.seed,
                                      robots=config.env.swarm_size)
         self.env = make_vector_env(config.env, config.dqn.gamma,
@@ -462,7 +463,7 @@ class _Run:
         self.layout = dict(self.env.observation_layout)
         self.obs_dim = int(self.env.single_observation_space.shape[0])
         self.net = make_network(config, self.obs_dim, self.layout,
-                                int(net_ss.generate_state(1)[0]))
+                                net_seed)
         if prior is None and config.init_from is not None:  # fine-tune a trained model
             self._warm_start(config.init_from)
         self.device = resolve_device(config.device)
@@ -473,8 +474,7 @@ class _Run:
         if prior is not None:
             keep_bytes = self._restore(prior)
         # A resumed run resets its envs from a seed that depends on how far it got.
-        self.env_seed = int(np.random.SeedSequence(
-            [*env_ss.generate_state(2), self.learner.transitions]).generate_state(1)[0])
+        self.env_seed = resumed_env_seed(env_ss, self.learner.transitions)
         self.log = _Log(out, keep_bytes)
         self.t0 = time.monotonic()
         self.recent: deque[bool] = deque(maxlen=200)  # rolling success, last 200 episodes

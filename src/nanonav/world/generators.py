@@ -14,7 +14,6 @@ usually blocked; the rest are placed uniformly.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -25,7 +24,11 @@ from nanonav.world.geometry import Obstacles, obstacle_distance, wall_distance
 from nanonav.world.grids import inflated_grid
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Box, Scene, Sphere
-from nanonav.world.seeds import EVAL_SEED_OFFSET  # noqa: F401  (re-exported)
+from nanonav.world.seeds import (
+    EVAL_SEED_OFFSET,  # noqa: F401  (re-exported)
+    scene_rng,
+)
+from nanonav.world.validate import check_settings, fraction, nonnegative, one_of, positive, whole
 
 DIFFICULTIES: dict[str, tuple[int, int]] = {
     "simple": (8, 11),
@@ -53,17 +56,16 @@ class ScenarioSpec:
         max_attempts: candidates drawn before giving up.
     """
 
-    size: float = 100.0
+    size: float = positive(100.0)
     kind: str = "mixed"
-    difficulty: str = "difficult"
-    seed: int = 0
-    corridor_fraction: float = 0.5
-    d_safe: float = D_SAFE
-    max_attempts: int = 200
+    difficulty: str = one_of("difficult", DIFFICULTIES)
+    seed: int = whole(0, low=0)
+    corridor_fraction: float = fraction(0.5)
+    d_safe: float = nonnegative(D_SAFE)
+    max_attempts: int = whole(200, low=1)
 
     def __post_init__(self) -> None:
-        if not (_is_real(self.size) and math.isfinite(self.size) and self.size > 0):
-            raise ValueError(f"size: must be a positive number of mm, got {self.size!r}")
+        check_settings(self)
         if self.size > MAX_GENERATE_SIZE_MM:
             raise ValueError(f"size: must be <= {MAX_GENERATE_SIZE_MM:g} mm (the feasibility "
                              f"grid grows with the cube of the size), got {self.size:g}")
@@ -71,21 +73,6 @@ class ScenarioSpec:
             raise ValueError(
                 f"kind: unknown scene kind {self.kind!r} (choose from {', '.join(families())})"
             )
-        if not isinstance(self.difficulty, str) or self.difficulty not in DIFFICULTIES:
-            raise ValueError(
-                f"difficulty: unknown difficulty {self.difficulty!r} "
-                f"(choose from {', '.join(DIFFICULTIES)})"
-            )
-        if not _is_integer(self.seed) or self.seed < 0:
-            raise ValueError(f"seed: must be a non-negative integer, got {self.seed!r}")
-        if not (_is_real(self.corridor_fraction) and 0.0 <= self.corridor_fraction <= 1.0):
-            raise ValueError(
-                f"corridor_fraction: must be a number in [0, 1], got {self.corridor_fraction!r}"
-            )
-        if not (_is_real(self.d_safe) and math.isfinite(self.d_safe) and self.d_safe >= 0):
-            raise ValueError(f"d_safe: must be a finite number >= 0 mm, got {self.d_safe!r}")
-        if not _is_integer(self.max_attempts) or self.max_attempts < 1:
-            raise ValueError(f"max_attempts: must be an integer >= 1, got {self.max_attempts!r}")
         # Start and goal keep endpoint_margin from the walls and lie 0.5 L apart: below
         # 4 margins the free cube is too small to hold such a pair reliably.
         if self.size < 4.0 * self.endpoint_margin:
@@ -106,16 +93,6 @@ class ScenarioSpec:
 
     def with_seed(self, seed: int) -> ScenarioSpec:
         return replace(self, seed=int(seed))
-
-
-def _is_real(value: object) -> bool:
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool | np.bool_
-    )
-
-
-def _is_integer(value: object) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
 
 
 #: A family draws one candidate scene (or None when placement failed) from the generator.
@@ -148,7 +125,7 @@ class GenerationError(ValueError, RuntimeError):
 
 def generate(spec: ScenarioSpec) -> Scene:
     """Make the scene for ``spec``: draw candidates until one is feasible."""
-    rng = np.random.default_rng(np.random.SeedSequence([GENERATOR_VERSION, int(spec.seed)]))
+    rng = scene_rng(GENERATOR_VERSION, spec.seed)
     for attempt in range(spec.max_attempts):
         scene = _FAMILIES[spec.kind](spec, rng)
         if scene is not None and is_feasible(scene, spec.d_safe, spec.check_resolution):

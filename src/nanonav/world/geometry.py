@@ -102,6 +102,29 @@ def pack_obstacles(sets: Sequence[Obstacles], n_spheres: int = 0, n_boxes: int =
 _QUIET = np.errstate(over="ignore")
 
 
+def random_perpendicular(direction: ArrayLike, rng: np.random.Generator,
+                         tries: int = 1000) -> FloatArray | None:
+    """A random unit vector perpendicular to ``direction``: a standard normal draw with its
+    component along ``direction`` removed, drawn again while that leaves (almost) nothing;
+    None if ``tries`` draws all did."""
+    d = np.asarray(direction, dtype=np.float64)
+    unit = d / np.linalg.norm(d)
+    for _ in range(tries):
+        v = rng.standard_normal(3)
+        v -= np.dot(v, unit) * unit
+        n = np.linalg.norm(v)
+        if n > 1e-6:
+            return v / n
+    return None  # pragma: no cover - 1000 draws along one line
+
+
+def rounded(v: ArrayLike, digits: int = 6) -> tuple[float, float, float]:
+    """A 3-vector as a tuple of floats rounded to ``digits`` decimals (what a scene file keeps
+    of a drawn point or velocity)."""
+    x, y, z = (round(float(c), digits) for c in np.asarray(v).reshape(3))
+    return (x, y, z)
+
+
 def _as_points(points: ArrayLike) -> FloatArray:
     p = np.asarray(points, dtype=np.float64)
     if p.ndim != 2 or p.shape[-1] != 3:

@@ -9,6 +9,13 @@ and every random stream can be named from the seed that made it.
   (:func:`run_seed`), so paired comparisons meet the same noise.
 * A flight's noise: :func:`noise_rng` of the navigator's seed, a child stream of that seed
   (the navigator's own random choices, e.g. RRT*'s samples, draw from the seed itself).
+* A swarm's robots: :func:`swarm_seed` of the flight's seed and the robot.
+* A generated scene: :func:`scene_rng` of its generator version and scene seed (the family
+  draws from it), and :func:`conditions_rng`, a child stream of the same root, for the
+  conditions added to it, so adding a condition never moves an obstacle.
+* Training: :func:`training_streams` of a run's seed (the env, the learner, the network's
+  initialisation), :func:`resumed_env_seed` for a run resumed after a given number of
+  transitions, and :func:`curriculum_pool_rng` for a curriculum stage's scene pool.
 """
 
 from __future__ import annotations
@@ -58,3 +65,39 @@ def swarm_seed(seed: int | None, robot: int) -> int | None:
     if robot == 0:
         return int(seed)
     return int(np.random.SeedSequence([int(seed), int(robot)]).generate_state(1)[0])
+
+
+#: The child stream of a scene's root seed that its conditions draw from (the family draws
+#: from the root stream itself).
+CONDITIONS_STREAM = 11
+
+
+def scene_rng(version: int, seed: int) -> np.random.Generator:
+    """The generator a scene family draws scene ``seed`` from, for generator ``version``."""
+    return np.random.default_rng(np.random.SeedSequence([int(version), int(seed)]))
+
+
+def conditions_rng(version: int, seed: int) -> np.random.Generator:
+    """The conditions' own stream of scene ``seed`` (independent of the family's)."""
+    return np.random.default_rng(np.random.SeedSequence(
+        [int(version), int(seed)], spawn_key=(CONDITIONS_STREAM,)))
+
+
+def training_streams(seed: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence, int]:
+    """A training run's streams: the env's and the learner's seed sequences and the network
+    initialisation's seed, all children of the run's ``seed``."""
+    env_ss, learner_ss, net_ss = np.random.SeedSequence(int(seed)).spawn(3)
+    return env_ss, learner_ss, int(net_ss.generate_state(1)[0])
+
+
+def resumed_env_seed(env_ss: np.random.SeedSequence, transitions: int) -> int:
+    """The env's reset seed for a run (re)started after ``transitions``: a resumed run does not
+    replay the episodes it has already seen."""
+    return int(np.random.SeedSequence([*env_ss.generate_state(2), int(transitions)])
+               .generate_state(1)[0])
+
+
+def curriculum_pool_rng(seed: int, stage: int) -> np.random.Generator:
+    """The generator of curriculum ``stage``'s fixed scene pool for a run of ``seed`` (the same
+    pool for every run with that seed)."""
+    return np.random.default_rng([int(seed), int(stage)])

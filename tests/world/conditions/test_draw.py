@@ -117,11 +117,36 @@ def test_maze_scenes_carry_their_budget() -> None:
      ({"movers": -1}, "movers"), ({"movers": 1.5}, "movers"), ({"gates": True}, "gates"),
      ({"mover_speed": float("nan")}, "mover_speed"), ({"robots": 0}, "robots"),
      ({"disturbance_pe": 0.0}, "disturbance_pe"), ({"gate_period": -1.0}, "gate_period"),
-     ({"robot_radius": -1.0}, "robot_radius"), ({"gate_amplitude": -1.0}, "gate_amplitude")],
+     ({"robot_radius": -1.0}, "robot_radius"), ({"gate_amplitude": -1.0}, "gate_amplitude"),
+     # the scene format's caps, shared (issue 28)
+     ({"flow_speed": 100.5}, "flow_speed"), ({"mover_speed": 1e15}, "mover_speed"),
+     ({"disturbance_pe": 1e-300}, "disturbance_pe"), ({"gate_period": 1e-310}, "gate_period"),
+     ({"robot_radius": 1e308}, "robot_radius"), ({"movers": 1001}, "movers"),
+     ({"robots": 10_000}, "robots"), ({"movers": 600, "gates": 600}, "gates")],
 )
 def test_spec_errors_name_the_field(kwargs: dict, field: str) -> None:
     with pytest.raises(ValueError, match=f"^{field}:"):
         ConditionsSpec(**kwargs)
+
+
+def test_conditions_a_scene_file_would_refuse_are_refused_by_their_option() -> None:
+    """What the generator writes, the reader reads: a wavelength below the floor, a gate
+    faster than the speed cap or swinging wider than the workspace name their field."""
+    spec = ScenarioSpec(size=50.0, seed=0)
+    scene = generate(spec)
+    with pytest.raises(GenerationError, match=r"^wavelength: must be at least 0.05 mm"):
+        apply_conditions(scene, ConditionsSpec(flow="abc", flow_speed=0.5, wavelength=1e-310),
+                         spec)
+    with pytest.raises(GenerationError, match=r"^gate_period:"):
+        apply_conditions(scene, ConditionsSpec(gates=1, gate_period=0.5), spec)
+    with pytest.raises(GenerationError, match=r"^gate_amplitude:"):
+        apply_conditions(scene, ConditionsSpec(gates=1, gate_amplitude=900.0, gate_period=1e3),
+                         spec)
+    # At the caps themselves the scene is written and read back.
+    fast = apply_conditions(scene, ConditionsSpec(flow="uniform", flow_speed=100.0, movers=2,
+                                                  mover_speed=100.0, disturbance_pe=0.01),
+                            spec)
+    assert Scene.from_json(fast.to_json()) == fast
 
 
 def test_impossible_placements_raise_a_generation_error() -> None:

@@ -1,4 +1,5 @@
-"""Flow fields: divergence-free, their formulas, Poiseuille's walls, RMS speeds, kernel == NumPy."""
+"""Flow fields: divergence-free, their formulas, Poiseuille's walls, RMS speeds, kernel == NumPy,
+and how a generated scene draws one."""
 
 from __future__ import annotations
 
@@ -11,11 +12,13 @@ from hypothesis import strategies as st
 
 from nanonav.world.conditions.flows import (
     ABC_DEFAULTS,
+    FLOW_TYPES,
     ABCFlow,
     FlowSpec,
     PoiseuilleFlow,
     TaylorGreenFlow,
     UniformFlow,
+    draw_flow,
     flow_velocities,
     flow_velocity,
     pack_flows,
@@ -180,3 +183,26 @@ def test_kernel_equals_numpy(specs: list[FlowSpec], seed: int) -> None:
         rows = slot == i
         ref = flow_velocity(spec, p[rows], all_sizes[i])
         np.testing.assert_allclose(fast[rows], ref, rtol=1e-12, atol=1e-13)
+
+
+@pytest.mark.parametrize("kind", list(FLOW_TYPES))
+def test_a_drawn_flow_has_its_strength_and_is_the_same_for_the_same_stream(kind: str) -> None:
+    line = np.array([60.0, 10.0, -5.0])  # mostly along x, least along z
+
+    def drawn(seed: int) -> FlowSpec:
+        return draw_flow(kind, 0.4, wavelength=30.0, profile="slit", line=line,
+                         rng=np.random.default_rng(seed))
+
+    assert drawn(3) == drawn(3) and drawn(3).type == kind
+    assert rms_speed(drawn(3)) == pytest.approx(0.4)
+    if kind == "uniform":  # across the line, in a direction the stream draws
+        assert np.dot(drawn(3).velocity, line) == pytest.approx(0.0, abs=1e-6)
+        assert drawn(3) != drawn(4)
+    if kind == "poiseuille":  # along the axis most across the line, walls across the most along
+        assert (drawn(3).axis, drawn(3).normal) == ("z", "x")
+
+
+def test_drawing_an_unknown_flow_type_names_the_choices() -> None:
+    with pytest.raises(ValueError, match="flow: must be one of uniform"):
+        draw_flow("vortex", 1.0, wavelength=30.0, profile="pipe", line=[1.0, 0.0, 0.0],
+                  rng=np.random.default_rng(0))

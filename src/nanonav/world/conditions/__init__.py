@@ -15,5 +15,20 @@ and its compiled kernel.
   curriculum, the suites and the demo take.
 
 This package imports nothing itself, so a kind's module loads alone (the scene format imports
-them; ``draw`` imports the generators, which import the scene format).
+them; ``draw`` imports the generators, which import the scene format); the names it had when it
+was one module (``ConditionsSpec``, ``generate_with``, ...) are loaded from their modules on
+first use.
 """
+
+#: Names this package kept from when it was one module (``from nanonav.world.conditions import
+#: ConditionsSpec`` still works): each is loaded from its module on first use.
+_MOVED = {"ConditionsSpec": "draw", "generate_with": "draw", "apply_conditions": "draw",
+          "FLOWS": "draw", "LAYOUTS": "draw", "CONDITIONS": "menu", "pick": "menu"}
+
+
+def __getattr__(name: str) -> object:
+    if name in _MOVED:
+        import importlib
+
+        return getattr(importlib.import_module(f"{__name__}.{_MOVED[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

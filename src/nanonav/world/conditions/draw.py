@@ -35,19 +35,17 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from nanonav.world.conditions.flows import (
-    AXES,
-    FLOW_TYPES,
-    PROFILES,
-    ABCFlow,
-    FlowSpec,
-    PoiseuilleFlow,
-    TaylorGreenFlow,
-    UniformFlow,
+from nanonav.world import seeds
+from nanonav.world.conditions.flows import FLOW_TYPES, MAX_CELLS, PROFILES, FlowSpec, draw_flow
+from nanonav.world.conditions.movers import (
+    MAX_MOVERS,
+    MIN_PERIOD_S,
+    LinearMotion,
+    Mover,
+    OscillateMotion,
 )
-from nanonav.world.conditions.movers import LinearMotion, Mover, OscillateMotion
-from nanonav.world.conditions.noise import Noise
-from nanonav.world.conditions.robots import Robot
+from nanonav.world.conditions.noise import MIN_PECLET, Noise
+from nanonav.world.conditions.robots import MAX_ROBOT_RADIUS_MM, MAX_ROBOTS, Robot
 from nanonav.world.generators import (
     GENERATOR_VERSION,
     GenerationError,
@@ -57,7 +55,8 @@ from nanonav.world.generators import (
     is_feasible,
     sample_endpoints,
 )
-from nanonav.world.physics import D_SAFE, PhysicsParams
+from nanonav.world.geometry import random_perpendicular, rounded
+from nanonav.world.physics import D_SAFE, MAX_SPEED_MM_S, MAX_SPEED_V_MAX, PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.validate import check_settings, nonnegative, one_of, positive, real, whole
 
@@ -65,9 +64,6 @@ from nanonav.world.validate import check_settings, nonnegative, one_of, positive
 FLOWS = ("none", *FLOW_TYPES)
 #: How swarm robots' endpoints are placed (``ConditionsSpec.robot_layout``).
 LAYOUTS = ("random", "swap")
-#: The child stream of a scene seed that conditions draw from (the family draws from the
-#: root stream ``SeedSequence([GENERATOR_VERSION, seed])`` itself).
-CONDITIONS_STREAM = 11
 #: Extra clearance (mm) beyond the format's d_safe when placing movers, so that rounding in
 #: the written file can never break the rule.
 PLACEMENT_MARGIN = 0.5
@@ -99,23 +95,26 @@ class ConditionsSpec:
     """
 
     flow: str = one_of("none", FLOWS)
-    flow_speed: float = nonnegative(0.0)
+    flow_speed: float = real(0.0, low=0.0, high=MAX_SPEED_V_MAX)
     wavelength: float = positive(50.0)
     flow_profile: str = one_of("pipe", PROFILES)
-    movers: int = whole(0, low=0)
-    mover_speed: float = nonnegative(0.3)
+    movers: int = whole(0, low=0, high=MAX_MOVERS)
+    mover_speed: float = real(0.3, low=0.0, high=MAX_SPEED_V_MAX)
     mover_radius: float = positive(4.0)
-    gates: int = whole(0, low=0)
+    gates: int = whole(0, low=0, high=MAX_MOVERS)
     gate_radius: float = positive(5.0)
     gate_amplitude: float = nonnegative(15.0)
-    gate_period: float = positive(40.0)
-    disturbance_pe: float | None = real(None, low=0.0, low_open=True, optional=True)
-    robots: int = whole(1, low=1)
-    robot_radius: float = nonnegative(0.5)
+    gate_period: float = real(40.0, low=MIN_PERIOD_S)
+    disturbance_pe: float | None = real(None, low=MIN_PECLET, optional=True)
+    robots: int = whole(1, low=1, high=MAX_ROBOTS)
+    robot_radius: float = real(0.5, low=0.0, high=MAX_ROBOT_RADIUS_MM)
     robot_layout: str = one_of("random", LAYOUTS)
 
     def __post_init__(self) -> None:
         check_settings(self)
+        if self.movers + self.gates > MAX_MOVERS:  # a scene holds them all as movers
+            raise ValueError(f"gates: at most {MAX_MOVERS} movers and gates together, got "
+                             f"{self.movers} + {self.gates}")
 
     @property
     def is_calm(self) -> bool:
@@ -131,42 +130,33 @@ class ConditionsSpec:
 
 def conditions_rng(seed: int) -> np.random.Generator:
     """The conditions' own stream of scene seed ``seed`` (independent of the family's)."""
-    return np.random.default_rng(np.random.SeedSequence(
-        [GENERATOR_VERSION, int(seed)], spawn_key=(CONDITIONS_STREAM,)))
+    return seeds.conditions_rng(GENERATOR_VERSION, seed)
 
 
 def _across(direction: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """A random unit vector perpendicular to ``direction``."""
-    unit = direction / np.linalg.norm(direction)
-    for _ in range(_TRIES):
-        v = rng.standard_normal(3)
-        v -= np.dot(v, unit) * unit
-        n = np.linalg.norm(v)
-        if n > 1e-6:
-            return v / n
-    raise GenerationError("flow: no direction across the start-goal line")  # pragma: no cover
+    v = random_perpendicular(direction, rng, _TRIES)
+    if v is None:  # pragma: no cover
+        raise GenerationError("no direction across the start-goal line")
+    return v
 
 
-def _tuple(v: np.ndarray, digits: int = 6) -> tuple[float, float, float]:
-    x, y, z = (round(float(c), digits) for c in v)
-    return (x, y, z)
+_tuple = rounded
 
 
 def _flow(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> FlowSpec | None:
+    if cond.flow == "none":
+        return None
     speed = round(cond.flow_speed * PhysicsParams().v_max, 9)
-    line = scene.goal_array - scene.start_array
-    if cond.flow == "uniform":
-        return UniformFlow(_tuple(speed * _across(line, rng), 9))
-    if cond.flow == "poiseuille":
-        order = np.argsort(np.abs(line))  # the axis most across the line first
-        axis = AXES[int(order[0])]
-        normal = AXES[int(order[2])] if cond.flow_profile == "slit" else None
-        return PoiseuilleFlow(axis, cond.flow_profile, speed, normal)
-    if cond.flow == "taylor_green":
-        return TaylorGreenFlow(speed, float(cond.wavelength))
-    if cond.flow == "abc":
-        return ABCFlow(speed, float(cond.wavelength))
-    return None
+    if cond.flow in ("taylor_green", "abc"):
+        floor = float(scene.size_array.max()) / MAX_CELLS
+        if not cond.wavelength >= floor:
+            raise GenerationError(f"wavelength: must be at least {floor:g} mm in a "
+                                  f"{scene.size_array.max():g} mm workspace (at most "
+                                  f"{MAX_CELLS} cells across it), got {cond.wavelength:g}")
+    return draw_flow(cond.flow, speed, wavelength=float(cond.wavelength),
+                     profile=cond.flow_profile, line=scene.goal_array - scene.start_array,
+                     rng=rng)
 
 
 def _ends(scene: Scene) -> np.ndarray:
@@ -214,6 +204,7 @@ def _gates(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list
                 f"start-goal line, is within its radius plus d_safe of a start or goal; at most "
                 f"{most} gates of radius {r:g} mm fit between this start and goal")
         swing = cond.gate_amplitude * _across(g - s, rng)
+        _check_swing(cond, swing, scene)
         for _ in range(_TRIES):
             phase = float(rng.uniform(0.0, 2.0 * math.pi))
             if _clear(centre + swing * math.sin(phase), r, ends, scene.robot_radius):
@@ -223,6 +214,21 @@ def _gates(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list
         motion = OscillateMotion(_tuple(swing), float(cond.gate_period), round(phase, 9))
         out.append(Mover(_tuple(centre), r, motion))
     return out
+
+
+def _check_swing(cond: ConditionsSpec, swing: np.ndarray, scene: Scene) -> None:
+    """The scene format's rules for an oscillating mover's motion (as the reader has them):
+    its swing fits the workspace on each axis, its top speed is within the speed cap."""
+    written = _tuple(swing)
+    if np.any(np.abs(np.asarray(written)) > scene.size_array):
+        raise GenerationError(f"gate_amplitude: a {cond.gate_amplitude:g} mm swing does not "
+                              f"fit the {scene.size_array.min():g} mm workspace")
+    top = 2.0 * math.pi * math.hypot(*written) / cond.gate_period
+    if top > MAX_SPEED_MM_S:
+        raise GenerationError(f"gate_period: a {cond.gate_amplitude:g} mm swing every "
+                              f"{cond.gate_period:g} s moves at {top:.4g} mm/s, more than "
+                              f"{MAX_SPEED_V_MAX:g} v_max (a longer period, or a smaller "
+                              "--gate-amplitude)")
 
 
 def _robots(cond: ConditionsSpec, scene: Scene, spec: ScenarioSpec,

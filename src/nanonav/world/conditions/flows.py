@@ -32,7 +32,14 @@ by :func:`flow_record`), one per scene slot (:func:`pack_flows`).
 
 The module owns the scene file's ``flow`` key: :func:`read` parses it with the one-line,
 field-naming rules of :mod:`nanonav.world.validate` (``flow.speed: must be >= 0``), :func:`write`
-writes it back (``Scene.validate()`` runs both on a scene built in Python).
+writes it back (``Scene.validate()`` runs both on a scene built in Python). Every number is
+bounded on reading, so no flow a file holds can carry a robot beyond float range: speeds (|u|,
+|U|, S) at most :data:`~nanonav.world.physics.MAX_SPEED_MM_S` (100 v_max, as ``scene
+generate`` takes them), a wavelength of at least the workspace's largest side over
+:data:`MAX_CELLS` (k stays finite and the cells coarser than the robot's step), and ABC's
+weights, of which only the ratios matter, of any finite size (:func:`abc_weights` scales them
+by a power of two, never squaring 1e300 or 1e-320). :func:`draw_flow` makes a flow of a given
+type and strength for a generated scene (``ConditionsSpec.flow``).
 """
 
 from __future__ import annotations
@@ -46,6 +53,8 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
+from nanonav.world.geometry import random_perpendicular, rounded
+from nanonav.world.physics import MAX_SPEED_MM_S, MAX_SPEED_V_MAX
 from nanonav.world.validate import SceneError, bounded, choice, keys, number, vec3
 
 #: Axis names of the file format and their indices.
@@ -54,6 +63,10 @@ PROFILES: tuple[str, str] = ("pipe", "slit")
 
 #: ABC coefficients by default: 1, sqrt(2/3), sqrt(1/3) (A^2 + B^2 + C^2 = 2).
 ABC_DEFAULTS: tuple[float, float, float] = (1.0, math.sqrt(2.0 / 3.0), math.sqrt(1.0 / 3.0))
+#: The most Taylor-Green or ABC wavelengths a flow may fit across the workspace's largest
+#: side: its floor on the wavelength (0.1 mm at 100 mm, finer than A*'s grid and a robot's
+#: step), which keeps k = 2 pi / wavelength finite.
+MAX_CELLS = 1000
 
 
 @dataclass(frozen=True)
@@ -121,7 +134,7 @@ KEYS = ("flow",)
 def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, Any]:
     """The :class:`~nanonav.world.scenes.Scene` fields of ``data``'s ``flow`` key (none when
     absent)."""
-    return {"flow": flow_from_dict(data["flow"])} if "flow" in data else {}
+    return {"flow": flow_from_dict(data["flow"], size)} if "flow" in data else {}
 
 
 def write(scene: Any) -> dict[str, Any]:
@@ -130,19 +143,30 @@ def write(scene: Any) -> dict[str, Any]:
 
 
 
-def flow_from_dict(raw: Any) -> FlowSpec:
-    """A flow from its scene-file object; :class:`SceneError` naming the field otherwise."""
+def _speed(value: float, name: str) -> float:
+    """``value`` (mm/s), unless faster than :data:`~nanonav.world.physics.MAX_SPEED_MM_S`."""
+    if abs(value) > MAX_SPEED_MM_S:
+        raise SceneError(f"{name}: must be at most {MAX_SPEED_MM_S:.6g} mm/s "
+                         f"({MAX_SPEED_V_MAX:g} v_max) in size, got {value:g}")
+    return value
+
+
+def flow_from_dict(raw: Any, size: tuple[float, float, float]) -> FlowSpec:
+    """A flow from its scene-file object in a workspace of ``size`` (mm); :class:`SceneError`
+    naming the field otherwise."""
     if not isinstance(raw, dict):
         raise SceneError(f"flow: must be an object, got {type(raw).__name__}")
     kind = choice(raw.get("type"), "flow.type", tuple(FLOW_TYPES))
     if kind == "uniform":
         keys(raw, "flow", {"type", "velocity"})
-        return UniformFlow(vec3(raw["velocity"], "flow.velocity"))
+        velocity = vec3(raw["velocity"], "flow.velocity")
+        _speed(math.hypot(*velocity), "flow.velocity")
+        return UniformFlow(velocity)
     if kind == "poiseuille":
         keys(raw, "flow", {"type", "axis", "profile", "max_speed"}, frozenset({"normal"}))
         axis = choice(raw["axis"], "flow.axis", AXES)
         profile = choice(raw["profile"], "flow.profile", PROFILES)
-        speed = number(raw["max_speed"], "flow.max_speed")
+        speed = _speed(number(raw["max_speed"], "flow.max_speed"), "flow.max_speed")
         normal = None
         if profile == "pipe" and "normal" in raw:
             raise SceneError("flow.normal: only a slit has a wall normal (remove it for a pipe)")
@@ -156,8 +180,9 @@ def flow_from_dict(raw: Any) -> FlowSpec:
         return PoiseuilleFlow(axis, profile, speed, normal)
     optional = frozenset({"A", "B", "C"}) if kind == "abc" else frozenset()
     keys(raw, "flow", {"type", "speed", "wavelength"}, optional)
-    speed = bounded(raw["speed"], "flow.speed", strict=False)
+    speed = _speed(bounded(raw["speed"], "flow.speed", strict=False), "flow.speed")
     wavelength = bounded(raw["wavelength"], "flow.wavelength")
+    check_wavelength(wavelength, size, "flow.wavelength")
     if kind == "taylor_green":
         return TaylorGreenFlow(speed, wavelength)
     a, b, c = (number(raw.get(k, d), f"flow.{k}") for k, d in zip("ABC", ABC_DEFAULTS,
@@ -165,6 +190,15 @@ def flow_from_dict(raw: Any) -> FlowSpec:
     if a == b == c == 0.0:
         raise SceneError("flow.A: A, B and C must not all be 0")
     return ABCFlow(speed, wavelength, a, b, c)
+
+
+def check_wavelength(wavelength: float, size: tuple[float, float, float], name: str) -> None:
+    """The wavelength floor (:data:`MAX_CELLS` across the largest side of a workspace of
+    ``size`` mm), or :class:`SceneError` naming ``name``."""
+    floor = max(size) / MAX_CELLS
+    if not wavelength >= floor:
+        raise SceneError(f"{name}: must be at least {floor:g} mm in a {max(size):g} mm "
+                         f"workspace (at most {MAX_CELLS} cells across it), got {wavelength:g}")
 
 
 def flow_to_dict(spec: FlowSpec) -> dict[str, Any]:
@@ -191,6 +225,37 @@ def rms_speed(spec: FlowSpec) -> float:
     if isinstance(spec, PoiseuilleFlow):
         return abs(spec.max_speed)
     return float(spec.speed)
+
+
+# ------------------------------------------------------------------ drawing one
+
+
+def draw_flow(kind: str, speed: float, *, wavelength: float, profile: str, line: ArrayLike,
+              rng: np.random.Generator) -> FlowSpec:
+    """A flow of type ``kind`` and strength ``speed`` (mm/s: the uniform speed, the
+    Poiseuille centre-line speed, the periodic fields' RMS speed) for a generated scene whose
+    start-goal line is ``line`` (mm), set against the line so that it matters:
+
+    ``uniform`` blows across the line, in a direction drawn from ``rng``; ``poiseuille`` runs
+    along the coordinate axis most across the line (a ``slit``'s walls across the axis most
+    along it); ``taylor_green`` and ``abc`` have period ``wavelength`` mm. Only ``uniform``
+    draws from ``rng``.
+    """
+    if kind not in FLOW_TYPES:
+        raise ValueError(f"flow: must be one of {', '.join(FLOW_TYPES)}, got {kind!r}")
+    line = np.asarray(line, dtype=np.float64)
+    if kind == "uniform":
+        across = random_perpendicular(line, rng)
+        if across is None:  # pragma: no cover - 1000 normal draws along one line
+            raise ValueError("flow: no direction across the start-goal line")
+        return UniformFlow(rounded(speed * across, 9))
+    if kind == "poiseuille":
+        order = np.argsort(np.abs(line))  # the axis most across the line first
+        normal = AXES[int(order[2])] if profile == "slit" else None
+        return PoiseuilleFlow(AXES[int(order[0])], profile, speed, normal)
+    if kind == "taylor_green":
+        return TaylorGreenFlow(speed, float(wavelength))
+    return ABCFlow(speed, float(wavelength))
 
 
 # ------------------------------------------------------------------ NumPy reference
@@ -229,12 +294,24 @@ def flow_velocity(spec: FlowSpec | None, points: ArrayLike, size: ArrayLike) -> 
     else:
         k = 2.0 * math.pi / spec.wavelength
         x, y, z = (k * p[:, i] for i in range(3))
-        a, b, c = spec.A, spec.B, spec.C
-        s = spec.speed / math.sqrt(a * a + b * b + c * c)
+        a, b, c, s = abc_weights(spec)
         out[:, 0] = s * (a * np.sin(z) + c * np.cos(y))
         out[:, 1] = s * (b * np.sin(x) + a * np.cos(z))
         out[:, 2] = s * (c * np.sin(y) + b * np.cos(x))
     return out
+
+
+def abc_weights(spec: ABCFlow) -> tuple[float, float, float, float]:
+    """ABC's weights and amplitude as both forms of the field use them: (A, B, C) scaled by the
+    power of two that brings the largest below 1, and S / sqrt(A^2 + B^2 + C^2) of the scaled
+    weights. Scaling by a power of two is exact, so the field is the unscaled formula's to the
+    last bit, and weights of 1e300 or 1e-320 neither overflow nor vanish when squared."""
+    top = max(abs(spec.A), abs(spec.B), abs(spec.C))
+    if top == 0.0:  # refused in files; a spec built so is still water
+        return 0.0, 0.0, 0.0, 0.0
+    shift = math.frexp(top)[1]
+    a, b, c = (math.ldexp(w, -shift) for w in (spec.A, spec.B, spec.C))
+    return a, b, c, spec.speed / math.sqrt(a * a + b * b + c * c)
 
 
 def cell_centres(size: ArrayLike, n: int) -> NDArray[np.float64]:
@@ -259,7 +336,8 @@ FLOW_ABC = 4
 #: ``cross2`` the transverse axes whose distance counts (``cross2 = -1`` for a slit);
 #: ``centre1``, ``centre2`` the centre line's coordinates on them (mm); ``peak`` U (mm/s);
 #: ``inv_half2`` 1 / R^2 (1/mm^2); ``k`` 2 pi / wavelength (1/mm); ``amp`` 2 S for
-#: Taylor-Green and S / sqrt(A^2 + B^2 + C^2) for ABC (mm/s); ``A``, ``B``, ``C`` ABC weights.
+#: Taylor-Green and S / sqrt(A^2 + B^2 + C^2) for ABC (mm/s); ``A``, ``B``, ``C`` ABC weights
+#: (both as :func:`abc_weights` scales them).
 FLOW_DTYPE = np.dtype(
     [("kind", np.int64), ("ux", np.float64), ("uy", np.float64), ("uz", np.float64),
      ("axis", np.int64), ("cross1", np.int64), ("cross2", np.int64),
@@ -296,8 +374,7 @@ def flow_record(spec: FlowSpec | None, size: ArrayLike) -> np.void:
             rec["amp"] = 2.0 * spec.speed
         else:
             rec["kind"] = FLOW_ABC
-            rec["amp"] = spec.speed / math.sqrt(spec.A**2 + spec.B**2 + spec.C**2)
-            rec["A"], rec["B"], rec["C"] = spec.A, spec.B, spec.C
+            rec["A"], rec["B"], rec["C"], rec["amp"] = abc_weights(spec)
     return rec[()]
 
 
