@@ -28,6 +28,7 @@ def demo_swarm_navigators() -> list[str]:
     the uncoordinated baseline, first)."""
     return [n.name for n in navigators() if n.swarm and DEMO_SENSING.level in n.knowledge]
 
+
 #: The demo's swarm: a named condition (pairs that cross head-on).
 DEMO_SWARM_CONDITION = "8 robots swap"
 

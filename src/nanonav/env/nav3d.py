@@ -18,27 +18,14 @@ applied at every one of the ``decision_interval`` physics steps of an env step (
 
 ## Observation Space
 
-A flat float32 ``Box``; ``env.observation_layout`` maps group names to slices. Default
-``"sensor"`` (37 values with 26 rays):
+A flat float32 ``Box``; ``env.observation_layout`` maps group names to slices. The default
+``"sensor"`` observation has 37 values with 26 rays (goal, goal_distance, velocity,
+resistance, d_obs, step, energy, rays); the optional groups come with ``ObservationConfig``
+(``flow``, ``closing_speed``, ``guidance``, ``mover_tokens``, ``robot_tokens``). Every group
+(:mod:`nanonav.env.observations`, the one table):
 
-| group           | size   | value                                       | range    |
-|-----------------|--------|---------------------------------------------|----------|
-| goal            | 3      | (goal - p) / L                              | [-1, 1]  |
-| goal_distance   | 1      | distance to goal / (L sqrt 3)               | [0, 1]   |
-| velocity        | 3      | v / v_max                                   | [-1, 1]  |
-| resistance      | 1      | rho / F_max, rho = k_d abs(v)               | [0, 1]   |
-| d_obs           | 1      | clearance to obstacles and walls / range    | [0, 1]   |
-| step            | 1      | physics steps / step limit                  | [0, 1]   |
-| energy          | 1      | energy left b                               | [0, 1]   |
-| rays            | 26     | first hit along each ray / range            | [0, 1]   |
-| flow (optional) | 3      | flow velocity at the robot / v_max          | [-2, 2]  |
-| ray_speed (opt.)| 26     | closing speed along each ray / (2 v_max)    | [-1, 1]  |
-
-``flow`` is added with ``ObservationConfig(flow=True)``: the drift a robot can measure. Movers
-are seen by ``d_obs`` and the rays where they are at that step. ``ray_speed`` is added with
-``ObservationConfig(closing_speed=True)``: per ray, (v - v_hit) . u, the speed at which the
-robot and what the ray hit close in (v_hit: 0 for walls and static obstacles, a mover's
-velocity over the next physics step; 0 for a ray that hits nothing in range).
+{GROUP_TABLE}
+Movers are seen by ``d_obs`` and the rays where they are at that step.
 
 ``"paper"``: the NP-IDQN state ``[x, y, z, vx, vy, vz, rho, d_obs, step, b]`` normalised the
 same way (position by L); it carries no goal. ``ObservationConfig.drop`` removes groups.
@@ -135,6 +122,7 @@ from numpy.typing import NDArray
 
 from nanonav.env.config import EnvConfig
 from nanonav.env.core import RobotBatch
+from nanonav.env.observations import GROUP_TABLE
 from nanonav.env.scenes import (
     EnvConfigError,
     ScenarioSampler,
@@ -145,6 +133,8 @@ from nanonav.env.scenes import (
 from nanonav.world.generators import ScenarioSpec
 from nanonav.world.physics import N_ACTIONS
 from nanonav.world.scenes import Scene
+
+__doc__ = (__doc__ or "").replace("{GROUP_TABLE}", GROUP_TABLE)
 
 RENDER_MODES = ["rgb_array"]
 

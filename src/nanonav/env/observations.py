@@ -4,31 +4,7 @@ Both observations are flat float32 vectors made of named *groups* (``observation
 gives ``group -> slice``), so learned networks can tokenise them and ablations can drop a group
 (``ObservationConfig.drop``). Every value is normalised into the declared Box bounds:
 
-==============  ======  ===========================================  ============
-group           size    value                                        range
-==============  ======  ===========================================  ============
-position        3       p / L                       (paper only)     [0, 1]
-goal            3       (g - p) / L                 (sensor only)    [-1, 1]
-goal_distance   1       abs(g - p) / diag(L)        (sensor only)    [0, 1]
-velocity        3       v / v_max                                    [-1, 1]
-resistance      1       rho / F_max,  rho = k_d abs(v)               [0, 1]
-d_obs           1       min(clearance, R) / R                        [0, 1]
-step            1       physics steps / step limit                   [0, 1]
-energy          1       b, the energy left                           [0, 1]
-rays            n_rays  first-hit distance along each ray / R        [0, 1]
-flow            3       u / v_max, the flow at the robot  (option)   [-2, 2]
-ray_speed       n_rays  closing speed along each ray / (2 v_max)     [-1, 1]
-                        (option)
-guidance        5       cost-to-go descent direction (3),            [-1, 1],
-                        C / C_start, 1 - abs(g - p) / C   (option)   [0, 2], [0, 1]
-movers          8 M     per sensed mover, nearest first: (c - p) /   [-2, 2],
-                        R, (v_m - v) / (2 v_max), radius / R,        [-1, 1],
-                        present   (option, ``mover_tokens = M``)     [0, 1]
-robots          8 K     per sensed robot of the swarm, nearest       as movers
-                        first, the same values (radius: its body's)
-                        (option, ``robot_tokens = K``)
-==============  ======  ===========================================  ============
-
+{GROUP_TABLE}
 ``R`` is the sensing range (``sensing_range_mm``); ``clearance`` is the distance to the nearest
 obstacle surface *or wall* (leaving the workspace ends an episode like a collision, so walls are
 sensed like obstacles). Values are clipped into range, which matters only for the last
@@ -88,6 +64,36 @@ _LOWER = {"goal": -1.0, "velocity": -1.0, "flow": -2.0, "ray_speed": -1.0}
 _UPPER = {"flow": 2.0}  # the others: bounded above by 1
 
 
+#: The observation groups, their sizes, values and ranges: the one table, which this module's
+#: and the Gymnasium env's docstrings show.
+GROUP_TABLE = """\
+==============  ======  ===========================================  ============
+group           size    value                                        range
+==============  ======  ===========================================  ============
+position        3       p / L                       (paper only)     [0, 1]
+goal            3       (g - p) / L                 (sensor only)    [-1, 1]
+goal_distance   1       abs(g - p) / diag(L)        (sensor only)    [0, 1]
+velocity        3       v / v_max                                    [-1, 1]
+resistance      1       rho / F_max,  rho = k_d abs(v)               [0, 1]
+d_obs           1       min(clearance, R) / R                        [0, 1]
+step            1       physics steps / step limit                   [0, 1]
+energy          1       b, the energy left                           [0, 1]
+rays            n_rays  first-hit distance along each ray / R        [0, 1]
+flow            3       u / v_max, the flow at the robot  (option)   [-2, 2]
+ray_speed       n_rays  closing speed along each ray / (2 v_max)     [-1, 1]
+                        (option)
+guidance        5       cost-to-go descent direction (3),            [-1, 1],
+                        C / C_start, 1 - abs(g - p) / C   (option)   [0, 2], [0, 1]
+movers          8 M     per sensed mover, nearest first: (c - p) /   [-2, 2],
+                        R, (v_m - v) / (2 v_max), radius / R,        [-1, 1],
+                        present   (option, ``mover_tokens = M``)     [0, 1]
+robots          8 K     per sensed robot of the swarm, nearest       as movers
+                        first, the same values (radius: its body's)
+                        (option, ``robot_tokens = K``)
+==============  ======  ===========================================  ============
+"""
+__doc__ = (__doc__ or "").replace("{GROUP_TABLE}", GROUP_TABLE)
+
 #: The ray sets (``auto``: the grid's 26 when ``n_rays`` is 26, else a Fibonacci sphere).
 RAY_SETS = ("auto", "grid", "fibonacci")
 
@@ -116,9 +122,10 @@ class ObservationConfig:
             ray hit close in along the ray, (v_robot - v_hit) . u, over 2 v_max, clipped to
             [-1, 1]. v_robot is the robot's command (``velocity``); v_hit is 0 for walls and
             static obstacles and, for a mover, its velocity taken as the chord over the next
-            physics step, (c(t + dt) - c(t)) / dt (exact for a linear mover between
-            reflections). A ray that hits nothing within the sensing range reads 0. It tells
-            a policy which echo is coming at it, which one reading of the rays cannot.
+            physics step, (c(t + dt) - c(t)) / dt (its mean velocity over the step: exact for
+            a linear mover between reflections). A ray that hits nothing within the sensing
+            range reads 0. It tells a policy which echo is coming at it, which one reading of
+            the rays cannot.
         guidance: add the ``guidance`` group (the cost to go; its owner passes the values).
         mover_tokens: add the ``movers`` group: up to this many sensed movers as tokens.
         robot_tokens: add the ``robots`` group: up to this many of the other robots of the

@@ -86,6 +86,13 @@ def heap_less(fa: float, ha: float, na: int, fb: float, hb: float, nb: int) -> b
 
 
 @numba.njit(cache=True, inline="always")
+def _heap_move(hf, hh, hn, slot, dst, src):
+    """Entry ``src`` moves to heap index ``dst`` (``slot`` follows it)."""
+    hf[dst], hh[dst], hn[dst] = hf[src], hh[src], hn[src]
+    slot[hn[dst]] = dst
+
+
+@numba.njit(cache=True, inline="always")
 def heap_sift_up(hf, hh, hn, slot, pos):
     """Move heap entry ``pos`` up to its place, keeping ``slot[node]`` = its heap index."""
     fv, hv, v = hf[pos], hh[pos], hn[pos]
@@ -93,8 +100,7 @@ def heap_sift_up(hf, hh, hn, slot, pos):
         par = (pos - 1) >> 1
         if not heap_less(fv, hv, v, hf[par], hh[par], hn[par]):
             break
-        hf[pos], hh[pos], hn[pos] = hf[par], hh[par], hn[par]
-        slot[hn[pos]] = pos
+        _heap_move(hf, hh, hn, slot, pos, par)
         pos = par
     hf[pos], hh[pos], hn[pos] = fv, hv, v
     slot[v] = pos
@@ -113,8 +119,7 @@ def heap_sift_down(hf, hh, hn, slot, pos, size):
             c += 1
         if not heap_less(hf[c], hh[c], hn[c], fv, hv, v):
             break
-        hf[pos], hh[pos], hn[pos] = hf[c], hh[c], hn[c]
-        slot[hn[pos]] = pos
+        _heap_move(hf, hh, hn, slot, pos, c)
         pos = c
     hf[pos], hh[pos], hn[pos] = fv, hv, v
     slot[v] = pos

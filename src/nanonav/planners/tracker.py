@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.sensing import Percept, SensorSuite
+from nanonav.world.validate import check_settings, flag, positive, whole
 
 FloatArray = NDArray[np.float64]
 
@@ -64,24 +65,18 @@ class TrackerConfig:
             the desired velocity and the flow is felt, not corrected (``astar-ff`` turns it on).
     """
 
-    lookahead_mm: float = 1.0
-    corner_speed_floor: float = 0.2
-    goal_speed: float = 0.6
-    brake_factor: float = 0.8
-    allow_infeasible: bool = False
-    window: int = 4
-    cross_weight: float = 4.0
-    curve_window_mm: float = 2.0
-    compensate_flow: bool = False
+    lookahead_mm: float = positive(1.0)
+    corner_speed_floor: float = positive(0.2)
+    goal_speed: float = positive(0.6)
+    brake_factor: float = positive(0.8)
+    allow_infeasible: bool = flag(False)
+    window: int = whole(4, low=1)
+    cross_weight: float = positive(4.0)
+    curve_window_mm: float = positive(2.0)
+    compensate_flow: bool = flag(False)
 
     def __post_init__(self) -> None:
-        for name in ("lookahead_mm", "corner_speed_floor", "goal_speed", "brake_factor",
-                     "cross_weight", "curve_window_mm"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"TrackerConfig.{name}: must be a finite number > 0, got {value}")
-        if self.window < 1:
-            raise ValueError(f"TrackerConfig.window: must be >= 1, got {self.window}")
+        check_settings(self, "TrackerConfig.")
 
 
 class Reference:

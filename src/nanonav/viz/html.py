@@ -34,16 +34,8 @@ import plotly.graph_objects as go
 import plotly.io as pio
 from numpy.typing import NDArray
 
-from nanonav.viz.flights import (
-    MIN_SPHERE_RES,
-    Flight,
-    FlowField,
-    MoverTrack,
-    ViewConfig,
-    decimate,
-    frame_times,
-    sample_robots,
-)
+from nanonav.viz import flights as flight_data
+from nanonav.viz.flights import Flight, FlowField, MoverTrack, ViewConfig, decimate, frame_times
 from nanonav.viz.traces import (
     COLORS,
     endpoint_traces,
@@ -205,7 +197,7 @@ def build_view(scene: Scene, flights: Sequence[Flight] = (), *,
     states = []
     for i, (nav, everyone) in enumerate(groups.items()):
         color = COLORS[i % len(COLORS)]
-        group = sample_robots(everyone, cfg.robots_per_navigator)
+        group = flight_data.sample_robots(everyone, cfg.robots_per_navigator)
         if len(group) < len(everyone):
             notes.append(f"{nav}: drawing {len(group)} of its {len(everyone)} robots, evenly "
                          f"sampled (a page draws at most {cfg.robots_per_navigator} per "
@@ -219,9 +211,9 @@ def build_view(scene: Scene, flights: Sequence[Flight] = (), *,
         states.append((pos, data))
     moved = None  # the movers' mesh vertices at each frame time
     if movers:
-        res = max([r for r in range(MIN_SPHERE_RES, cfg.sphere_res + 1)
+        res = max([r for r in range(flight_data.MIN_SPHERE_RES, cfg.sphere_res + 1)
                    if len(movers) * sphere_vertices(r) * len(times) <= cfg.max_mover_vertices],
-                  default=MIN_SPHERE_RES)
+                  default=flight_data.MIN_SPHERE_RES)
         moved, faces = mover_verts(movers, times, res)
         traces.append(mover_paths(movers))
         moving.append(len(traces))

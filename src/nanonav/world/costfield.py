@@ -39,6 +39,7 @@ from nanonav.world.cache import IdentityCache
 from nanonav.world.grids import inflated_grid, nearest_free
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
+from nanonav.world.validate import check_settings, nonnegative, positive, whole
 
 FloatArray = NDArray[np.float64]
 
@@ -171,18 +172,12 @@ class FieldConfig:
         d_safe: clearance the grid keeps from obstacles and walls, mm (A*'s).
     """
 
-    resolution_mm: float = 1.0
-    max_nodes: int = 1 << 18
-    d_safe: float = D_SAFE
+    resolution_mm: float = positive(1.0)
+    max_nodes: int = whole(1 << 18, low=64)
+    d_safe: float = nonnegative(D_SAFE)
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.resolution_mm) and self.resolution_mm > 0):
-            raise ValueError(f"resolution_mm: must be a finite number > 0 mm, "
-                             f"got {self.resolution_mm!r}")
-        if not (isinstance(self.max_nodes, int) and self.max_nodes >= 64):
-            raise ValueError(f"max_nodes: must be an integer >= 64, got {self.max_nodes!r}")
-        if not (math.isfinite(self.d_safe) and self.d_safe >= 0):
-            raise ValueError(f"d_safe: must be a finite number >= 0 mm, got {self.d_safe!r}")
+        check_settings(self)
 
     def resolution(self, size: FloatArray) -> float:
         """The grid step for a workspace of ``size`` (mm)."""

@@ -34,7 +34,7 @@ import numpy as np
 from nanonav.planners.closed_loop.dstar import DStarLite, IncrementalGrid
 from nanonav.planners.closed_loop.replanning import ReplanConfig, ReplanController, SceneGrid
 from nanonav.planners.geometric.astar import AStarConfig
-from nanonav.planners.registry import NavigatorInfo, registered
+from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
 from nanonav.world.conditions.flows import flow_velocity
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
@@ -75,7 +75,7 @@ class ReplanNavigator:
     local_window: int = 4
     name: str = "replan"
     closed_loop: bool = True
-    knowledge: tuple[str, ...] = ("full", "map")
+    knowledge: tuple[str, ...] = GEOMETRIC_KNOWLEDGE  # it plans on the map
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.drive_fraction) and 0 < self.drive_fraction <= 1):

@@ -41,6 +41,7 @@ from nanonav.world.grids import inflated_grid, nearest_free
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept
+from nanonav.world.validate import check_settings, flag, positive, whole
 
 FloatArray = NDArray[np.float64]
 
@@ -80,22 +81,14 @@ class ReplanConfig:
             never cuts across a current the search routed around).
     """
 
-    replan_every: int = 20
-    tolerance_mm: float = 1.0
-    compensate_flow: bool = True
-    smooth_nodes: int = 48
-    smooth_window: int | None = None
+    replan_every: int = whole(20, low=1)
+    tolerance_mm: float = positive(1.0)
+    compensate_flow: bool = flag(True)
+    smooth_nodes: int = whole(48, low=1)
+    smooth_window: int | None = whole(None, low=1, optional=True)
 
     def __post_init__(self) -> None:
-        for name in ("replan_every", "smooth_nodes"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-                raise ValueError(f"{name}: must be an integer >= 1, got {value!r}")
-        if not (math.isfinite(self.tolerance_mm) and self.tolerance_mm > 0):
-            raise ValueError(f"tolerance_mm: must be a finite number > 0 mm, got "
-                             f"{self.tolerance_mm}")
-        if self.smooth_window is not None and self.smooth_window < 1:
-            raise ValueError(f"smooth_window: must be >= 1 node or None, got {self.smooth_window}")
+        check_settings(self)
 
 
 class SceneGrid:

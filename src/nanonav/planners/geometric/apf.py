@@ -27,7 +27,6 @@ vertices); the raw trail length is ``info["trail_length_mm"]``.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -35,11 +34,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.planners.api import PlanResult
+from nanonav.planners.geometric.base import GeometricPlanner
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, shortcut
 from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
 from nanonav.world.geometry import clearance, path_length
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
+from nanonav.world.validate import check_settings, flag, nonnegative, positive, whole
 
 FloatArray = NDArray[np.float64]
 _AXES = np.vstack([np.eye(3), -np.eye(3)])
@@ -65,43 +66,30 @@ class APFConfig:
         shortcut: shortcut the trail with exact line-of-sight checks.
     """
 
-    d_safe: float = D_SAFE
-    step_mm: float = 0.5
-    k_att: float = 1.0
-    k_rep: float = 4.0
-    influence_mm: float = 4.0
-    k_virtual: float = 40.0
-    virtual_radius_mm: float = 8.0
-    stall_window: int = 40
-    stall_progress: float = 2.0
-    walk_steps: int = 20
-    max_escapes: int = 25
-    max_steps_per_length: float = 12.0
-    shortcut: bool = True
+    d_safe: float = nonnegative(D_SAFE)
+    step_mm: float = positive(0.5)
+    k_att: float = positive(1.0)
+    k_rep: float = nonnegative(4.0)
+    influence_mm: float = positive(4.0)
+    k_virtual: float = nonnegative(40.0)
+    virtual_radius_mm: float = positive(8.0)
+    stall_window: int = whole(40, low=2)
+    stall_progress: float = nonnegative(2.0)
+    walk_steps: int = whole(20, low=0)
+    max_escapes: int = whole(25, low=0)
+    max_steps_per_length: float = positive(12.0)
+    shortcut: bool = flag(True)
 
     def __post_init__(self) -> None:
-        for name in ("step_mm", "k_att", "influence_mm", "virtual_radius_mm",
-                     "max_steps_per_length"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: must be a finite number > 0, got {value}")
-        for name in ("d_safe", "k_rep", "k_virtual", "stall_progress"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {value}")
-        if self.stall_window < 2 or self.walk_steps < 0 or self.max_escapes < 0:
-            raise ValueError("stall_window/walk_steps/max_escapes: need >= 2, >= 0, >= 0")
+        check_settings(self)
 
 
-class APFPlanner:
+class APFPlanner(GeometricPlanner):
     """Potential-field descent with virtual-obstacle + random-walk escapes (module docstring)."""
 
     name = "apf"
-    closed_loop = False
-    knowledge = ("full", "map")  # plans on the obstacle map
-
-    def __init__(self, config: APFConfig | None = None, **kwargs: float | int | bool):
-        self.config = config if config is not None else APFConfig(**kwargs)  # type: ignore[arg-type]
+    Config = APFConfig
+    config: APFConfig
 
     def _force(
         self, x: FloatArray, goal: FloatArray, scene_obs, size: FloatArray,

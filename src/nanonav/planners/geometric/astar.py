@@ -16,13 +16,13 @@ world's own :func:`~nanonav.world.geometry.path_clearance`) before it is returne
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from nanonav.planners.api import PlanResult
+from nanonav.planners.geometric.base import GeometricPlanner
 from nanonav.planners.grid import astar_search, endpoint_node
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, smooth_path
 from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
@@ -31,6 +31,7 @@ from nanonav.world.geometry import path_length
 from nanonav.world.grids import inflated_grid
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
+from nanonav.world.validate import check_settings, flag, nonnegative, positive, whole
 
 
 @dataclass(frozen=True)
@@ -53,20 +54,15 @@ class AStarConfig:
             octile A* alone, whatever the scene (the ski-rental rule). < 0: never switch.
     """
 
-    resolution: float = 1.0
-    d_safe: float = D_SAFE
-    max_nodes: int = 1 << 24
-    smooth: bool = True
-    smooth_rounds: int = 8
-    switch_after: int | None = None
+    resolution: float = positive(1.0)
+    d_safe: float = nonnegative(D_SAFE)
+    max_nodes: int = whole(1 << 24, low=8)
+    smooth: bool = flag(True)
+    smooth_rounds: int = whole(8, low=0)
+    switch_after: int | None = whole(None, optional=True)
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.resolution) and self.resolution > 0):
-            raise ValueError(f"resolution: must be a positive number of mm, got {self.resolution}")
-        if not (math.isfinite(self.d_safe) and self.d_safe >= 0):
-            raise ValueError(f"d_safe: must be >= 0 mm, got {self.d_safe}")
-        if self.max_nodes < 8:
-            raise ValueError(f"max_nodes: must be >= 8, got {self.max_nodes}")
+        check_settings(self)
 
     def grid_resolution(self, scene: Scene) -> float:
         """The grid step for ``scene``, mm: ``resolution``, coarsened only as far as needed to
@@ -78,15 +74,12 @@ class AStarConfig:
         return res
 
 
-class AStarPlanner:
+class AStarPlanner(GeometricPlanner):
     """Grid A* with exact shortcutting (see the module docstring)."""
 
     name = "astar"
-    closed_loop = False
-    knowledge = ("full", "map")  # plans on the obstacle map
-
-    def __init__(self, config: AStarConfig | None = None, **kwargs: float):
-        self.config = config if config is not None else AStarConfig(**kwargs)
+    Config = AStarConfig
+    config: AStarConfig
 
     def plan(
         self, scene: Scene, *, seed: int | None = None, budget: float | None = None

@@ -41,11 +41,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanonav.planners.api import PlanResult
+from nanonav.planners.geometric.base import GeometricPlanner
 from nanonav.planners.paths import ClearanceChecker, count_waypoints, smooth_path
 from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
 from nanonav.world.kernels import segment_clearance_kernel
 from nanonav.world.physics import D_SAFE
 from nanonav.world.scenes import Scene
+from nanonav.world.validate import check_settings, flag, nonnegative, positive, real, whole
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -78,30 +80,19 @@ class RRTStarConfig:
             and plots; off by default to keep results small).
     """
 
-    d_safe: float = D_SAFE
-    step_fraction: float = 0.05
-    goal_bias: float = 0.05
-    gamma_factor: float = 1.5
-    max_neighbours: int = 48
-    max_iterations: int | None = None
-    time_budget_s: float | None = 1.0
-    informed: bool = True
-    smooth: bool = True
-    keep_tree: bool = False
+    d_safe: float = nonnegative(D_SAFE)
+    step_fraction: float = real(0.05, low=0.0, high=1.0, low_open=True)
+    goal_bias: float = real(0.05, low=0.0, high=1.0, high_open=True)
+    gamma_factor: float = positive(1.5)
+    max_neighbours: int = whole(48, low=1)
+    max_iterations: int | None = whole(None, low=1, optional=True)
+    time_budget_s: float | None = real(1.0, low=0.0, low_open=True, optional=True)
+    informed: bool = flag(True)
+    smooth: bool = flag(True)
+    keep_tree: bool = flag(False)
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.d_safe) and self.d_safe >= 0):
-            raise ValueError(f"d_safe: must be >= 0 mm, got {self.d_safe}")
-        if not 0 < self.step_fraction <= 1:
-            raise ValueError(f"step_fraction: must be in (0, 1], got {self.step_fraction}")
-        if not 0 <= self.goal_bias < 1:
-            raise ValueError(f"goal_bias: must be in [0, 1), got {self.goal_bias}")
-        if not self.gamma_factor > 0 or self.max_neighbours < 1:
-            raise ValueError("gamma_factor/max_neighbours: must be > 0 and >= 1")
-        if self.max_iterations is not None and self.max_iterations < 1:
-            raise ValueError(f"max_iterations: must be >= 1 or None, got {self.max_iterations}")
-        if self.time_budget_s is not None and not self.time_budget_s > 0:
-            raise ValueError(f"time_budget_s: must be > 0 s or None, got {self.time_budget_s}")
+        check_settings(self)
         if self.max_iterations is None and self.time_budget_s is None:
             raise ValueError("max_iterations/time_budget_s: set at least one budget")
 
@@ -543,15 +534,12 @@ class _Tree:
         return self.pos[idx[::-1]].copy()
 
 
-class RRTStarPlanner:
+class RRTStarPlanner(GeometricPlanner):
     """RRT* with informed sampling (see the module docstring)."""
 
     name = "rrtstar"
-    closed_loop = False
-    knowledge = ("full", "map")  # plans on the obstacle map
-
-    def __init__(self, config: RRTStarConfig | None = None, **kwargs: float | int | None):
-        self.config = config if config is not None else RRTStarConfig(**kwargs)  # type: ignore[arg-type]
+    Config = RRTStarConfig
+    config: RRTStarConfig
 
     def _run(self, tree: _Tree, state: np.ndarray, hist: History, rng: np.random.Generator,
              geo: Geometry, frame: Frame, checker: ClearanceChecker, time_budget: float | None,

@@ -36,7 +36,6 @@ linear program is needed; the half-space construction is written here from the p
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -45,12 +44,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from nanonav.planners.api import PlanResult
 from nanonav.planners.geometric.astar import AStarConfig, AStarPlanner
-from nanonav.planners.registry import NavigatorInfo, registered
+from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
 from nanonav.planners.tracker import Tracker, velocity_cost
 from nanonav.world.geometry import clearance
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept
+from nanonav.world.validate import check_settings, nonnegative, positive
 
 FloatArray = NDArray[np.float64]
 
@@ -123,18 +123,13 @@ class OrcaConfig:
             mm.
     """
 
-    tau_s: float = 10.0
-    margin_mm: float = 1.0
-    side_step: float = 0.5
-    obstacle_margin_mm: float = 1.0
+    tau_s: float = positive(10.0)
+    margin_mm: float = positive(1.0)
+    side_step: float = nonnegative(0.5)
+    obstacle_margin_mm: float = positive(1.0)
 
     def __post_init__(self) -> None:
-        for name in ("tau_s", "margin_mm", "obstacle_margin_mm"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: must be a finite number > 0, got {value}")
-        if not (math.isfinite(self.side_step) and self.side_step >= 0):
-            raise ValueError(f"side_step: must be a finite number >= 0, got {self.side_step}")
+        check_settings(self)
 
 
 def project_into(v: FloatArray, point: FloatArray, normal: FloatArray, passes: int = 4
@@ -265,7 +260,7 @@ class OrcaNavigator:
     astar: AStarConfig = field(default_factory=AStarConfig)
     name: str = "orca"
     closed_loop: bool = False
-    knowledge: tuple[str, ...] = ("full", "map")
+    knowledge: tuple[str, ...] = GEOMETRIC_KNOWLEDGE  # it plans on the map
 
     def __post_init__(self) -> None:
         self._planner = AStarPlanner(self.astar)

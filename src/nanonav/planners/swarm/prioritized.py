@@ -36,11 +36,12 @@ from nanonav.planners.closed_loop.sipp import (
     chunk_boxes,
 )
 from nanonav.planners.geometric.astar import AStarConfig
-from nanonav.planners.registry import NavigatorInfo, registered
+from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE, NavigatorInfo, registered
 from nanonav.world.geometry import FAR
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept, Sensing
+from nanonav.world.validate import check_settings, nonnegative, whole
 
 FloatArray = NDArray[np.float64]
 
@@ -60,17 +61,12 @@ class PrioritizedConfig:
             plans again (earlier robots move on: a start boxed in by them opens up).
     """
 
-    slack_mm: float = 1.5
-    hold_s: float = 5.0
-    retry_every: int = 10
+    slack_mm: float = nonnegative(1.5)
+    hold_s: float = nonnegative(5.0)
+    retry_every: int = whole(10, low=1)
 
     def __post_init__(self) -> None:
-        for name in ("slack_mm", "hold_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {value}")
-        if self.retry_every < 1:
-            raise ValueError(f"retry_every: must be an integer >= 1, got {self.retry_every}")
+        check_settings(self)
 
 
 def reservation_table(paths: Sequence[TimedPath], mid: FloatArray, hold_s: float
@@ -201,7 +197,7 @@ class PrioritizedNavigator:
     prio: PrioritizedConfig = field(default_factory=PrioritizedConfig)
     name: str = "prioritized"
     closed_loop: bool = True
-    knowledge: tuple[str, ...] = ("full", "map")
+    knowledge: tuple[str, ...] = GEOMETRIC_KNOWLEDGE  # it plans on the map
 
     def controller(self, known: Sequence[Scene], *, physics: PhysicsParams,
                    sensing: Sensing) -> PrioritizedController:
