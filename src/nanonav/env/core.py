@@ -68,6 +68,7 @@ class Observer:
         self.readings = Readings(obs_mod.group_offsets(self.kind, config).record(),
                                  config.directions(), self.low, self.high)
         self._range = float(config.sensing_range_mm)
+        self._extra_groups = [g for g in obs_mod.EXTRA_GROUPS if g in self.layout]
         #: What a controller observing with this observer asks its percept for.
         self.senses = SensorSuite(movers="movers" in self.layout, robots="robots" in self.layout,
                                   readings=self.readings)
@@ -82,6 +83,8 @@ class Observer:
         self._check(sim.range, guidance)
         if sim.backend == "numba":
             out = sim.sense(idx, self.readings)
+            if not self._extra_groups:
+                return out
             movers = sim.sensed_movers(idx) if "movers" in self.layout else None
             robots = sim.sensed_robots(idx) if "robots" in self.layout else None
             self._extras(out, sim.pos[idx], sim.vel[idx], sim.physics.v_max, guidance, movers,
@@ -130,9 +133,7 @@ class Observer:
         """The groups computed outside the sensing kernel, into ``out`` (the reference
         computes them with the same functions, in :data:`~nanonav.env.observations.
         EXTRA_GROUPS` order)."""
-        for g in obs_mod.EXTRA_GROUPS:
-            if g not in self.layout:
-                continue
+        for g in self._extra_groups:
             sl = self.layout[g]
             if g == "guidance":
                 values = guidance
