@@ -135,7 +135,5 @@ def test_fails_in_a_trap_that_astar_solves() -> None:
     # It ends inside the cup, at its bottom: the local minimum.
     end = ex.trajectory[-1]
     assert 24.0 < end[0] < 36.0 and np.all(np.abs(end[1:] - 30.0) < 10.0)
-    if "astar" not in available_planners():
-        pytest.skip("the astar planner is not registered yet (planners/geometric/astar.py)")
     solved = solve(make_planner("astar"), sc, seed=0)
     assert solved.plan.success and solved.execution.success

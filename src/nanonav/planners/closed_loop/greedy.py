@@ -4,7 +4,9 @@ At each physics step the robot tries all 27 actions at once. For each it takes t
 velocity (clipped to the drive limit as the physics does) and checks the constant-velocity
 continuation of ``horizon`` steps from the current position with the exact segment test: the
 continuation is *safe* when it stays more than ``margin`` (default ``d_safe``) from every
-obstacle and wall (up to where it passes through the goal, if it does). Then, in order:
+obstacle and wall (up to where it passes through the goal, if it does); the continuation moves
+at the ground velocity, the command plus the flow the robot measures where it is (its percept's
+drift), so a current that would carry it into an obstacle counts. Then, in order:
 
 1. *approach*: among the safe actions whose continuation comes closer to the goal than the
    robot is now, take the one that passes closest to it;
@@ -30,7 +32,6 @@ fail: it flies into concave pockets and stays at their bottom until the step lim
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
@@ -40,9 +41,11 @@ from numpy.typing import NDArray
 
 from nanonav.planners.paths import ClearanceChecker
 from nanonav.planners.registry import NavigatorInfo, registered
+from nanonav.world.knowledge import LEVELS
 from nanonav.world.physics import PhysicsParams, candidate_velocities
 from nanonav.world.scenes import Scene
 from nanonav.world.sensing import Percept, Sensing, SensorSuite
+from nanonav.world.validate import check_settings, flag, real, whole
 
 FloatArray = NDArray[np.float64]
 
@@ -64,18 +67,13 @@ class GreedyConfig:
             controller: the policy never asks the drive for more than it can give.
     """
 
-    horizon: int = 10
-    margin_mm: float | None = None
-    slide: bool = True
-    allow_infeasible: bool = False
+    horizon: int = whole(10, low=1)
+    margin_mm: float | None = real(None, low=0.0, optional=True)
+    slide: bool = flag(True)
+    allow_infeasible: bool = flag(False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.horizon, int | np.integer) or self.horizon < 1:
-            raise ValueError(f"horizon: must be an integer >= 1 (steps), got {self.horizon!r}")
-        if self.margin_mm is not None and not (
-            math.isfinite(self.margin_mm) and self.margin_mm >= 0
-        ):
-            raise ValueError(f"margin_mm: must be a finite number >= 0 mm, got {self.margin_mm}")
+        check_settings(self)
 
 
 #: How the policy chose an action (counted in ``PlanResult.info["modes"]``).
@@ -106,7 +104,7 @@ class GreedyPlanner:
     physics: PhysicsParams = field(default_factory=PhysicsParams)
     name: str = "greedy"
     closed_loop: bool = True
-    knowledge: tuple[str, ...] = ("full", "map", "local")
+    knowledge: tuple[str, ...] = LEVELS  # it reads only what is near the robot
 
     @property
     def margin(self) -> float:
@@ -148,18 +146,10 @@ class GreedyPlanner:
             step_gap=gap[len(v) :],
         )
 
-    def choose(
-        self,
-        position: FloatArray,
-        velocity: FloatArray,
-        goal: FloatArray,
-        checker: ClearanceChecker,
-        drift: FloatArray | None = None,
-    ) -> tuple[int, str]:
-        """The action for one robot at ``position`` with ``velocity``, and the mode that chose
-        it (one of :data:`MODES`). ``checker`` holds the known obstacles and walls; ``drift``
-        the flow the robot measures (see :meth:`evaluate`)."""
-        c = self.evaluate(position, velocity, goal, checker, drift)
+    def choose(self, c: _Candidates, position: FloatArray, velocity: FloatArray,
+               goal: FloatArray) -> tuple[int, str]:
+        """The action for one robot at ``position`` with ``velocity`` given its candidates
+        ``c`` (:meth:`evaluate`), and the mode that chose it (one of :data:`MODES`)."""
         safe = c.usable & (c.horizon_gap > self.margin)
         if safe.any():
             here = float(np.linalg.norm(goal - position))
@@ -210,8 +200,9 @@ class GreedyController:
                 self.known[i] = scene
                 self.checkers[i] = ClearanceChecker(scene, self.policy.margin)
             drift = None if percept.drift is None else percept.drift[k]
-            actions[k], mode = self.policy.choose(percept.position[k], percept.velocity[k],
-                                                  percept.goal[k], self.checkers[i], drift)
+            pos, vel, goal = percept.position[k], percept.velocity[k], percept.goal[k]
+            cand = self.policy.evaluate(pos, vel, goal, self.checkers[i], drift)
+            actions[k], mode = self.policy.choose(cand, pos, vel, goal)
             self.modes[i][mode] += 1
         return actions
 
