@@ -1,5 +1,6 @@
-"""The package's layout rules (docs/design.md, *Layout*): a private name stays in its module,
-and the classical navigators know nothing of the learned ones."""
+"""The package's layout rules (docs/design.md, *Layout*): imports flow one way between the
+floors, a private name stays in its module, and the classical navigators know nothing of the
+learned ones."""
 
 from __future__ import annotations
 
@@ -59,3 +60,70 @@ def test_the_classical_navigators_name_no_learned_one() -> None:
              for path in sorted((SRC / "planners").rglob("*.py"))
              for n, line in enumerate(path.read_text().splitlines(), 1) if LEARNED.search(line)]
     assert not found, "planners/ names learned navigators:\n" + "\n".join(found)
+
+
+#: Each top package's floor: a module may import its own floor and the floors below it. env and
+#: planners share a floor but may not import each other; viz stands on world only.
+FLOORS = {"world": 0, "env": 1, "planners": 1, "agents": 2, "bench": 3, "cli": 4}
+MAY_IMPORT = {"viz": {"world", "viz"}, "models": set()}
+
+
+def _imported(path: Path, root: Path = SRC) -> list[tuple[int, str]]:
+    """``(line, module)`` of every nanonav import in ``path``, at any depth (lazy imports
+    inside functions count the same), relative imports resolved."""
+    package = ["nanonav", *path.relative_to(root).with_suffix("").parts[:-1]]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom):
+            base = package[:len(package) - node.level + 1] if node.level else []
+            module = ".".join([*base, *(node.module.split(".") if node.module else [])])
+            out.append((node.lineno, module))
+        elif isinstance(node, ast.Import):
+            out += [(node.lineno, alias.name) for alias in node.names]
+    return [(n, m) for n, m in out if m.split(".")[0] == "nanonav"]
+
+
+def _upward_imports(path: Path, root: Path = SRC) -> list[str]:
+    parts = path.relative_to(root).parts
+    own = parts[0] if len(parts) > 1 else None
+    found = []
+    for line, module in _imported(path, root):
+        target = module.split(".")[1] if module.count(".") else None
+        if own is None or target is None or target == own:
+            continue
+        if own in MAY_IMPORT or target in MAY_IMPORT:
+            allowed = target in MAY_IMPORT.get(own, set()) or (
+                target == "viz" and own in FLOORS)  # any floor may draw
+        else:
+            allowed = FLOORS[target] < FLOORS[own]
+        if not allowed:
+            found.append(f"{path.relative_to(root)}:{line}: {own} imports {module}")
+    return found
+
+
+def test_imports_flow_one_way_between_the_floors() -> None:
+    found = [hit for path in sorted(SRC.rglob("*.py")) for hit in _upward_imports(path)]
+    assert not found, "imports against the floors:\n" + "\n".join(found)
+
+
+def test_inference_does_not_import_training() -> None:
+    inference = ("policy.py", "planner.py", "models.py", "navigators.py", "settings.py",
+                 "checkpoints.py", "networks.py")
+    found = [f"{name}:{line}: {module}" for name in inference
+             for line, module in _imported(SRC / "agents" / name)
+             if module.startswith(("nanonav.agents.train", "nanonav.agents.dqn"))]
+    assert not found, found
+
+
+def test_the_floor_check_sees_an_upward_import(tmp_path: Path) -> None:
+    for folder, text in (("world", "from nanonav.env.config import EnvConfig\n"),
+                         ("env", "def f():\n    import nanonav.planners.flight\n"),
+                         ("planners", "from ..agents import policy\n"),
+                         ("viz", "from nanonav.planners import fly\n")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "probe.py").write_text(text)
+        assert len(_upward_imports(tmp_path / folder / "probe.py", tmp_path)) == 1, folder
+    (tmp_path / "agents").mkdir()
+    (tmp_path / "agents" / "ok.py").write_text("from nanonav.world import seeds\n"
+                                               "from . import filters\n")
+    assert _upward_imports(tmp_path / "agents" / "ok.py", tmp_path) == []

@@ -36,6 +36,18 @@ def test_each_registration_combines_its_filters() -> None:
     assert _kinds(make_planner("sgidqn", shield=False, tolerance=0.0)) == [Anticipation]
 
 
+def test_the_navigator_table_lists_the_filters_each_registration_combines() -> None:
+    from nanonav.planners.registry import navigators
+
+    learned = [info for info in navigators() if info.family == "learned"]
+    assert len(learned) >= 7
+    scene = generate(ScenarioSpec(50.0, "sphere", "simple", 0))
+    for info in learned:
+        nav = make_planner(info.name)
+        ctl = nav.controller([scene], physics=nav.physics, sensing=Sensing())
+        assert tuple(f.name for f in ctl.filters) == info.filters, info.name
+
+
 def test_registered_planners_use_the_tie_break_and_reject_a_negative_tolerance() -> None:
     assert make_planner("idqn").tolerance == TOLERANCE_DEFAULT > 0
     assert make_planner("idqn", tolerance=0.0).tolerance == 0.0
