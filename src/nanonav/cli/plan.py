@@ -81,7 +81,8 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
                   knowledge: str = DEFAULT_KNOWLEDGE) -> dict[str, Any]:
     """The ``nanonav plan --json`` object of one outcome (docs/design.md): ``planning_time_s``
     is the planning itself, ``startup_s`` the process's one-time costs before it (imports,
-    kernel loading, the navigator's unscored first flight)."""
+    kernel loading, the navigator's unscored first flight), to the millisecond (the process
+    clock it comes from ticks in hundredths)."""
     plan, ex = outcome.plan, outcome.execution
     swarm = {k: plan.info[k] for k in ("robot", "robot_contact") if k in plan.info}
     return {
@@ -96,7 +97,7 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
         "waypoints": int(plan.waypoints),
         "steps": int(ex.steps),
         "energy_left": float(ex.energy_left),
-        "startup_s": float(startup_s),
+        "startup_s": round(float(startup_s), 3),
         "knowledge": knowledge,
         **({"refused": str(plan.info["refused"])} if "refused" in plan.info else {}),
         "plan": np.asarray(plan.path, dtype=float).tolist(),
