@@ -105,3 +105,40 @@ def test_reduction_rate_and_spread():
     mu, sd = metrics.mean_spread([1.0, 2.0, 3.0])
     assert (mu, sd) == (2.0, 1.0)
     assert metrics.mean_spread([4.0]) == (4.0, 0.0)
+
+
+def _ended(reason):
+    row = _row("a", 1, reason == "goal", 60.0, 60.0, 50, 0.2)
+    row.update(reason=reason, straight_distance_mm=50.0)
+    return row
+
+
+def test_eval_summary_counts_every_failure_reason():
+    # nanonav eval's shares: success plus every failure reason adds up to the whole.
+    rows = [_ended(r) for r in ("goal", "collision", "non_finite", "no_path")]
+    rep = metrics.eval_summary("a", rows, batch=4, setting={})
+    assert (rep["non_finite"], rep["no_path"], rep["collision"]) == (0.25, 0.25, 0.25)
+    assert rep["success"] + sum(rep[k] for k in metrics.FAILURES) == pytest.approx(1.0)
+
+
+def test_robust_failure_table_counts_non_finite_only_where_it_happened():
+    from pathlib import Path
+
+    from nanonav.bench.results import Results
+    from nanonav.bench.suites.robust import robust_tables
+
+    def failures(reasons):
+        rows = [_ended(r) for r in reasons]
+        ratios = [metrics.bound_ratios(r, 100.0, PhysicsParams()) for r in rows]
+        res = Results(Path("."), {"cells": ["mixed/difficult/100"], "planners": ["a"]}, rows,
+                      PhysicsParams(), {("mixed/difficult/100", "a"):
+                                        metrics.aggregate(rows, ratios)})
+        (table,) = [t for t in robust_tables(res) if t.name == "robust_failures"]
+        return table.title, table.rows[0][2]
+
+    assert failures(["goal", "collision", "non_finite"]) == (
+        "Failures by condition (collision / timeout / energy / no_path / non_finite, of the "
+        "episodes)", "1 / 0 / 0 / 0 / 1")
+    assert failures(["goal", "timeout"]) == (
+        "Failures by condition (collision / timeout / energy / no_path, of the episodes)",
+        "0 / 1 / 0 / 0")

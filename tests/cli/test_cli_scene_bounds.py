@@ -86,7 +86,7 @@ def _strict(line: str) -> dict[str, Any]:
 def test_every_number_is_refused_by_name_or_flies_finite(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], flow: int, leaf: str) -> None:
     field = leaf.split("[")[0] if leaf.endswith("]") else leaf  # velocity[0] -> velocity
-    flown = 0
+    refused = []
     for value in VALUES:
         data = copy.deepcopy({**BASE, "flow": FLOWS[flow]})
         _set(data, leaf, value)
@@ -96,6 +96,7 @@ def test_every_number_is_refused_by_name_or_flies_finite(
         out, err = capsys.readouterr()
         if rc == 2:
             assert err.count("\n") == 1 and field in err, (value, err)
+            refused.append(value)
             continue
         assert rc == 0, (value, err)
         rows = [_strict(line) for line in out.splitlines()]
@@ -105,8 +106,7 @@ def test_every_number_is_refused_by_name_or_flies_finite(
             assert row["reason"] in REASONS and row["success"] == (row["reason"] == "goal")
             assert row["steps"] == len(row["path"]) - 1
             assert all(abs(x) < 1e4 for p in row["path"] for x in p)  # bounded
-        flown += 1
-    assert not math.isnan(flown)
+    assert any(math.isnan(v) for v in refused)  # NaN is never a number a file may hold
 
 
 @pytest.mark.parametrize(("key", "cap"), [("movers", 1000), ("robots", 1000)])

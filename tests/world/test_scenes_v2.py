@@ -366,6 +366,11 @@ def test_noise_and_limits_rules(path: str, value: Any, field: str) -> None:
     assert rejects(edited(path, value), field)
 
 
+def test_a_too_strong_disturbance_names_its_unit_and_the_peclet_floor() -> None:
+    msg = rejects(edited("noise", {"disturbance_D": 1e300}), "noise.disturbance_D")
+    assert "mm^2/s" in msg and "Peclet number" in msg and "at least 0.01" in msg
+
+
 def test_unknown_top_level_key_in_v2_and_unknown_format() -> None:
     msg = rejects(edited("wind", 1.0), "wind")
     assert "unknown field" in msg

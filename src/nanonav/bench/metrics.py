@@ -33,7 +33,11 @@ from typing import Any
 
 import numpy as np
 
+from nanonav.planners.api import REASONS
 from nanonav.world.physics import PhysicsParams
+
+#: The ends of an episode that are failures, in the order reports list them.
+FAILURES = tuple(r for r in REASONS if r != "goal")
 
 #: z of a two-sided 95% normal interval.
 Z95 = 1.959963984540054
@@ -231,7 +235,7 @@ def eval_summary(name: str, rows: list[dict[str, Any]], *, batch: int,
     return {
         "planner": name, "episodes": n, "success": len(wins) / n,
         "success_ci95": list(wilson_interval(len(wins), n)),
-        **{k: reasons.count(k) / n for k in ("collision", "timeout", "energy")},
+        **{k: reasons.count(k) / n for k in FAILURES},
         "mean_path_mm": statistics.fmean(r["path_length_mm"] for r in wins) if wins else None,
         "mean_path_ratio": (statistics.fmean(r["path_length_mm"] / r["straight_distance_mm"]
                                              for r in wins) if wins else None),

@@ -78,8 +78,15 @@ def _eval(args: argparse.Namespace) -> int:
         print(f"{name}: success {100 * report['success']:.1f}% (95% CI {100 * lo:.1f}-"
               f"{100 * hi:.1f}) over {report['episodes']} scenes | collision "
               f"{100 * report['collision']:.1f}% timeout {100 * report['timeout']:.1f}% energy "
-              f"{100 * report['energy']:.1f}% | path "
+              f"{100 * report['energy']:.1f}%{_other_failures(report)} | path "
               f"{'n/a' if path_mm is None else f'{path_mm:.1f} mm'} | "
               f"{1e3 * report['planning_time_per_path_s']:.2f} ms/path "
               f"(batch {report['batch_size']})")
     return 0
+
+
+def _other_failures(report: dict) -> str:
+    """The failure reasons beyond collision, timeout and energy that occurred (`` no_path
+    2.0%``), so the printed shares add up with success to 100%."""
+    return "".join(f" {k} {100 * report[k]:.1f}%" for k in ("no_path", "non_finite")
+                   if report.get(k))

@@ -70,13 +70,15 @@ def keys(
 
 
 def bounded(value: Any, name: str, *, low: float = 0.0, strict: bool = True,
-             high: float = math.inf) -> float:
-    """A finite number > low (``strict``) or >= low, and <= high."""
+             high: float = math.inf, hint: str = "") -> float:
+    """A finite number > low (``strict``) or >= low, and <= high; a refusal ends with
+    ``hint`` (its unit, what the bound means) in parentheses."""
     x = number(value, name)
+    why = f" ({hint})" if hint else ""
     if x < low or (strict and x == low):
-        raise SceneError(f"{name}: must be {'>' if strict else '>='} {low:g}, got {x}")
+        raise SceneError(f"{name}: must be {'>' if strict else '>='} {low:g}, got {x}{why}")
     if x > high:
-        raise SceneError(f"{name}: must be <= {high:g}, got {x:g}")
+        raise SceneError(f"{name}: must be <= {high:g}, got {x:g}{why}")
     return x
 
 

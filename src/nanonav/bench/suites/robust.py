@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from nanonav.bench.grid import Cell, PlannerEntry, Suite
+from nanonav.bench.metrics import FAILURES
 from nanonav.bench.results import Results
 from nanonav.bench.suites.lineups import classical, guided, learned
 from nanonav.bench.tables import Table, label, num, raw_fields, renders, success_text
@@ -67,8 +68,12 @@ def robust_tables(res: Results) -> list[Table]:
     labels = res.manifest.get("cell_labels", {})
     header = ["Condition", "Knowledge"] + [label(p) for p in res.planners]
     succ = Table("robust_success", "Success % [95% CI] by condition", list(header))
-    fail = Table("robust_failures", "Failures by condition (collision / timeout / energy / "
-                 "no_path, of the episodes)", list(header))
+    # Every failure reason that occurs is counted; non_finite (a flow or noise beyond float
+    # range, which no scene file can hold) only gets a place when some episode ended so.
+    shown = [k for k in FAILURES if k != "non_finite"
+             or any(r["reason"] == k for r in res.rows)]
+    fail = Table("robust_failures", f"Failures by condition ({' / '.join(shown)}, of the "
+                 "episodes)", list(header))
     length = Table("robust_length", "Executed length / best known path (median, successes)",
                    list(header))
     levels = {r["cell"]: r.get("knowledge", "map") for r in res.rows}
@@ -89,7 +94,7 @@ def robust_tables(res: Results) -> list[Table]:
                 continue
             row_s.append(success_text(st))
             row_f.append(" / ".join(str(st.reasons.get(k, 0))
-                                    for k in ("collision", "timeout", "energy", "no_path")))
+                                    for k in shown))
             row_l.append(num(st.length_ratio_median, 3))
             succ.raw.append({"condition": name, "knowledge": levels[key], "planner": p,
                              **raw_fields(st)})

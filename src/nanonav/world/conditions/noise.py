@@ -45,7 +45,9 @@ def read(data: dict[str, Any], size: tuple[float, float, float]) -> dict[str, An
         return {}
     keys(data["noise"], "noise", {"disturbance_D"})
     return {"noise": Noise(bounded(data["noise"]["disturbance_D"], "noise.disturbance_D",
-                                   strict=False, high=MAX_DISTURBANCE_D))}
+                                   strict=False, high=MAX_DISTURBANCE_D,
+                                   hint=f"mm^2/s; the Peclet number v_max * 1 mm / D is at "
+                                        f"least {MIN_PECLET:g}"))}
 
 
 def write(scene: Any) -> dict[str, Any]:
