@@ -5,6 +5,7 @@ Each rule has a case here whose message must start with the field it names.
 
 from __future__ import annotations
 
+import math
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -364,6 +365,19 @@ OTHER_CASES = [
 @pytest.mark.parametrize(("path", "value", "field"), OTHER_CASES)
 def test_noise_and_limits_rules(path: str, value: Any, field: str) -> None:
     assert rejects(edited(path, value), field)
+
+
+def test_an_oscillator_is_checked_where_its_phase_puts_it_at_t0() -> None:
+    # movers[1] swings 15 mm along y about (60, 50, 50); a phase of pi/2 starts it at
+    # (60, 65, 50). With the start moved there, only the true position at t = 0 is refused.
+    phased = edited("movers[1].motion.phase", math.pi / 2)
+    on_start = edit(phased, "start", [60.0, 65.0, 50.0])
+    on_start = edit(on_start, "robots[0].start", [60.0, 65.0, 50.0])
+    msg = rejects(on_start, "movers[1].center")
+    assert "at centre + amplitude sin(phase)" in msg and "from start" in msg
+    # The same start beside the unphased swing's centre at t = 0 is clear of it.
+    clear = edit(edited("start", [60.0, 65.0, 50.0]), "robots[0].start", [60.0, 65.0, 50.0])
+    assert from_dict(clear).movers[1].motion.phase == 0.0
 
 
 def test_a_too_strong_disturbance_names_its_unit_and_the_peclet_floor() -> None:

@@ -193,8 +193,9 @@ def _gates(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list
     out = []
     for i in range(n):
         centre = s + (i + 1) / (n + 1) * (g - s)
-        # The scene format's rule for a mover's centre (the validator's, exactly: a scene that
-        # was valid before this check still is): d_safe beyond contact from every end.
+        # The layout's rule: a gate's centre keeps d_safe beyond contact from every end (so
+        # the swing crosses the line between them); where it is at t = 0 is checked below, as
+        # the scene format checks it.
         gap = np.linalg.norm(ends - np.array(_tuple(centre)), axis=1) - r - scene.robot_radius
         if gap.min() < D_SAFE:
             reach = r + scene.robot_radius + D_SAFE

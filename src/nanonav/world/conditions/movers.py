@@ -148,11 +148,16 @@ def check(scene: Any) -> None:
              ("start", "goal")]
     for i, m in enumerate(scene.movers):
         reach = m.radius + scene.robot_radius
+        # Where the mover is at t = 0: an oscillator is at centre + amplitude sin(phase).
+        at = mover_position(m, 0.0, scene.size)
+        where = ("" if isinstance(m.motion, LinearMotion) else
+                 " (at centre + amplitude sin(phase))")
         for name, point in ends:
-            clearance = float(surface_distance(point, [m.center], [reach])[0])
+            clearance = float(surface_distance(point, [at], [reach])[0])
             if clearance < D_SAFE:
-                raise SceneError(f"movers[{i}].center: at t = 0 the mover is {clearance:.3g} mm "
-                                 f"from {name}, must be at least d_safe = {D_SAFE:g} mm")
+                raise SceneError(f"movers[{i}].center: at t = 0 the mover{where} is "
+                                 f"{clearance:.3g} mm from {name}, must be at least d_safe = "
+                                 f"{D_SAFE:g} mm")
 
 
 def motion_from_dict(raw: Any, name: str, size: tuple[float, float, float]) -> Motion:
