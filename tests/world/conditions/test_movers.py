@@ -139,6 +139,21 @@ def test_sub_steps_keep_the_chord_deviation_within_the_tolerance() -> None:
                                                         1.0 / MAX_SUBSTEPS) > CHORD_TOLERANCE_MM
 
 
+def _hits_and_sampled_distance(mover, a, b, t0, dt, robot_r, n_samples):
+    """The reference's contacts of steps a -> b over [t0, t0 + dt] (the compiled test asserted
+    equal to them), the mover's true centre at ``n_samples`` times of the step, and each step's
+    minimum sampled centre distance to it."""
+    hits = mover_hits(a, b, t0, dt, [mover], SIZE, robot_r)
+    recs, counts = pack_movers([[mover]], [SIZE])
+    np.testing.assert_array_equal(
+        mover_hits_compiled(recs, counts, 0, a, b, t0, dt, robot_r), hits)
+    t = np.linspace(t0, t0 + dt, n_samples)
+    s = ((t - t0) / dt)[None, :, None]
+    c = mover_position(mover, t, SIZE)
+    d = np.linalg.norm(a[:, None] + s * (b - a)[:, None] - c[None], axis=-1).min(axis=1)
+    return hits, c, d
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_oscillator_contact_against_a_finely_sampled_sine(seed: int) -> None:
     """Oscillators with periods from 0.1 dt to 5 dt and swings up to 30 mm, robots flying
@@ -163,14 +178,7 @@ def test_oscillator_contact_against_a_finely_sampled_sine(seed: int) -> None:
         a = (np.array(mover.center) + rng.uniform(-1, 1, (30, 1)) * amp
              + rng.normal(0, mover.radius + 1.0, (30, 3)))
         b = a + rng.normal(0, 1.5, (30, 3))
-        hits = mover_hits(a, b, t0, dt, [mover], SIZE, robot_r)
-        recs, counts = pack_movers([[mover]], [SIZE])
-        np.testing.assert_array_equal(
-            mover_hits_compiled(recs, counts, 0, a, b, t0, dt, robot_r), hits)
-        t = np.linspace(t0, t0 + dt, n_samples)
-        s = ((t - t0) / dt)[None, :, None]
-        c = mover_position(mover, t, SIZE)
-        d = np.linalg.norm(a[:, None] + s * (b - a)[:, None] - c[None], axis=-1).min(axis=1)
+        hits, c, d = _hits_and_sampled_distance(mover, a, b, t0, dt, robot_r, n_samples)
         omega = 2 * math.pi / period
         speed = np.linalg.norm(b - a, axis=1) / dt + np.linalg.norm(amp) * omega
         slack = 0.5 * speed * dt / (n_samples - 1)
@@ -231,14 +239,7 @@ def test_never_tunnels_against_a_finely_sampled_reference(seed: int) -> None:
         t0, dt = float(rng.integers(0, 500)), 1.0
         a = rng.uniform(0, SIZE, (40, 3))
         b = a + rng.normal(0, 10, (40, 3))
-        hits = mover_hits(a, b, t0, dt, [mover], SIZE, robot_r)
-        recs, counts = pack_movers([[mover]], [SIZE])
-        np.testing.assert_array_equal(
-            mover_hits_compiled(recs, counts, 0, a, b, t0, dt, robot_r), hits)
-        t = np.linspace(t0, t0 + dt, n_samples)
-        s = ((t - t0) / dt)[None, :, None]
-        c = mover_position(mover, t, SIZE)
-        d = np.linalg.norm(a[:, None] + s * (b - a)[:, None] - c[None], axis=-1).min(axis=1)
+        hits, c, d = _hits_and_sampled_distance(mover, a, b, t0, dt, robot_r, n_samples)
         speed = np.linalg.norm(b - a, axis=1) + np.abs(np.diff(c, axis=0)).sum(1).max() * (
             n_samples - 1)
         slack = speed / (n_samples - 1)
