@@ -285,13 +285,21 @@ def _collides(i, si, a, d, seg, centers, radii, bmin, bmax, radius, skin, list_i
 
 
 @njit(cache=True, inline="always")
-def _finite_or_stay(q, a):
-    """Whether the step's end ``q`` is finite; if not (beyond float range), ``q`` becomes its
-    start ``a``: the robot stays and the episode ends there (event 6)."""
-    if math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(q[2]):
-        return True
-    q[0], q[1], q[2] = a[0], a[1], a[2]
-    return False
+def _step_segment(a, q, d):
+    """The step a -> q into ``d`` (q - a) and its length, and whether ``q`` is finite. A step
+    whose end left float range (event 6) becomes no step at all: ``q`` is set to ``a``, so the
+    robot stays where it was. q can only have left float range if the length did, so q itself
+    is checked only then (checked on every step, it slowed the whole flight loop)."""
+    for k in range(3):
+        d[k] = q[k] - a[k]
+    seg = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    if math.isfinite(seg) or (math.isfinite(q[0]) and math.isfinite(q[1])
+                              and math.isfinite(q[2])):
+        return seg, True
+    for k in range(3):
+        q[k] = a[k]
+        d[k] = 0.0
+    return 0.0, False
 
 
 @njit(cache=True, inline="always")
@@ -360,16 +368,13 @@ def _fly_rows(lo, hi, rows, actions, interval, consts, robots, slots, broad, noi
                 for k in range(3):
                     q[k] += std * samples[noise_ptr[i], i, k]
                 noise_ptr[i] += 1
-            finite = _finite_or_stay(q, a)
-            for k in range(3):
-                d[k] = q[k] - a[k]
+            seg, finite = _step_segment(a, q, d)
             ne = max(energy[i] - (c.k_d * speed * speed + c.idle_power) * c.dt / e0[i], 0.0)
             ev = 4 if ne <= 0.0 else 0
             if _passes_goal(a, d, goal, i, c.goal_radius):
                 ev = 1
             if wall_gap(q, size, i) < 0.0:
                 ev = 3
-            seg = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
             # A segment shorter than the clearance at its start cannot reach any obstacle.
             if seg >= obs_dist[i] and _collides(i, si, a, d, seg, centers, radii, bmin, bmax,
                                                 radius, skin, list_idx, list_n, list_origin):
