@@ -93,3 +93,26 @@ def test_the_installed_command_refuses_an_endless_budget_while_parsing() -> None
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1
     assert "error: argument --budget: must be" in proc.stderr  # the parser's, not the run's
+
+
+def test_version_prints_the_installed_version(capsys) -> None:
+    from importlib.metadata import version
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"nanonav {version('nanonav')}\n"
+
+
+def test_print_config_needs_no_run_folder_but_training_does(capsys) -> None:
+    assert main(["train", "--preset", "paper", "--print-config"]) == 0
+    assert '"preset": "paper"' in capsys.readouterr().out
+    for words in (["train", "--steps", "10"], ["train", "--resume", "--print-config"]):
+        assert main(words) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--out: give the run folder" in err
+
+
+def test_descriptions_print_percent_signs_once(capsys) -> None:
+    # argparse %-formats help strings, never descriptions: a "%%" there prints as it is.
+    assert main(["eval", "--help"]) == 0
+    text = capsys.readouterr().out
+    assert "Wilson 95% interval" in text and "%%" not in text

@@ -12,7 +12,7 @@ from nanonav.world.generators import DIFFICULTIES, families
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("eval", help="evaluate a trained agent on unseen scenes",
                        description="Greedy rollouts on scenes whose seeds are disjoint from "
-                       "every training seed; success with its Wilson 95%% interval, failure "
+                       "every training seed; success with its Wilson 95% interval, failure "
                        "reasons, executed path length and planning time per path.")
     p.add_argument("checkpoint", help="model file (model.pt / checkpoint.pt) or a shipped "
                    "model name (dqn, idqn)")

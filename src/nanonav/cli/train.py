@@ -22,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--minutes", type=MINUTES, default=None, help="budget in wall-clock minutes")
     p.add_argument("--seed", type=SEED, default=None,
                    help="master seed, same seed same run (default 0; with --resume: the run's)")
-    p.add_argument("--out", required=True, help="run folder, e.g. runs/idqn")
+    p.add_argument("--out", default=None,
+                   help="run folder, e.g. runs/idqn (needed except with --print-config)")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in --out from its last checkpoint")
     p.add_argument("--n-envs", type=N_ENVS, default=None, help="override env.n_envs")
@@ -46,6 +47,8 @@ def _train(args: argparse.Namespace) -> int:
 
     from nanonav.agents.train import Budget, config_from_preset, saved_config, train
 
+    if args.out is None and (args.resume or not args.print_config):
+        raise UsageError("--out: give the run folder, e.g. --out runs/idqn")
     if args.steps is None and args.minutes is None and not args.print_config:
         raise UsageError("give a budget: --steps N or --minutes M")
     if args.resume:  # options left out mean the run's own; given ones must match it
