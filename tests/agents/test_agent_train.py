@@ -11,6 +11,7 @@ import torch
 
 import nanonav.agents.planner  # noqa: F401  (registers the dqn and idqn planners)
 from nanonav.agents.checkpoints import load_checkpoint
+from nanonav.agents.filters import ROUTE_TOLERANCE, TOLERANCE_DEFAULT
 from nanonav.agents.train import Budget, TrainConfig, config_from_preset, train
 from nanonav.bench.metrics import wilson_interval
 from nanonav.cli import main
@@ -135,6 +136,24 @@ def test_eval_cli_json_on_unseen_scenes(tiny_run: Path, capsys: pytest.CaptureFi
     assert rep["planning_time_per_path_s"] > 0
     rc = main(["eval", str(tiny_run / "model.pt"), "--episodes", "2", "--size", "50"])
     assert rc == 0 and "success" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("spec", "planner", "shield", "tolerance"), [
+    ("gidqn", "gidqn", True, ROUTE_TOLERANCE),  # flown with its own filters, as registered
+    ("dqn-paper", "dqn-paper", False, 0.0),      # the paper's model flies bare
+    ("idqn", "idqn", True, TOLERANCE_DEFAULT),
+])
+def test_eval_of_a_shipped_model_flies_its_registered_navigator(
+        spec: str, planner: str, shield: bool, tolerance: float,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["eval", spec, "--size", "50", "--episodes", "2", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["planner"] == planner
+    assert (rep["setting"]["shield"], rep["setting"]["tolerance"]) == (shield, tolerance)
+    assert main(["eval", spec, "--size", "50", "--episodes", "2", "--no-shield",
+                 "--tolerance", "0", "--json"]) == 0
+    bare = json.loads(capsys.readouterr().out)["setting"]
+    assert (bare["shield"], bare["tolerance"]) == (False, 0.0)
 
 
 def test_cli_bad_input_exits_2_with_one_line(tmp_path: Path,

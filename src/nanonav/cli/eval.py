@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+from typing import Any
 
 from nanonav.cli import UsageError, json_text
 from nanonav.cli.options import BATCH, EPISODES, GENERATE_SIZE, SEED, TOLERANCE
@@ -14,8 +16,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Greedy rollouts on scenes whose seeds are disjoint from "
                        "every training seed; success with its Wilson 95% interval, failure "
                        "reasons, executed path length and planning time per path.")
-    p.add_argument("checkpoint", help="model file (model.pt / checkpoint.pt) or a shipped "
-                   "model name (dqn, idqn)")
+    p.add_argument("checkpoint", help="a shipped model's name (dqn, idqn, gidqn, ...: that "
+                   "navigator as registered, its action filters included) or a model file "
+                   "(model.pt / checkpoint.pt: flown as its algorithm's navigator)")
     p.add_argument("--size", type=GENERATE_SIZE, default=100.0, help="workspace side L in mm")
     p.add_argument("--kind", default="mixed", choices=families(), help="scene family")
     p.add_argument("--difficulty", default="difficult", choices=tuple(DIFFICULTIES),
@@ -27,10 +30,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="test: seeds from EVAL_SEED_OFFSET up (report these); validation: "
                    "seeds just below it (compare settings on these, never on test)")
     p.add_argument("--no-shield", action="store_true",
-                   help="the bare policy, without the collision shield of the planners")
+                   help="without the collision shield (a shipped model otherwise flies as "
+                   "registered; a file with the shield)")
     p.add_argument("--tolerance", type=TOLERANCE, default=None, metavar="Q",
-                   help="near-greedy goal tie-break in Q units (default: the planners', "
-                   "0.2; 0 is the plain greedy policy)")
+                   help="near-greedy tie-break in Q units (default: the navigator's own; 0.2 "
+                   "for a model file; 0 is the plain greedy policy)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_eval)
 
@@ -46,16 +50,28 @@ def _eval(args: argparse.Namespace) -> int:
     from nanonav.bench.rows import RowLog
     from nanonav.bench.run import ROWS_FILE, run_suite
     from nanonav.bench.suites import Cell, PlannerEntry, Suite
+    from nanonav.planners import make_planner
     from nanonav.world.seeds import eval_seeds
 
-    tolerance = TOLERANCE_DEFAULT if args.tolerance is None else args.tolerance
-    if not tolerance >= 0.0:
+    if args.tolerance is not None and not args.tolerance >= 0.0:
         raise UsageError(f"--tolerance: must be >= 0 (Q units), got {args.tolerance}")
-    path = resolve_checkpoint(args.checkpoint)
-    name = LearnedPlanner.from_checkpoint(path).name  # checks the file; its algorithm
+    given: dict[str, Any] = {} if not args.no_shield else {"shield": False}
+    if args.tolerance is not None:
+        given["tolerance"] = float(args.tolerance)
+    name = _shipped_navigator(args.checkpoint)
+    if name is not None:  # a shipped model: its navigator as registered, filters and all
+        planner = make_planner(name, **given)
+        kwargs = tuple(given.items())
+    else:  # a model file: flown as its algorithm's navigator flies its own model
+        path = resolve_checkpoint(args.checkpoint)
+        given.setdefault("tolerance", TOLERANCE_DEFAULT)
+        planner = LearnedPlanner.from_checkpoint(path, shield=given.get("shield", True),
+                                                 tolerance=given["tolerance"])
+        name = planner.name  # its algorithm (the file is checked here)
+        kwargs = (("checkpoint", str(path)), ("shield", planner.shield),
+                  ("tolerance", planner.tolerance))
     seeds = eval_seeds(args.episodes, args.seed, args.split)
-    entry = PlannerEntry(name, kwargs=(("checkpoint", str(path)), ("shield", not args.no_shield),
-                                       ("tolerance", float(tolerance))))
+    entry = PlannerEntry(name, kwargs=kwargs)
     suite = Suite(name="eval", description=f"{name} on unseen {args.kind} scenes",
                   planners=(entry,), cells=(Cell(args.kind, args.difficulty, args.size),),
                   episodes=args.episodes, seed_base=seeds[0], split=args.split,
@@ -68,7 +84,7 @@ def _eval(args: argparse.Namespace) -> int:
         raise UsageError(f"no scene was flown ({why or 'no rows'})")
     setting = {"size": args.size, "kind": args.kind, "difficulty": args.difficulty,
                "seed": args.seed, "split": args.split, "checkpoint": args.checkpoint,
-               "shield": not args.no_shield, "tolerance": tolerance}
+               "shield": planner.shield, "tolerance": planner.tolerance}
     report = eval_summary(name, rows, batch=min(args.batch, args.episodes), setting=setting)
     if args.json:
         print(json_text(report))
@@ -85,7 +101,16 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def _other_failures(report: dict) -> str:
+def _shipped_navigator(spec: str) -> str | None:
+    """The registered learned navigator whose shipped model ``spec`` names (``gidqn``), or
+    None for a model file."""
+    from nanonav.planners import navigators
+
+    return next((n.name for n in navigators() if n.family == "learned" and n.checkpoint == spec
+                 and not os.path.exists(spec)), None)
+
+
+def _other_failures(report: dict[str, Any]) -> str:
     """The failure reasons beyond collision, timeout and energy that occurred (`` no_path
     2.0%``), so the printed shares add up with success to 100%."""
     return "".join(f" {k} {100 * report[k]:.1f}%" for k in ("no_path", "non_finite")
