@@ -36,13 +36,20 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from nanonav.world import seeds
-from nanonav.world.conditions.flows import FLOW_TYPES, MAX_CELLS, PROFILES, FlowSpec, draw_flow
+from nanonav.world.conditions.flows import (
+    FLOW_TYPES,
+    PROFILES,
+    FlowSpec,
+    check_wavelength,
+    draw_flow,
+)
 from nanonav.world.conditions.movers import (
     MAX_MOVERS,
     MIN_PERIOD_S,
     LinearMotion,
     Mover,
     OscillateMotion,
+    oscillator_top_speed,
 )
 from nanonav.world.conditions.noise import MIN_PECLET, Noise
 from nanonav.world.conditions.robots import MAX_ROBOT_RADIUS_MM, MAX_ROBOTS, Robot
@@ -57,7 +64,7 @@ from nanonav.world.generators import (
 )
 from nanonav.world.geometry import random_perpendicular, rounded
 from nanonav.world.physics import D_SAFE, MAX_SPEED_MM_S, MAX_SPEED_V_MAX, PhysicsParams
-from nanonav.world.scenes import Scene
+from nanonav.world.scenes import Scene, SceneError
 from nanonav.world.validate import check_settings, nonnegative, one_of, positive, real, whole
 
 #: The flows a generated scene may get: none, or one of the scene format's flow types.
@@ -141,19 +148,16 @@ def _across(direction: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return v
 
 
-_tuple = rounded
-
 
 def _flow(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> FlowSpec | None:
     if cond.flow == "none":
         return None
     speed = round(cond.flow_speed * PhysicsParams().v_max, 9)
-    if cond.flow in ("taylor_green", "abc"):
-        floor = float(scene.size_array.max()) / MAX_CELLS
-        if not cond.wavelength >= floor:
-            raise GenerationError(f"wavelength: must be at least {floor:g} mm in a "
-                                  f"{scene.size_array.max():g} mm workspace (at most "
-                                  f"{MAX_CELLS} cells across it), got {cond.wavelength:g}")
+    if cond.flow in ("taylor_green", "abc"):  # the reader's floor, named as the spec names it
+        try:
+            check_wavelength(float(cond.wavelength), scene.size, "wavelength")
+        except SceneError as exc:
+            raise GenerationError(str(exc)) from None
     return draw_flow(cond.flow, speed, wavelength=float(cond.wavelength),
                      profile=cond.flow_profile, line=scene.goal_array - scene.start_array,
                      rng=rng)
@@ -183,7 +187,7 @@ def _movers(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> lis
         else:
             raise GenerationError(f"movers: no room for mover {i} clear of the starts and goals")
         v = rng.standard_normal(3)
-        out.append(Mover(_tuple(c), r, LinearMotion(_tuple(speed * v / np.linalg.norm(v), 9))))
+        out.append(Mover(rounded(c), r, LinearMotion(rounded(speed * v / np.linalg.norm(v), 9))))
     return out
 
 
@@ -196,7 +200,7 @@ def _gates(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list
         # The layout's rule: a gate's centre keeps d_safe beyond contact from every end (so
         # the swing crosses the line between them); where it is at t = 0 is checked below, as
         # the scene format checks it.
-        gap = np.linalg.norm(ends - np.array(_tuple(centre)), axis=1) - r - scene.robot_radius
+        gap = np.linalg.norm(ends - np.array(rounded(centre)), axis=1) - r - scene.robot_radius
         if gap.min() < D_SAFE:
             reach = r + scene.robot_radius + D_SAFE
             most = max(int(np.linalg.norm(g - s) / reach) - 1, 0)
@@ -212,19 +216,19 @@ def _gates(cond: ConditionsSpec, scene: Scene, rng: np.random.Generator) -> list
                 break
         else:
             raise GenerationError(f"gates: gate {i} cannot clear the starts and goals at t = 0")
-        motion = OscillateMotion(_tuple(swing), float(cond.gate_period), round(phase, 9))
-        out.append(Mover(_tuple(centre), r, motion))
+        motion = OscillateMotion(rounded(swing), float(cond.gate_period), round(phase, 9))
+        out.append(Mover(rounded(centre), r, motion))
     return out
 
 
 def _check_swing(cond: ConditionsSpec, swing: np.ndarray, scene: Scene) -> None:
     """The scene format's rules for an oscillating mover's motion (as the reader has them):
     its swing fits the workspace on each axis, its top speed is within the speed cap."""
-    written = _tuple(swing)
+    written = rounded(swing)
     if np.any(np.abs(np.asarray(written)) > scene.size_array):
         raise GenerationError(f"gate_amplitude: a {cond.gate_amplitude:g} mm swing does not "
                               f"fit the {scene.size_array.min():g} mm workspace")
-    top = 2.0 * math.pi * math.hypot(*written) / cond.gate_period
+    top = oscillator_top_speed(written, cond.gate_period)
     if top > MAX_SPEED_MM_S:
         raise GenerationError(f"gate_period: a {cond.gate_amplitude:g} mm swing every "
                               f"{cond.gate_period:g} s moves at {top:.4g} mm/s, more than "
@@ -250,7 +254,7 @@ def _robots(cond: ConditionsSpec, scene: Scene, spec: ScenarioSpec,
             new_goals = new if swap else goal[None]
             if (_apart(starts, new, gap) and _apart(goals, new_goals, gap)
                     and clear_of(np.stack([start, goal]), obs, spec.endpoint_margin)):
-                cand = replace(scene, start=_tuple(start), goal=_tuple(goal))
+                cand = replace(scene, start=rounded(start), goal=rounded(goal))
                 if is_feasible(cand, spec.d_safe, spec.check_resolution):
                     robots.append(Robot(cand.start, cand.goal))
                     if swap and len(robots) < cond.robots:

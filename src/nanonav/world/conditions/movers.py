@@ -178,9 +178,15 @@ def motion_from_dict(raw: Any, name: str, size: tuple[float, float, float]) -> M
             raise SceneError(f"{name}.amplitude[{k}]: a swing must fit the workspace (at most "
                              f"{side:g} mm in size on this axis), got {a:g}")
     period = bounded(raw["period"], f"{name}.period", low=MIN_PERIOD_S, strict=False)
-    _top_speed(2.0 * math.pi * math.hypot(*amplitude) / period, f"{name}.period",
+    _top_speed(oscillator_top_speed(amplitude, period), f"{name}.period",
                f" (2 pi |amplitude| / period, with |amplitude| {math.hypot(*amplitude):g} mm)")
     return OscillateMotion(amplitude, period, number(raw.get("phase", 0.0), f"{name}.phase"))
+
+
+def oscillator_top_speed(amplitude: Sequence[float], period: float) -> float:
+    """The fastest an oscillating mover of ``amplitude`` (mm) and ``period`` (s) moves, mm/s:
+    2 pi |amplitude| / period, at the centre of its swing."""
+    return 2.0 * math.pi * math.hypot(*amplitude) / period
 
 
 def _top_speed(speed: float, name: str, how: str = "") -> None:
