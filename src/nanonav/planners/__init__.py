@@ -44,7 +44,7 @@ from nanonav.world.geometry import path_length
 # geometric planners, the closed-loop ones, the swarm navigators. Every other navigator comes
 # in through the entry points (nanonav.planners.registry).
 for _name in ("geometric.astar", "geometric.rrt_star", "geometric.apf", "closed_loop.greedy",
-              "closed_loop.replan", "closed_loop.dstar", "closed_loop.sipp",
+              "closed_loop.replan", "closed_loop.dstar", "closed_loop.sipp", "closed_loop.zermelo",
               "swarm.independent", "swarm.prioritized", "swarm.orca"):
     importlib.import_module(f"nanonav.planners.{_name}")
 
