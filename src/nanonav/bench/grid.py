@@ -80,6 +80,9 @@ class Cell:
         label: the cell's name in the report (None: the key).
         episodes: at most this many scenes of this cell (None: the suite's count), for cells
             too costly to fly as often as the rest (the swarm suite's 128-robot cells).
+        scene_file: a scene file (``nanonav.scene/1`` or ``/2``) to fly instead of generating
+            scenes: the cell is that one scene (``nanonav bench --scenes``), its key
+            ``file/<label>``.
     """
 
     kind: str
@@ -90,11 +93,15 @@ class Cell:
     knowledge: str | None = None
     label: str | None = None
     episodes: int | None = None
+    scene_file: str | None = None
 
     @property
     def key(self) -> str:
         """Stable name of the cell, e.g. ``mixed/difficult/100`` (options, conditions and a
-        knowledge level other than the suite's appended if any)."""
+        knowledge level other than the suite's appended if any); ``file/<label>`` for a scene
+        file's cell."""
+        if self.scene_file is not None:
+            return f"file/{self.label}"
         opts = "".join(f",{k}={v}" for k, v in self.options)
         cond = "".join(f"+{k}={v}" for k, v in self.conditions)
         know = f"@{self.knowledge}" if self.knowledge else ""
@@ -109,7 +116,10 @@ class Cell:
         return ConditionsSpec(**dict(self.conditions))
 
     def spec(self, seed: int) -> ScenarioSpec:
-        """The scenario of scene ``seed`` (raises ValueError for an unregistered kind)."""
+        """The scenario of scene ``seed`` (raises ValueError for an unregistered kind, or for
+        a scene file's cell, which generates nothing)."""
+        if self.scene_file is not None:
+            raise ValueError(f"cell {self.key}: a scene file's cell has no scenario")
         return ScenarioSpec(
             size=float(self.size), kind=self.kind, difficulty=self.difficulty, seed=int(seed),
             **dict(self.options),
@@ -234,15 +244,30 @@ class Suite:
         if sense_range_mm is not None:
             out = replace(out, sense_range_mm=float(sense_range_mm))
         if planners is not None:
-            known = {p.key for p in self.planners}
-            bad = [p for p in planners if p not in known]
-            if bad:
-                raise ValueError(
-                    f"planners: {', '.join(bad)} not in suite {self.name!r} "
-                    f"(choose from {', '.join(sorted(known))})"
-                )
-            out = replace(out, planners=tuple(p for p in self.planners if p.key in planners))
+            out = replace(out, planners=self._entries(planners))
         return out
+
+    def _entries(self, names: list[str]) -> tuple[PlannerEntry, ...]:
+        """The entries ``names`` pick, in the suite's order: the suite's own entries by key
+        (its variants such as ``idqn-argmax`` included), then any other registered navigator
+        as :func:`~nanonav.bench.suites.lineups.entry_for` flies it."""
+        from nanonav.bench.suites.lineups import entry_for
+        from nanonav.planners.registry import RegistryError
+
+        own = [p for p in self.planners if p.key in names]
+        keys = {p.key for p in self.planners}
+        extra = []
+        for n in dict.fromkeys(names):
+            if n in keys:
+                continue
+            try:
+                extra.append(entry_for(n))
+            except RegistryError:
+                raise ValueError(
+                    f"planners: {n!r} is neither in suite {self.name!r} nor a registered "
+                    f"navigator (choose from {', '.join(sorted(keys))}, or any name "
+                    "`nanonav navigators` lists)") from None
+        return (*own, *extra)
 
     def config(self) -> dict[str, Any]:
         """The settings every row of the suite shares (JSON-safe).

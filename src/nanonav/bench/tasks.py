@@ -60,6 +60,9 @@ def check_cells(cells: Iterable[Cell], seed: int) -> dict[str, str]:
     missing = {}
     for c in cells:
         try:
+            if c.scene_file is not None:
+                Scene.load(c.scene_file)
+                continue
             c.spec(seed)
             c.conditions_spec()
             if c.knowledge not in (None, "full", "map", "local"):
@@ -119,12 +122,13 @@ def _solve_all(
 
 
 def _info_fields(info: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Scalar planner info, split into deterministic fields and timing fields."""
+    """Scalar planner info, split into deterministic fields and timing fields (a wall-clock
+    time: ``*time*``, or a median of measured seconds such as replan's ``replan_median_s``)."""
     plain, timing = {}, {}
     for k, v in info.items():
         if not isinstance(v, bool | int | float | str | type(None)):
             continue
-        (timing if "time" in k else plain)[k] = v
+        (timing if "time" in k or k.endswith("median_s") else plain)[k] = v
     return plain, timing
 
 

@@ -63,7 +63,10 @@ def load_registry() -> None:
 @functools.lru_cache(maxsize=256)
 def scene_for(cell: Cell, scene_seed: int) -> Scene:
     """The (deterministic) scene ``scene_seed`` of ``cell``, cached per process: the family's
-    scene, with the cell's conditions drawn from the scene seed's own child stream."""
+    scene, with the cell's conditions drawn from the scene seed's own child stream; a scene
+    file's cell is the file's scene (the same for every scene seed)."""
+    if cell.scene_file is not None:
+        return Scene.load(cell.scene_file)
     cond = cell.conditions_spec()
     if cond is None:
         return generators.generate(cell.spec(scene_seed))

@@ -1,26 +1,41 @@
-"""``nanonav bench``: run a benchmark suite into a results folder, then render its report."""
+"""``nanonav bench``: run a benchmark suite, or your own scene files (``--scenes``), into a
+results folder, then render its report."""
 
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from nanonav.bench.suites import SUITES
-from nanonav.cli.options import EPISODES, STEPS, WORKERS, add_sensing
+from nanonav.bench.suites.scenes import DEFAULT_SEEDS
+from nanonav.cli import UsageError
+from nanonav.cli.options import EPISODES, RUN_SEEDS, STEPS, WORKERS, add_sensing
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bench",
-        help="run a benchmark suite (rows first, then tables and figures)",
-        description="Run every planner of a suite on the same seeded evaluation scenes. "
+        help="run a benchmark suite or your own scenes (rows first, then tables and figures)",
+        description="Run every planner of a suite on the same seeded evaluation scenes, or "
+        "(--scenes) every named navigator on your own scene files with paired run seeds. "
         "Rows go to OUT/rows.jsonl as they finish; a rerun resumes, skipping finished rows.",
     )
-    p.add_argument("--suite", default="quick", help=f"suite: {', '.join(SUITES)}")
-    p.add_argument("--out", required=True, help="results folder (rows, manifest, report)")
+    p.add_argument("--suite", default=None,
+                   help=f"suite: {', '.join(SUITES)} (default: quick, unless --scenes)")
+    p.add_argument("--scenes", default=None, metavar="DIR|GLOB|FILE",
+                   help="bench your own scene files (nanonav.scene/1 or /2) instead of a suite: "
+                   "a folder of *.json files, a glob pattern in quotes, or one file")
+    p.add_argument("--seeds", type=RUN_SEEDS, default=None, metavar="N",
+                   help=f"--scenes: run seeds per scene, paired across navigators (default: "
+                   f"{DEFAULT_SEEDS})")
+    p.add_argument("-o", "--out", required=True,
+                   help="results folder (rows, manifest, report), created if absent")
     p.add_argument("--episodes", type=EPISODES, default=None,
                    help="scenes per cell (default: the suite's own)")
-    p.add_argument("--planners", default=None,
-                   help="comma-separated subset of the suite's planners (default: all)")
+    p.add_argument("--planners", "--planner", default=None,
+                   help="comma-separated navigators (any registered name, `nanonav "
+                   "navigators` lists them; a suite's own variants too), or all (default: "
+                   "the suite's own; with --scenes every single-robot navigator)")
     p.add_argument("--executor", default="local", choices=("local", "ray"),
                    help="local process pool or Ray")
     p.add_argument("--workers", type=WORKERS, default=None,
@@ -31,21 +46,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_sensing(p, suite_default=True)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-report", action="store_true", help="write rows only, render nothing")
+    p.add_argument("--html", action="store_true",
+                   help="also write OUT/report.html (as `nanonav report --html`)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from nanonav.bench.report import render
     from nanonav.bench.run import run_suite
-    from nanonav.bench.suites import get_suite
     from nanonav.world.files import FolderLock
 
     if args.episodes is not None and args.episodes < 1:
         raise ValueError(f"--episodes: must be >= 1, got {args.episodes}")
-    planners = [p.strip() for p in args.planners.split(",") if p.strip()] if args.planners else None
-    suite = get_suite(args.suite).with_options(episodes=args.episodes, planners=planners,
-                                               knowledge=args.knowledge,
-                                               sense_range_mm=args.sense_range)
+    suite = _suite(args)
     if suite.ablation is not None:
         from nanonav.bench.ablation import run_ablation
 
@@ -66,4 +79,51 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_report:
         with FolderLock(args.out, "out"):  # as `nanonav report` renders it
             print(f"report: {render(args.out)}")
+            if args.html:
+                from nanonav.bench.report_html import render_html
+
+                path = render_html(args.out)
+                print(f"report: {path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
+
+
+def _planners(text: str | None) -> list[str] | None:
+    """The names ``--planners`` gives: None (the suite's own), ``all`` (every registered
+    navigator) or a comma-separated list."""
+    if text is None:
+        return None
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    if "all" in names:
+        if names != ["all"]:
+            raise UsageError("--planners: 'all' cannot be combined with other names")
+        from nanonav.planners.registry import available_planners
+
+        return available_planners()
+    if not names:
+        raise UsageError("--planners: give at least one navigator name, or all")
+    return names
+
+
+def _suite(args: argparse.Namespace) -> Any:
+    """The suite the options name: a built-in one, or the suite of ``--scenes``'s files."""
+    from nanonav.bench.suites import get_suite
+    from nanonav.bench.suites.scenes import scenes_suite
+
+    planners = _planners(args.planners)
+    if args.scenes is None:
+        if args.seeds is not None:
+            raise UsageError("--seeds: only with --scenes (a suite has its own run seeds)")
+        suite = get_suite(args.suite or "quick")
+        return suite.with_options(episodes=args.episodes, planners=planners,
+                                  knowledge=args.knowledge, sense_range_mm=args.sense_range)
+    if args.suite is not None:
+        raise UsageError("--scenes: give --scenes or --suite, not both")
+    if args.episodes is not None:
+        raise UsageError("--episodes: a scene file is one scene; use --seeds for more runs")
+    seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
+    if planners is not None and args.planners.strip() == "all":
+        from nanonav.planners.registry import navigator_info
+
+        planners = [n for n in planners if not navigator_info(n).swarm]
+    suite = scenes_suite(args.scenes, seeds=seeds, planners=planners)
+    return suite.with_options(knowledge=args.knowledge, sense_range_mm=args.sense_range)

@@ -112,6 +112,8 @@ def _short(text: str) -> str:
 SEED = integer(0, MAX_SEED)
 GENERATE_SIZE = finite_number(0.0, MAX_GENERATE_SIZE_MM, lo_open=True, unit="mm")
 EPISODES = integer(1, 1_000_000)
+#: Run seeds per scene of ``bench --scenes``.
+RUN_SEEDS = integer(1, 10_000)
 TOLERANCE = finite_number(0.0, 1000.0, unit="Q units")
 WORKERS = integer(1, 1024)
 STEPS = integer(1, 10**12, unit="transitions")

@@ -3,6 +3,8 @@ guided ones (as registered and as bare networks)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from nanonav.bench.grid import PlannerEntry
 
 #: RRT* is bounded by iterations (deterministic) rather than wall-clock time, so reruns give
@@ -31,3 +33,23 @@ def guided() -> tuple[PlannerEntry, ...]:
     return (PlannerEntry("gidqn"), PlannerEntry("gdqn"),
             *(PlannerEntry(n, kwargs=(("shield", False), ("tolerance", 0.0)), alias=f"{n}-bare")
               for n in ("gidqn", "gdqn")))
+
+
+def entry_for(name: str) -> PlannerEntry:
+    """The suite entry of registered navigator ``name`` outside any line-up (``bench
+    --scenes``, or ``--planners`` naming one a suite lacks): as the line-ups fly it where they
+    have it (RRT* bounded by iterations, so rows do not depend on the wall clock), with its
+    registered defaults otherwise. :class:`~nanonav.planners.registry.RegistryError` naming
+    the choices for an unknown name."""
+    from nanonav.planners.registry import navigator_info
+
+    navigator_info(name)
+    for entry in (*classical(), *learned()):
+        if entry.name == name:
+            return entry
+    return PlannerEntry(name)
+
+
+def entries_for(names: Sequence[str]) -> tuple[PlannerEntry, ...]:
+    """:func:`entry_for` of each name, in the given order, duplicates dropped."""
+    return tuple(entry_for(n) for n in dict.fromkeys(names))
