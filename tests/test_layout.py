@@ -64,7 +64,10 @@ def test_the_classical_navigators_name_no_learned_one() -> None:
 
 #: Each top package's floor: a module may import its own floor and the floors below it. env and
 #: planners share a floor but may not import each other; viz stands on world only.
-FLOORS = {"world": 0, "env": 1, "planners": 1, "agents": 2, "bench": 3, "cli": 4}
+#: The top-level modules: ``gym_registration`` imports no nanonav module (a floor below all),
+#: ``api`` is the public face over every floor (docs/api.md), beside the CLI.
+FLOORS = {"gym_registration": -1, "world": 0, "env": 1, "planners": 1, "agents": 2, "bench": 3,
+          "cli": 4, "api": 4}
 MAY_IMPORT = {"viz": {"world", "viz"}, "models": set()}
 
 

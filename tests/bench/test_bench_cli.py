@@ -28,7 +28,7 @@ def test_bench_cli_runs_a_subset_and_renders(tmp_path, capsys):
     [
         (["--suite", "nope"], "suite: unknown suite 'nope'"),
         (["--episodes", "0"], "--episodes: must be an integer in [1,"),
-        (["--planners", "astar,nope"], "planners: 'nope' is neither in suite 'quick'"),
+        (["--planners", "astar,nope"], "--planners: unknown planner 'nope'"),
         (["--train-steps", "10"], "--train-steps: only the ablation suite"),
         (["--workers", "0"], "--workers: must be an integer in [1,"),
     ],

@@ -95,7 +95,7 @@ def test_an_unreachable_ray_cluster_is_one_line(tmp_path: Path) -> None:
     (["scene", "generate", "--size", "50", "-o"], "-o/--out"),
     (["scene", "show", "{scene}", "-o"], "-o/--out"),
     (["view", "{scene}", "--planner", "astar", "-o"], "-o/--out"),
-    (["plan", "{scene}", "--planner", "astar", "--plot"], "--plot"),
+    (["plan", "{scene}", "--planner", "astar", "--plot"], "-o/--out"),
 ])
 def test_an_output_that_is_a_fifo_is_refused_before_any_work(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], command: list[str], option: str
@@ -166,7 +166,7 @@ def test_all_with_other_planner_names_is_refused_as_such(tmp_path: Path, choice:
     scene.write_text(json.dumps(GOOD))
     assert main(["plan", str(scene), "--planner", choice]) == 2
     err = _one_line_error(capsys)
-    assert err == ("nanonav plan: error: --planner: 'all' cannot be combined with other names "
+    assert err == ("nanonav plan: error: --planners: 'all' cannot be combined with other names "
                    "(give all alone, or a comma-separated list of navigators)\n")
 
 

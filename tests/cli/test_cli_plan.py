@@ -83,7 +83,7 @@ def test_all_with_json_prints_one_object_per_planner(scene_file, capsys):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--planner", "nope"], "--planner: unknown planner 'nope'"),
+        (["--planner", "nope"], "--planners: unknown planner 'nope'"),
         (["--planner", "astar", "--checkpoint", "x.pt"], "--checkpoint"),
         (["--budget", "0"], "--budget"),
         (["--planner", "astar", "--no-shield"], "--no-shield"),
@@ -143,7 +143,7 @@ def test_planner_takes_a_comma_separated_list(scene_file, capsys):
     objs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert [o["planner"] for o in objs] == ["astar", "greedy"]  # in order, once each
     assert main(["plan", str(scene_file), "--planner", "astar,nope"]) == 2
-    assert "--planner: unknown planner 'nope'" in capsys.readouterr().err
+    assert "--planners: unknown planner 'nope'" in capsys.readouterr().err
 
 
 def test_a_non_finite_result_is_refused_never_printed_as_a_number(scene_file, capsys,

@@ -63,9 +63,9 @@ def test_view_draws_what_solve_flies(scene_file: Path, tmp_path: Path, capsys) -
 
 
 @pytest.mark.parametrize(("args", "needle"), [
-    (["--planner", "nope"], "--planner: unknown planner 'nope'"),
-    (["--planner", ","], "--planner: give at least one navigator"),
-    (["--planner", "all,astar"], "--planner: 'all' cannot be combined with other names"),
+    (["--planner", "nope"], "--planners: unknown planner 'nope'"),
+    (["--planner", ","], "--planners: give at least one navigator"),
+    (["--planner", "all,astar"], "--planners: 'all' cannot be combined with other names"),
     (["--max-frames", "1"], "--max-frames"),
     (["--knowledge", "psychic"], "--knowledge"),
 ])
@@ -168,3 +168,13 @@ def test_a_navigator_that_cannot_be_made_is_refused_before_any_flies(
     captured = capsys.readouterr()
     assert captured.out == ""  # astar did not fly first
     assert "no shipped 'idqn' model" in captured.err and not out.exists()
+
+
+def test_an_existing_view_is_replaced_only_with_force(scene_file, tmp_path, capsys) -> None:
+    out = tmp_path / "view.html"
+    out.write_text("mine")
+    assert main(["view", str(scene_file), "--planners", "astar", "-o", str(out)]) == 2
+    assert "exists; give --force" in capsys.readouterr().err and out.read_text() == "mine"
+    assert main(["view", str(scene_file), "--planners", "astar", "-o", str(out),
+                 "--force"]) == 0
+    assert out.read_text().lower().startswith("<!doctype html>")

@@ -9,7 +9,14 @@ from typing import Any
 from nanonav.bench.suites import SUITES
 from nanonav.bench.suites.scenes import DEFAULT_SEEDS
 from nanonav.cli import UsageError
-from nanonav.cli.options import EPISODES, RUN_SEEDS, STEPS, WORKERS, add_sensing
+from nanonav.cli.options import (
+    EPISODES,
+    RUN_SEEDS,
+    STEPS,
+    WORKERS,
+    add_sensing,
+    navigator_names,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -87,33 +94,17 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _planners(text: str | None) -> list[str] | None:
-    """The names ``--planners`` gives: None (the suite's own), ``all`` (every registered
-    navigator) or a comma-separated list."""
-    if text is None:
-        return None
-    names = [p.strip() for p in text.split(",") if p.strip()]
-    if "all" in names:
-        if names != ["all"]:
-            raise UsageError("--planners: 'all' cannot be combined with other names")
-        from nanonav.planners.registry import available_planners
-
-        return available_planners()
-    if not names:
-        raise UsageError("--planners: give at least one navigator name, or all")
-    return names
-
-
 def _suite(args: argparse.Namespace) -> Any:
     """The suite the options name: a built-in one, or the suite of ``--scenes``'s files."""
     from nanonav.bench.suites import get_suite
     from nanonav.bench.suites.scenes import scenes_suite
 
-    planners = _planners(args.planners)
     if args.scenes is None:
         if args.seeds is not None:
             raise UsageError("--seeds: only with --scenes (a suite has its own run seeds)")
         suite = get_suite(args.suite or "quick")
+        planners = None if args.planners is None else navigator_names(
+            args.planners, variants=[p.key for p in suite.planners])
         return suite.with_options(episodes=args.episodes, planners=planners,
                                   knowledge=args.knowledge, sense_range_mm=args.sense_range)
     if args.suite is not None:
@@ -121,7 +112,8 @@ def _suite(args: argparse.Namespace) -> Any:
     if args.episodes is not None:
         raise UsageError("--episodes: a scene file is one scene; use --seeds for more runs")
     seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
-    if planners is not None and args.planners.strip() == "all":
+    planners = None if args.planners is None else navigator_names(args.planners)
+    if args.planners is not None and args.planners.strip() == "all":
         from nanonav.planners.registry import navigator_info
 
         planners = [n for n in planners if not navigator_info(n).swarm]

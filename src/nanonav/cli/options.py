@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from nanonav.world.generators import MAX_GENERATE_SIZE_MM
@@ -145,3 +146,27 @@ def add_sensing(p: argparse.ArgumentParser, *, suite_default: bool = False) -> N
 def sensing_of(args: argparse.Namespace) -> Sensing:
     """The :class:`~nanonav.world.sensing.Sensing` of ``--knowledge`` and ``--sense-range``."""
     return Sensing(args.knowledge, args.sense_range)
+
+
+def navigator_names(choice: str, variants: Sequence[str] = ()) -> list[str]:
+    """The navigators ``--planners`` names: one, a comma-separated list (duplicates dropped),
+    or ``all`` (every registered navigator, in the table's order). ``variants`` are further
+    names a command accepts (a suite's own entries, such as ``idqn-argmax``). An unknown name
+    is refused with the choices and any plugin that failed to load."""
+    from nanonav.planners import available_planners
+    from nanonav.planners.registry import plugin_errors
+
+    known = available_planners()
+    names = [c.strip() for c in choice.split(",") if c.strip()]
+    if names == ["all"]:
+        return known  # the navigator table's order
+    if "all" in names:
+        raise ValueError("--planners: 'all' cannot be combined with other names (give all "
+                         "alone, or a comma-separated list of navigators)")
+    for name in names or [choice]:
+        if name not in known and name not in variants:
+            broken = "".join(f"; plugin {k} failed to load: {v}"
+                             for k, v in plugin_errors().items())
+            raise ValueError(f"--planners: unknown planner {name!r} "
+                             f"(choose from {', '.join([*known, *variants])}, or all){broken}")
+    return list(dict.fromkeys(names))

@@ -1,8 +1,8 @@
-"""``nanonav plan SCENE --planner NAME``: plan a scene, fly the plan under the physics, report.
+"""``nanonav plan SCENE --planners NAME``: plan a scene, fly the plan under the physics, report.
 
 Every planner goes through :func:`nanonav.planners.solve`: classical plans are executed by the
 tracking controller, learned planners fly closed-loop. ``--json`` prints the docs/design.md object
-(one line per planner with ``--planner all``); otherwise a table. ``--plot`` draws the scene
+(one line per planner with ``--planners all``); otherwise a table. ``-o`` draws the scene
 with each plan and its executed trajectory.
 """
 
@@ -17,10 +17,16 @@ from typing import Any
 import numpy as np
 
 from nanonav.cli import UsageError, json_text, output_file, writing
-from nanonav.cli.options import BUDGET_S, SEED, TOLERANCE, add_sensing, sensing_of
+from nanonav.cli.options import (
+    BUDGET_S,
+    SEED,
+    TOLERANCE,
+    add_sensing,
+    navigator_names,
+    sensing_of,
+)
 from nanonav.planners import (
     Outcome,
-    available_planners,
     fly_swarm,
     make_planner,
     path_length,
@@ -57,7 +63,7 @@ _LOADED_SHIFT = [0.0]  # time spent in scored flights, not start-up
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan a scene and execute the plan under the physics")
     p.add_argument("scene", help="scene JSON file (nanonav.scene/1)")
-    p.add_argument("--planner", default="astar",
+    p.add_argument("--planners", "--planner", dest="planner", default="astar",
                    help="a navigator (astar, rrtstar, apf, greedy, dqn, idqn, replan, dstar, "
                    "sipp, ...), a comma-separated list, or 'all' for a comparison")
     p.add_argument("--checkpoint", default=None,
@@ -72,8 +78,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="planning time budget in seconds (anytime planners such as rrtstar)")
     add_sensing(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--plot", default=None, metavar="PNG",
-                   help="draw the scene with the plan and the executed path")
+    p.add_argument("-o", "--out", "--plot", dest="plot", default=None, metavar="PNG",
+                   help="PNG file to write: the scene with the plan and the executed path "
+                   "(default: none drawn)")
     p.set_defaults(func=run)
 
 
@@ -103,22 +110,6 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
         "plan": np.asarray(plan.path, dtype=float).tolist(),
         "path": np.asarray(ex.trajectory, dtype=float).tolist(),
     }
-
-
-def planner_names(choice: str) -> list[str]:
-    """The navigators ``--planner`` names: one, a comma-separated list, or ``all``."""
-    known = available_planners()
-    names = [c.strip() for c in choice.split(",") if c.strip()]
-    if names == ["all"]:
-        return known  # the navigator table's order
-    if "all" in names:
-        raise ValueError("--planner: 'all' cannot be combined with other names (give all "
-                         "alone, or a comma-separated list of navigators)")
-    for name in names or [choice]:
-        if name not in known:
-            raise ValueError(f"--planner: unknown planner {name!r} "
-                             f"(choose from {', '.join(known)}, or all)")
-    return list(dict.fromkeys(names))
 
 
 def _learned_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -211,7 +202,7 @@ def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str
 
 def _plot(scene: Scene, name: str, outcomes: list[Outcome],
           swarm_rows: list[tuple[str, dict[str, Any]]], out: str) -> None:
-    """``--plot``: the scene with each plan and flown path (a swarm: the flights alone, the
+    """``-o``: the scene with each plan and flown path (a swarm: the flights alone, the
     swarm summaries in the title, no legend)."""
     from nanonav.viz.plots import plot_scene, save_figure
 
@@ -239,10 +230,10 @@ def run(args: argparse.Namespace) -> int:
     if args.budget is not None and not args.budget > 0:
         raise ValueError(f"--budget: must be > 0 seconds, got {args.budget}")
     if args.plot:
-        output_file(args.plot, "--plot")
+        output_file(args.plot, "-o/--out")
     scene = Scene.load(args.scene)
     learned = _learned_options(args)
-    names = planner_names(args.planner)
+    names = navigator_names(args.planner)
     many = len(names) > 1 or args.planner.strip() == "all"
     sensing = sensing_of(args)
     warm_up()  # numba's one-off start-up is not planning time
@@ -280,7 +271,7 @@ def run(args: argparse.Namespace) -> int:
             if "refused" in o.plan.info:
                 print(f"{o.plan.planner} refused: {o.plan.info['refused']}")
     if args.plot:
-        with writing("--plot"):
+        with writing("-o/--out"):
             _plot(scene, args.scene, outcomes, swarm_rows, args.plot)
         if not args.json:
             print(f"wrote {args.plot}")

@@ -1,4 +1,4 @@
-"""``nanonav view SCENE [--planner all|astar,idqn] -o view.html``: fly a scene, write a 3D view.
+"""``nanonav view SCENE [--planners all|astar,idqn] -o view.html``: fly a scene, write a 3D view.
 
 Each named navigator plans the scene and flies it under the physics
 (:func:`nanonav.planners.solve`, as ``nanonav plan`` does), and the flights are drawn by
@@ -29,13 +29,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("view", help="fly a scene with some navigators and write an "
                        "interactive 3D view (one HTML file, works offline)")
     p.add_argument("scene", help="scene JSON file (nanonav.scene/1)")
-    p.add_argument("--planner", default="all",
-                   help="comma-separated navigators (astar,idqn) or 'all' (default)")
+    p.add_argument("--planners", "--planner", dest="planner", default="all",
+                   help="comma-separated navigators (astar,idqn) or all")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planners and the noise")
     add_sensing(p)
     p.add_argument("--budget", type=BUDGET_S, default=None,
                    help=f"planning time budget for anytime planners, {BUDGET_S.describe()}")
-    p.add_argument("-o", "--out", default="view.html", help="HTML file to write")
+    p.add_argument("-o", "--out", default="view.html",
+                   help="HTML file to write (an existing one only with --force)")
+    p.add_argument("--force", action="store_true", help="replace an existing -o/--out file")
     p.add_argument("--max-frames", type=MAX_FRAMES, default=200,
                    help=f"animation frames at most, {MAX_FRAMES.describe()}")
     p.add_argument("--max-points", type=MAX_POINTS, default=800,
@@ -45,12 +47,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _selected(choice: str) -> list[str]:
-    """The navigators named by ``--planner`` (``all``, or a comma-separated list)."""
-    from nanonav.cli.plan import planner_names
+    """The navigators named by ``--planners`` (``all``, or a comma-separated list)."""
+    from nanonav.cli.options import navigator_names
 
     if not any(c.strip() for c in choice.split(",")):
-        raise UsageError("--planner: give at least one navigator name, or all")
-    return planner_names(choice)
+        raise UsageError("--planners: give at least one navigator name, or all")
+    return navigator_names(choice)
 
 
 def _conditions(scene, end_s: float, dt: float):
@@ -76,6 +78,9 @@ def run(args: argparse.Namespace) -> int:
     from nanonav.world import PhysicsParams, Scene
 
     out = output_file(args.out, "-o/--out")
+    if out.exists() and not args.force:
+        raise UsageError(f"-o/--out: {str(out)!r} exists; give --force to replace it, or "
+                         "another -o")
     scene = Scene.load(args.scene)
     names = _selected(args.planner)
     # Every setting is checked before the flights, which may take minutes.

@@ -164,3 +164,70 @@ class ClosedLoopNavigator(Protocol):
         navigator may know it at the start (at ``sensing.level``); later knowledge comes in the
         percepts."""
         ...
+
+
+class ProtocolError(TypeError, ValueError):
+    """A navigator or its controller breaks the protocol above (a plugin's bug); the message
+    names the navigator, the attribute and what it must be. A ``ValueError`` too, so the CLI
+    reports it in one line (exit 2) rather than as an internal error."""
+
+
+def check_navigator(nav: Any, name: str) -> Any:
+    """``nav`` (built as registry name ``name``) if it meets :class:`Planner` or
+    :class:`ClosedLoopNavigator`; :class:`ProtocolError` naming what is missing otherwise.
+    Checked once per build, so a plugin fails on its first use with the reason, not deep in
+    a flight."""
+    where = f"navigator {name!r} ({type(nav).__name__})"
+    if not isinstance(getattr(nav, "name", None), str):
+        raise ProtocolError(f"{where}: needs a str attribute 'name' (the PlanResult.planner "
+                            "of its results, usually its registry name)")
+    closed = getattr(nav, "closed_loop", None)
+    if not isinstance(closed, bool):
+        raise ProtocolError(f"{where}: needs a bool attribute 'closed_loop' (False: a "
+                            "geometric planner with plan(); True: a closed-loop navigator "
+                            "with controller())")
+    levels = getattr(nav, "knowledge", None)
+    if (not isinstance(levels, tuple | list) or not levels
+            or any(k not in KNOWLEDGE for k in levels)):
+        raise ProtocolError(f"{where}: attribute 'knowledge' must be a non-empty tuple of "
+                            f"{', '.join(KNOWLEDGE)}, got {levels!r}")
+    method = "controller" if closed else "plan"
+    if not callable(getattr(nav, method, None)):
+        what = ("controller(known, *, physics, sensing) returning a Controller" if closed
+                else "plan(scene, *, seed=None, budget=None) returning a PlanResult")
+        raise ProtocolError(f"{where}: closed_loop is {closed}, so it needs a method {what}")
+    return nav
+
+
+def check_controller(ctrl: Any, name: str) -> Any:
+    """``ctrl`` (navigator ``name``'s controller) if it has what the flight loop reads:
+    ``decision_interval`` (int >= 1), ``timed`` (bool), ``senses`` (a
+    :class:`~nanonav.world.sensing.SensorSuite`), ``act`` and ``info``; :class:`ProtocolError`
+    naming the first that is missing or wrong."""
+    from nanonav.world.sensing import SensorSuite
+
+    where = f"navigator {name!r}: its controller ({type(ctrl).__name__})"
+    interval = getattr(ctrl, "decision_interval", None)
+    if isinstance(interval, bool) or not isinstance(interval, int) or interval < 1:
+        raise ProtocolError(f"{where}: 'decision_interval' must be an int >= 1 (physics steps "
+                            f"per decision), got {interval!r}")
+    if not isinstance(getattr(ctrl, "timed", None), bool):
+        raise ProtocolError(f"{where}: needs a bool attribute 'timed' (True: its decisions "
+                            "count as planning time)")
+    if not isinstance(getattr(ctrl, "senses", None), SensorSuite):
+        raise ProtocolError(f"{where}: 'senses' must be a nanonav.world.sensing.SensorSuite "
+                            "(NO_SENSORS for none), got "
+                            f"{type(getattr(ctrl, 'senses', None)).__name__}")
+    for method in ("act", "info"):
+        if not callable(getattr(ctrl, method, None)):
+            raise ProtocolError(f"{where}: needs a method {method}() (see "
+                                "nanonav.planners.api.Controller)")
+    return ctrl
+
+
+def check_plan(result: Any, name: str) -> PlanResult:
+    """``result`` if it is a :class:`PlanResult` (what ``plan()`` must return)."""
+    if not isinstance(result, PlanResult):
+        raise ProtocolError(f"navigator {name!r}: plan() must return a "
+                            f"nanonav.planners.api.PlanResult, got {type(result).__name__}")
+    return result

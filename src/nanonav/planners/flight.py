@@ -27,6 +27,8 @@ from nanonav.planners.api import (
     Execution,
     Outcome,
     PlanResult,
+    check_controller,
+    check_plan,
 )
 from nanonav.planners.paths import count_waypoints
 from nanonav.planners.registry import GEOMETRIC_KNOWLEDGE
@@ -147,9 +149,10 @@ def _fly(navigator: Any, scenes: list[Scene], seeds: list[int | None], params: P
     known = perception.known.scenes
     plans: list[PlanResult | None] = [None] * len(scenes)
     if getattr(navigator, "closed_loop", False):
-        controller: Controller = navigator.controller(known, physics=params, sensing=sensing)
+        controller: Controller = check_controller(
+            navigator.controller(known, physics=params, sensing=sensing), navigator.name)
     else:  # a geometric planner plans on what its level knows
-        plans = [navigator.plan(sc, seed=s, budget=budget)
+        plans = [check_plan(navigator.plan(sc, seed=s, budget=budget), navigator.name)
                  for sc, s in zip(known, seeds, strict=True)]
         starts = np.stack([sc.start_array for sc in scenes]) if scenes else np.zeros((0, 3))
         controller = Tracker([p.path if p.success else None for p in plans], starts, params,

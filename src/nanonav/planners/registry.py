@@ -9,9 +9,13 @@ else lists navigator names.
 
 The classical navigators register when :mod:`nanonav.planners` is imported. Every other one,
 the package's own learned navigators included, comes in through the entry-point
-group ``nanonav.navigators`` (:data:`ENTRY_POINTS`): each entry point names a module (or an
-object in one) that registers its navigators when imported, so this package names none of
-them, and a user's own package plugs in the same way.
+group ``nanonav.navigators`` (:data:`ENTRY_POINTS`): each entry point names a module that
+registers its navigators when imported, or a navigator class (or factory) in one, which is
+registered under the entry point's name as :func:`register` registers a bare class. So this
+package names none of them, and a user's own package plugs in the same way (docs/api.md,
+*Plugins*). An entry point that fails to load is kept out of the table with its reason
+(:func:`plugin_errors`), which an unknown name's error and ``nanonav navigators`` repeat;
+it never stops the other navigators.
 """
 
 from __future__ import annotations
@@ -89,14 +93,62 @@ _TABLE: dict[str, tuple[NavigatorInfo, Factory]] = {}
 _loaded_entry_points = False
 
 
-def register(info: NavigatorInfo, factory: Factory) -> None:
-    """Put ``info`` in the table with ``factory`` (a callable taking the navigator's keywords,
-    or a ``"module:attribute"`` string naming one); a name registered twice is an error."""
+def register(info: NavigatorInfo | Factory, factory: Factory | None = None, *,
+             name: str | None = None, family: str | None = None,
+             knowledge: tuple[str, ...] | None = None, label: str | None = None,
+             summary: str | None = None) -> NavigatorInfo:
+    """Put a navigator in the table and return its entry; a name registered twice is an
+    error.
+
+    Two forms: ``register(info, factory)`` with a full :class:`NavigatorInfo` and a factory (a
+    callable taking the navigator's keywords, or a ``"module:attribute"`` string naming one);
+    or ``register(factory, name=...)`` with a navigator class (or any factory) alone, the
+    entry filled in from the keywords given, else from the class: ``family`` from its
+    ``closed_loop`` (``closed-loop`` or ``geometric``), ``knowledge`` from its ``knowledge``,
+    ``summary`` from its docstring's first line, ``label`` the name. ``name`` defaults to the
+    class's ``name`` attribute. What the factory builds is checked against the protocol
+    (:func:`~nanonav.planners.api.check_navigator`) when it is first built.
+    """
+    if isinstance(info, NavigatorInfo):
+        if factory is None:
+            raise RegistryError(f"factory: {info.name!r} needs a factory beside its info")
+    else:
+        info, factory = _info_of(info, name=name, family=family, knowledge=knowledge,
+                                 label=label, summary=summary), info
     if info.name in _TABLE:
         raise RegistryError(f"name: {info.name!r} is registered already")
     if isinstance(factory, str) and ":" not in factory:
         raise RegistryError(f"factory: {factory!r} must be 'module:attribute'")
+    if not isinstance(factory, str) and not callable(factory):
+        raise RegistryError(f"factory: {info.name!r} needs a class or a callable, got "
+                            f"{type(factory).__name__}")
     _TABLE[info.name] = (info, factory)
+    return info
+
+
+def _info_of(factory: Any, *, name: str | None, family: str | None,
+             knowledge: tuple[str, ...] | None, label: str | None,
+             summary: str | None) -> NavigatorInfo:
+    """The :class:`NavigatorInfo` of a bare factory, from the keywords and the class."""
+    name = name if name is not None else getattr(factory, "name", None)
+    if not isinstance(name, str) or not name or "," in name or name == "all":
+        raise RegistryError(f"name: give the navigator a name (name='...', or a str 'name' "
+                            f"attribute on the class; no commas, not 'all'), got {name!r}")
+    if family is None:
+        closed = getattr(factory, "closed_loop", None)
+        if not isinstance(closed, bool):
+            raise RegistryError(f"family: {name!r} has no bool 'closed_loop' attribute to "
+                                f"tell its family; pass family= (one of {', '.join(FAMILIES)})")
+        family = "closed-loop" if closed else "geometric"
+    levels = knowledge if knowledge is not None else getattr(factory, "knowledge", None)
+    if levels is None:
+        raise RegistryError(f"knowledge: {name!r} has no 'knowledge' attribute; pass "
+                            f"knowledge= (a subset of {', '.join(LEVELS)})")
+    if summary is None:
+        doc = (getattr(factory, "__doc__", None) or "").strip()
+        summary = doc.splitlines()[0] if doc else f"a plugin navigator ({name})"
+    return NavigatorInfo(name=name, family=family, label=label or name,
+                         knowledge=tuple(levels), summary=summary)
 
 
 def unregister(name: str) -> None:
@@ -121,14 +173,31 @@ def is_registered(name: str) -> bool:
     return name in _TABLE
 
 
+_PLUGIN_ERRORS: dict[str, str] = {}
+
+
 def _load_entry_points() -> None:
-    """Import every entry point of :data:`ENTRY_POINTS` once (each registers on import)."""
+    """Import every entry point of :data:`ENTRY_POINTS` once: a module registers its
+    navigators on import; a class or factory is registered under the entry point's name. A
+    failure is recorded (:func:`plugin_errors`) and skipped."""
     global _loaded_entry_points
     if _loaded_entry_points:
         return
     _loaded_entry_points = True
     for ep in metadata.entry_points(group=ENTRY_POINTS):
-        ep.load()
+        where = f"{ep.name} = {ep.value!r}"
+        try:
+            obj = ep.load()
+            if ep.attr is not None and ep.name not in _TABLE:  # an object: register it
+                register(obj, name=ep.name)
+        except Exception as exc:  # a broken plugin is reported, never fatal to the rest
+            _PLUGIN_ERRORS[where] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+
+
+def plugin_errors() -> dict[str, str]:
+    """The entry points (``name = 'value'``) that failed to load, with why."""
+    _load_entry_points()
+    return dict(_PLUGIN_ERRORS)
 
 
 def navigators() -> list[NavigatorInfo]:
@@ -148,19 +217,23 @@ def navigator_info(name: str) -> NavigatorInfo:
     if name not in _TABLE:
         _load_entry_points()
     if name not in _TABLE:
+        broken = "".join(f"; plugin {k} failed to load: {v}" for k, v in _PLUGIN_ERRORS.items())
         raise RegistryError(f"planner: unknown planner {name!r} (choose from "
-                            f"{', '.join(available_planners())})")
+                            f"{', '.join(available_planners())}){broken}")
     return _TABLE[name][0]
 
 
 def make_planner(name: str, **kwargs: Any) -> Any:
-    """Build the navigator registered as ``name`` with ``kwargs``."""
+    """Build the navigator registered as ``name`` with ``kwargs``, checked against the
+    protocol (:class:`~nanonav.planners.api.ProtocolError` naming what a plugin lacks)."""
+    from nanonav.planners.api import check_navigator
+
     navigator_info(name)
     factory = _TABLE[name][1]
     if isinstance(factory, str):
         module, _, attr = factory.partition(":")
         factory = getattr(importlib.import_module(module), attr)
-    return factory(**kwargs)
+    return check_navigator(factory(**kwargs), name)
 
 
 def label(name: str) -> str:
