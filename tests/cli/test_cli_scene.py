@@ -101,3 +101,22 @@ def test_the_defaults_of_unset_condition_options_are_the_specs(tmp_path: Path) -
     spec = ScenarioSpec(size=50.0, kind="mixed", difficulty="difficult", seed=3)
     same = generate_with(spec, ConditionsSpec(flow="abc", flow_speed=0.4, movers=2, gates=1))
     assert Scene.load(out) == same
+
+
+def test_generate_draws_a_test_range_seed_by_default_and_says_so(tmp_path, capsys):
+    from nanonav.world.seeds import EVAL_SEED_OFFSET, split_of
+
+    out = tmp_path / "s.json"
+    assert main(["scene", "generate", "--size", "50", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    seed = Scene.load(out).meta["seed"]
+    assert seed >= EVAL_SEED_OFFSET and f"seed {seed}, drawn from the test range" in printed
+    assert main(["scene", "generate", "--size", "50", "--split", "validation", "-o",
+                 str(out)]) == 0
+    assert split_of(Scene.load(out).meta["seed"]) == "validation"
+    assert "drawn from the validation range" in capsys.readouterr().out
+    assert main(["scene", "generate", "--size", "50", "--seed", "7", "-o", str(out)]) == 0
+    assert "training-range scene: learned navigators may have trained on it" in (
+        capsys.readouterr().out)
+    assert main(["scene", "generate", "--seed", "7", "--split", "test", "-o", str(out)]) == 2
+    assert "--split: --seed 7 lies in the train range, not test" in capsys.readouterr().err

@@ -11,6 +11,7 @@ from nanonav.planners.registry import navigators
 from nanonav.world import ScenarioSpec, generate
 from nanonav.world.generators import EVAL_SEED_OFFSET
 from nanonav.world.physics import PhysicsParams
+from nanonav.world.seeds import split_of
 from nanonav.world.sensing import Sensing
 
 #: The knowledge the demo's navigators fly at (what a user has: the map).
@@ -29,6 +30,8 @@ def demo_swarm_navigators() -> list[str]:
     return [n.name for n in navigators() if n.swarm and DEMO_SENSING.level in n.knowledge]
 
 
+#: The demo's scene seed: an evaluation scene (``EVAL_SEED_OFFSET + 7``).
+DEMO_SEED = EVAL_SEED_OFFSET + 7
 #: The demo's swarm: a named condition (pairs that cross head-on).
 DEMO_SWARM_CONDITION = "8 robots swap"
 
@@ -38,7 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--size", type=GENERATE_SIZE, default=100.0, help="workspace side in mm")
     p.add_argument("--kind", default="mixed", help="scene family")
     p.add_argument("--difficulty", default="difficult", help="simple, medium or difficult")
-    p.add_argument("--seed", type=SEED, default=7, help="scene and noise seed")
+    p.add_argument("--seed", type=SEED, default=DEMO_SEED,
+                   help="the scene seed (printed; from 1,000,000,000 up an evaluation scene no "
+                   "shipped model trained on), also the flights' noise seed")
     p.add_argument("--out", default="demo_out", help="folder for the scene file and figure")
     p.set_defaults(func=run)
 
@@ -50,14 +55,15 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     spec = ScenarioSpec(
         size=args.size, kind=args.kind, difficulty=args.difficulty,
-        seed=EVAL_SEED_OFFSET + args.seed,
+        seed=args.seed,
     )
     scene = generate(spec)
     scene.save(out / "scene.json")
     physics = PhysicsParams()
     print(
         f"scene: {spec.kind} {spec.difficulty}, {spec.size:g} mm, {scene.n_obstacles} obstacles, "
-        f"start-goal {scene.straight_distance:.1f} mm  (saved to {out / 'scene.json'})"
+        f"start-goal {scene.straight_distance:.1f} mm, seed {spec.seed} "
+        f"({split_of(spec.seed)} range)  (saved to {out / 'scene.json'})"
     )
     header = (
         f"{'navigator':<11} {'success':<8} {'reason':<10} {'plan mm':>8} {'flown mm':>9} "
@@ -98,7 +104,7 @@ def _swarm(args: argparse.Namespace, out: Path, physics: PhysicsParams) -> None:
     from nanonav.world.conditions.menu import CONDITIONS
 
     spec = ScenarioSpec(size=100.0, kind="sphere", difficulty="simple",
-                        seed=EVAL_SEED_OFFSET + args.seed)
+                        seed=args.seed)
     scene = generate_with(spec, CONDITIONS[DEMO_SWARM_CONDITION].spec)
     scene.save(out / "swarm.json")
     print(f"\nswarm: {len(scene.robots)} robots in swap pairs (each pair crosses head-on), sphere "

@@ -20,10 +20,8 @@ from dataclasses import dataclass
 from nanonav.world.generators import MAX_GENERATE_SIZE_MM
 from nanonav.world.knowledge import LEVELS
 from nanonav.world.physics import D_SAFE
+from nanonav.world.seeds import MAX_SEED
 from nanonav.world.sensing import DEFAULT_SENSING, Sensing
-
-#: Largest seed a command accepts (seeds also name scenes; 2^32 - 1 fits every RNG here).
-MAX_SEED = 2**32 - 1
 
 
 def _fmt(x: float) -> str:

@@ -22,6 +22,7 @@ from nanonav.world.conditions.noise import MIN_PECLET
 from nanonav.world.conditions.robots import MAX_ROBOT_RADIUS_MM, MAX_ROBOTS
 from nanonav.world.generators import DIFFICULTIES
 from nanonav.world.physics import MAX_SPEED_V_MAX, PhysicsParams
+from nanonav.world.seeds import SCENE_SPLITS, draw_scene_seed, split_of
 
 SPEED = finite_number(0.0, MAX_SPEED_V_MAX, unit="v_max")
 LENGTH = finite_number(0.0, 10_000.0, lo_open=True, unit="mm")
@@ -37,7 +38,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"workspace side L in mm, {GENERATE_SIZE.describe()}")
     g.add_argument("--kind", default="mixed", help=f"scene family: {', '.join(families())}")
     g.add_argument("--difficulty", default="difficult", help=", ".join(DIFFICULTIES))
-    g.add_argument("--seed", type=SEED, default=0, help="scene seed (same seed, same scene)")
+    g.add_argument("--seed", type=SEED, default=None,
+                   help="scene seed (same seed, same scene; default: one drawn from --split's "
+                   "range, printed)")
+    g.add_argument("--split", choices=SCENE_SPLITS, default=None,
+                   help="the seed range to draw from: test (from 1,000,000,000 up: no "
+                   "shipped model trained there), validation or train (default: test; with "
+                   "--seed it must be that seed's range)")
     g.add_argument("-o", "--out", required=True, help="output JSON file")
     _conditions_options(g)
     g.set_defaults(func=_generate)
@@ -144,11 +151,33 @@ _OPTION_FIELDS = ({f.name for f in dataclasses.fields(ConditionsSpec)} - {"gate_
                   | {"size", "kind", "difficulty", "seed"})
 
 
+#: What a seed's range means for the scene, as ``scene generate`` prints it.
+_SPLIT_NOTE = {"test": "an evaluation scene: no shipped model trained on it",
+               "validation": "a validation scene: for tuning, never for reported results",
+               "train": "a training-range scene: learned navigators may have trained on it"}
+
+
+def _seed(args: argparse.Namespace) -> tuple[int, str]:
+    """The scene seed (given, or drawn from ``--split``'s range) and how it came."""
+    import numpy as np
+
+    if args.seed is None:
+        split = args.split or "test"
+        seed = draw_scene_seed(split, np.random.default_rng())
+        return seed, f"seed {seed}, drawn from the {split} range ({_SPLIT_NOTE[split]})"
+    split = split_of(args.seed)
+    if args.split is not None and args.split != split:
+        raise UsageError(f"--split: --seed {args.seed} lies in the {split} range, not "
+                         f"{args.split} (leave --seed out to draw one from {args.split})")
+    return args.seed, f"seed {args.seed}, {_SPLIT_NOTE[split]}"
+
+
 def _generate(args: argparse.Namespace) -> int:
     output_file(args.out, "-o/--out")
+    seed, how = _seed(args)
     try:
         spec = ScenarioSpec(size=args.size, kind=args.kind, difficulty=args.difficulty,
-                            seed=args.seed)
+                            seed=seed)
         scene = apply_conditions(generate(spec), _conditions(args), spec)
     except ValueError as exc:  # 'gates: ...' is what --gates asked for
         field, colon, rest = str(exc).partition(":")
@@ -157,6 +186,7 @@ def _generate(args: argparse.Namespace) -> int:
         raise
     with writing("-o/--out"):
         scene.save(args.out)
+    print(how)
     print(
         f"wrote {args.out}: {spec.kind} {spec.difficulty} {spec.size:g} mm, "
         f"{scene.n_obstacles} obstacles, start-goal {scene.straight_distance:.1f} mm"

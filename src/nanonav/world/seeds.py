@@ -5,6 +5,7 @@ and every random stream can be named from the seed that made it.
   (test) scenes start at ``EVAL_SEED_OFFSET``; validation scenes count down from just below
   it (inside the training range, drawn by training with negligible probability), so settings
   are compared on them and the test scenes are never tuned on (:func:`eval_seeds`).
+  :func:`split_of` names a seed's range and :func:`draw_scene_seed` draws one from a range.
 * A benchmark run seed: every navigator on (scene, run seed) gets the same seed
   (:func:`run_seed`), so paired comparisons meet the same noise.
 * A flight's noise: :func:`noise_rng` of the navigator's seed, a child stream of that seed
@@ -28,6 +29,14 @@ EVAL_SEED_OFFSET = 1_000_000_000
 #: ``EVAL_SEED_OFFSET + s * SEED_STRIDE + i`` (validation: counting down from the offset).
 SEED_STRIDE = 100_000
 SPLITS = ("test", "validation")
+#: Largest seed anything accepts (seeds also name scenes; 2^32 - 1 fits every RNG here).
+MAX_SEED = 2**32 - 1
+#: The three ranges a scene seed can lie in (:func:`split_of`): ``train`` below the
+#: validation range, ``validation`` the :data:`VALIDATION_RUNS` runs' ranges just below
+#: ``EVAL_SEED_OFFSET`` (as :func:`eval_seeds` counts them down), ``test`` from it up.
+SCENE_SPLITS = ("train", "validation", "test")
+VALIDATION_RUNS = 100
+_VALIDATION_LOW = EVAL_SEED_OFFSET - VALIDATION_RUNS * SEED_STRIDE
 
 
 def eval_seeds(episodes: int, seed: int, split: str = "test") -> list[int]:
@@ -42,6 +51,25 @@ def eval_seeds(episodes: int, seed: int, split: str = "test") -> list[int]:
     if split == "validation":
         return [EVAL_SEED_OFFSET - (seed + 1) * SEED_STRIDE + i for i in range(episodes)]
     raise ValueError(f"split: unknown split {split!r} (choose from {', '.join(SPLITS)})")
+
+
+def split_of(scene_seed: int) -> str:
+    """Which of :data:`SCENE_SPLITS` scene seed ``scene_seed`` lies in."""
+    if scene_seed >= EVAL_SEED_OFFSET:
+        return "test"
+    return "validation" if scene_seed >= _VALIDATION_LOW else "train"
+
+
+def draw_scene_seed(split: str, rng: np.random.Generator) -> int:
+    """A scene seed drawn uniformly from ``split``'s range (:data:`SCENE_SPLITS`) with
+    ``rng`` (``scene generate`` without ``--seed``; the seed drawn is printed, so the scene can
+    be made again)."""
+    lo, hi = {"train": (0, _VALIDATION_LOW), "validation": (_VALIDATION_LOW, EVAL_SEED_OFFSET),
+              "test": (EVAL_SEED_OFFSET, MAX_SEED + 1)}.get(split, (None, None))
+    if lo is None:
+        raise ValueError(f"split: unknown split {split!r} (choose from "
+                         f"{', '.join(SCENE_SPLITS)})")
+    return int(rng.integers(lo, hi))
 
 
 def run_seed(scene_seed: int, seed: int) -> int:
