@@ -144,6 +144,19 @@ def test_the_cli_writes_report_html(tiny_report, capsys):
     assert (out / "report.html").stat().st_size > 1000
 
 
+def test_report_html_to_another_file_is_self_contained(tiny_report, tmp_path, capsys):
+    out, _ = tiny_report
+    page_path = tmp_path / "elsewhere" / "page.html"
+    page_path.parent.mkdir()
+    assert main(["report", str(out), "-o", str(page_path)]) == 0
+    page = _parse(page_path)
+    assert page.imgs and all(src.startswith("data:image/png;base64,") for src in page.imgs)
+    assert page.scripts_src == []
+    assert main(["report", str(out), "-o", str(page_path)]) == 2  # never replaced silently
+    assert "exists; give --force" in capsys.readouterr().err
+    assert main(["report", str(out), "-o", str(page_path), "--force"]) == 0
+
+
 def test_missing_report_md_is_a_clear_error(tiny_report, tmp_path):
     out, _ = tiny_report
     copy = tmp_path / "copy"

@@ -9,7 +9,8 @@ never disagree. What the page adds:
 - each cell's 3D path figure (``figures/paths_*.png`` in the Markdown) becomes an interactive
   view (:mod:`nanonav.viz.html`) of the same scene and the same flights, drawn when it scrolls
   into sight and released when it leaves (a browser allows only a few live WebGL contexts);
-- plotly.js is embedded once, so the page opens offline and fetches nothing.
+- plotly.js is embedded once and every picture is inlined as a ``data:`` URI, so the page is
+  one self-contained file: it opens offline, fetches nothing and still works when moved.
 
 Only the Markdown subset that :mod:`nanonav.bench.report` writes is converted: headings,
 paragraphs, bullet lists, pipe tables, images, links, ``code``, **bold** and *emphasis*
@@ -116,8 +117,22 @@ def _blocks(lines: list[str]) -> Iterator[tuple[str, list[str]]]:
         i = j
 
 
-def markdown_html(text: str, figure: Callable[[str, str], str | None]) -> str:
-    """The report's Markdown as HTML; ``figure(src, title)`` may replace an image with HTML."""
+def data_uri(path: Path) -> str | None:
+    """The file at ``path`` as a ``data:`` URI (None when it is not there), so a page carries
+    its pictures inside itself."""
+    import base64
+    import mimetypes
+
+    if not path.is_file():
+        return None
+    kind = mimetypes.guess_type(path.name)[0] or "application/octet-stream"
+    return f"data:{kind};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
+
+
+def markdown_html(text: str, figure: Callable[[str, str], str | None],
+                  image: Callable[[str], str] = lambda src: src) -> str:
+    """The report's Markdown as HTML; ``figure(src, title)`` may replace an image with HTML,
+    and ``image(src)`` gives what an ``<img>`` of ``src`` loads (its data URI)."""
     out = []
     for kind, block in _blocks(text.splitlines()):
         if kind == "heading":
@@ -137,7 +152,7 @@ def markdown_html(text: str, figure: Callable[[str, str], str | None]) -> str:
         elif kind == "image":
             m = re.fullmatch(r"!\[([^\]]*)\]\(([^)]+)\)", block[0].strip())
             title, src = m[1], m[2]
-            out.append(figure(src, title) or f'<figure><img src="{html.escape(src)}" '
+            out.append(figure(src, title) or f'<figure><img src="{html.escape(image(src))}" '
                        f'alt="{html.escape(title)}"><figcaption>{inline(title)}</figcaption>'
                        "</figure>")
         else:
@@ -171,8 +186,10 @@ def cell_flights(res: Results) -> dict[str, tuple[Any, list[Flight], int]]:
     return {c: (from_dict(scenes[c]), flights[c], first[c]) for c in flights}
 
 
-def _figure_maker(res: Results) -> tuple[Callable[[str, str], str | None], list[str]]:
-    """``figure(src, title)`` for :func:`markdown_html`, and the ids of the figures it made."""
+def _figure_maker(res: Results, image: Callable[[str], str]
+                  ) -> tuple[Callable[[str, str], str | None], list[str]]:
+    """``figure(src, title)`` for :func:`markdown_html`, and the ids of the figures it made
+    (each shows its static picture, ``image(src)``, until the interactive view is drawn)."""
     by_file = {f"figures/paths_{c.replace('/', '_')}.png": c for c in {r["cell"] for r in res.rows}}
     made: list[str] = []
     cache: dict[str, Any] = {}
@@ -190,8 +207,8 @@ def _figure_maker(res: Results) -> tuple[Callable[[str, str], str | None], list[
         made.append(fid)
         spec = figure_json(build_view(scene, flights, config=ViewConfig(title=title)))
         return (f'<figure class="view"><div class="plot" id="{fid}" data-spec="{fid}-spec">'
-                f'<a class="still" href="{html.escape(src)}">loading the interactive view '
-                f'(static picture)</a></div><figcaption>Drag to rotate, scroll to zoom, click a '
+                f'<img class="still" src="{html.escape(image(src))}" alt="the static picture, '
+                f'until the interactive view loads"></div><figcaption>Drag to rotate, scroll to zoom, click a '
                 'legend entry to hide it; the slider and play move the robots.</figcaption>'
                 '</figure>'
                 f'<script type="application/json" id="{fid}-spec">{spec}</script>')
@@ -259,11 +276,13 @@ def page(title: str, body: str, *, plotly: bool) -> str:
             f"<body>\n{body}\n<script>{INTERRUPTED_ANIMATION_JS}\n{_JS}</script></body></html>\n")
 
 
-def render_html(out: str | os.PathLike[str], *, figures: bool = True) -> Path:
-    """Write ``OUT/report.html`` from ``OUT/report.md`` and the rows; returns its path.
+def render_html(out: str | os.PathLike[str], *, figures: bool = True,
+                path: str | os.PathLike[str] | None = None) -> Path:
+    """Write ``OUT/report.html`` (or ``path``) from ``OUT/report.md`` and the rows; returns
+    its path. The page holds everything it shows (pictures inlined), so it can be moved.
 
     ``report.md`` must exist (:func:`nanonav.bench.report.render` writes it). With
-    ``figures=False`` the path figures stay static pictures (or links, if not drawn).
+    ``figures=False`` the path figures stay static pictures.
     """
     res = load_results(out)
     md = res.out / "report.md"
@@ -271,10 +290,13 @@ def render_html(out: str | os.PathLike[str], *, figures: bool = True) -> Path:
         raise FileNotFoundError(f"{md}: no report.md to convert (run `nanonav report "
                                 f"{res.out}` first)")
     text = md.read_text(encoding="utf-8")
-    figure, made = _figure_maker(res) if figures else ((lambda src, title: None), [])
-    body = markdown_html(text, figure)
+    def image(src: str) -> str:
+        return data_uri(res.out / src) or src  # a missing picture stays a (broken) link
+
+    figure, made = _figure_maker(res, image) if figures else ((lambda src, title: None), [])
+    body = markdown_html(text, figure, image)
     title = next((ln.lstrip("# ").strip() for ln in text.splitlines() if ln.startswith("# ")),
                  "nanonav benchmark")
-    path = res.out / REPORT_HTML
+    path = Path(path) if path is not None else res.out / REPORT_HTML
     atomic_write_text(path, page(title.replace("`", ""), body, plotly=bool(made)))
     return path

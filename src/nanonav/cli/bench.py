@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="results folder (rows, manifest, report), created if absent")
     p.add_argument("--episodes", type=EPISODES, default=None,
                    help="scenes per cell (default: the suite's own)")
-    p.add_argument("--planners", "--planner", default=None,
+    p.add_argument("--planners", "--planner", default=None, metavar="NAMES",
                    help="comma-separated navigators (any registered name, `nanonav "
                    "navigators` lists them; a suite's own variants too), or all (default: "
                    "the suite's own; with --scenes every single-robot navigator)")

@@ -44,7 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=SEED, default=DEMO_SEED,
                    help="the scene seed (printed; from 1,000,000,000 up an evaluation scene no "
                    "shipped model trained on), also the flights' noise seed")
-    p.add_argument("--out", default="demo_out", help="folder for the scene file and figure")
+    p.add_argument("-o", "--out", default="demo_out",
+                   help="output folder (the scene files and the figure)")
     p.set_defaults(func=run)
 
 

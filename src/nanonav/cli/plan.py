@@ -63,7 +63,7 @@ _LOADED_SHIFT = [0.0]  # time spent in scored flights, not start-up
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan a scene and execute the plan under the physics")
     p.add_argument("scene", help="scene JSON file (nanonav.scene/1)")
-    p.add_argument("--planners", "--planner", dest="planner", default="astar",
+    p.add_argument("--planners", "--planner", dest="planner", default="astar", metavar="NAMES",
                    help="a navigator (astar, rrtstar, apf, greedy, dqn, idqn, replan, dstar, "
                    "sipp, ...), a comma-separated list, or 'all' for a comparison")
     p.add_argument("--checkpoint", default=None,

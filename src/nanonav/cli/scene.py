@@ -45,12 +45,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the seed range to draw from: test (from 1,000,000,000 up: no "
                    "shipped model trained there), validation or train (default: test; with "
                    "--seed it must be that seed's range)")
-    g.add_argument("-o", "--out", required=True, help="output JSON file")
+    g.add_argument("-o", "--out", required=True, help="scene JSON file to write")
     _conditions_options(g)
     g.set_defaults(func=_generate)
     s = ssub.add_parser("show", help="validate a scene file, print a summary, draw it with -o")
     s.add_argument("scene", help="scene JSON file")
-    s.add_argument("-o", "--out", help="write a PNG picture of the scene here")
+    s.add_argument("-o", "--out", help="PNG file to write: a picture of the scene")
     s.add_argument("--flow-arrows", type=integer(0, 20), default=5,
                    help="flow arrows per axis in the picture (0: none)")
     s.set_defaults(func=_show)

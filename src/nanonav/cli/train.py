@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--minutes", type=MINUTES, default=None, help="budget in wall-clock minutes")
     p.add_argument("--seed", type=SEED, default=None,
                    help="master seed, same seed same run (default 0; with --resume: the run's)")
-    p.add_argument("--out", default=None,
+    p.add_argument("-o", "--out", default=None,
                    help="run folder, e.g. runs/idqn (needed except with --print-config)")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in --out from its last checkpoint")

@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("view", help="fly a scene with some navigators and write an "
                        "interactive 3D view (one HTML file, works offline)")
     p.add_argument("scene", help="scene JSON file (nanonav.scene/1)")
-    p.add_argument("--planners", "--planner", dest="planner", default="all",
+    p.add_argument("--planners", "--planner", dest="planner", default="all", metavar="NAMES",
                    help="comma-separated navigators (astar,idqn) or all")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planners and the noise")
     add_sensing(p)
