@@ -36,8 +36,10 @@ test: $(STAMP) $(CHROMIUM)
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 
+# A scratch folder unless OUT names another (OUT=results/paper: the committed one, the lead's).
+OUT ?= bench_out/paper
 bench: $(STAMP)
-	$(BIN)/nanonav bench --suite paper --out results/paper
+	$(BIN)/nanonav bench --suite paper --out $(OUT)
 
 clean:
-	rm -rf $(VENV) demo_out .pytest_cache
+	rm -rf $(VENV) demo_out bench_out .pytest_cache

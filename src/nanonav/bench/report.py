@@ -151,6 +151,28 @@ def _report_text(res: Results, tables: Sequence[Table], figs: Sequence[tuple[str
     return "\n".join(lines)
 
 
+def provenance(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Which rows the code at which commit made (from each row's ``code``), and a warning
+    when some came from a checkout with uncommitted changes (``+dirty``): those cannot be
+    traced to a commit, so whoever cites them must know why they still stand."""
+    by_commit: dict[str, list[str]] = defaultdict(list)
+    for r in rows:
+        by_commit[str((r.get("code") or {}).get("commit"))].append(str(r.get("planner")))
+    if not by_commit:
+        return []
+    parts = []
+    for commit, planners in sorted(by_commit.items(), key=lambda kv: -len(kv[1])):
+        names = ", ".join(label(p) for p in dict.fromkeys(planners))
+        parts.append(f"{len(planners)} at `{commit}` ({names})")
+    facts = [f"- Rows by code version: {'; '.join(parts)}."]
+    dirty = sum(len(v) for k, v in by_commit.items() if k.endswith("+dirty"))
+    if dirty:
+        facts.append(f"- **{dirty} of {len(rows)} rows were made by a checkout with uncommitted "
+                     "changes** (`+dirty`): no commit reproduces them exactly; rerun them from "
+                     "a clean commit to cite them as such.")
+    return facts
+
+
 def _run_facts(res: Results) -> list[str]:
     m = res.manifest
     code = m.get("code", {})
@@ -170,6 +192,7 @@ def _run_facts(res: Results) -> list[str]:
                 f"(wall clock) with {run.get('executor')} x {run.get('workers')} workers, "
                 f"code at {c.get('commit')}."
             )
+    facts += provenance(res.rows)
     for name, why in sorted(m.get("missing_planners", {}).items()):
         facts.append(f"- Missing planner {label(name)}: {why}.")
     for cell, why in sorted(m.get("missing_cells", {}).items()):
@@ -189,3 +212,36 @@ def _run_facts(res: Results) -> list[str]:
                      f"{errors[0].get('error')}.")
     return facts
 
+
+
+# ------------------------------------------------------------------ docs/results.md
+
+#: What heads the generated results page.
+RESULTS_HEADER = """# Results
+
+Generated from the committed rows by `python benchmarks/results_md.py` (do not edit by hand:
+rerun it after a results folder changes; `tests/test_readme.py` checks it is current). Each
+section is one committed results folder: the suite's own tables, then where its rows came from.
+The full reports (every cell, figures, discussion) are each folder's `report.md`.
+"""
+
+
+def results_markdown(folders: Sequence[str | os.PathLike[str]], *,
+                     link_base: str = "..") -> str:
+    """The results page (``docs/results.md``) of the results ``folders``: per folder, its
+    suite's tables (the long table of every cell only when the suite has no other), its runs
+    and its rows' code versions (:func:`provenance`), linking each folder's ``report.md``
+    through ``link_base`` (the page's way to the repository root)."""
+    lines = [RESULTS_HEADER]
+    for folder in folders:
+        res = load_results(folder)
+        m = res.manifest
+        tables = build_tables(res)
+        shown = tables[:-1] or tables  # the layouts' tables; the long table when alone
+        rel = Path(os.path.relpath(res.out, Path.cwd())).as_posix()
+        lines += [f"## `{m['suite']}`: {m.get('description', '')}", "",
+                  f"Full report: [{rel}/report.md]({link_base}/{rel}/report.md).", ""]
+        lines += [*_run_facts(res), ""]
+        for t in shown:
+            lines += [t.markdown(), ""]
+    return "\n".join(lines).rstrip() + "\n"

@@ -208,8 +208,9 @@ def _figure_maker(res: Results, image: Callable[[str], str]
         spec = figure_json(build_view(scene, flights, config=ViewConfig(title=title)))
         return (f'<figure class="view"><div class="plot" id="{fid}" data-spec="{fid}-spec">'
                 f'<img class="still" src="{html.escape(image(src))}" alt="the static picture, '
-                f'until the interactive view loads"></div><figcaption>Drag to rotate, scroll to zoom, click a '
-                'legend entry to hide it; the slider and play move the robots.</figcaption>'
+                'until the interactive view loads"></div><figcaption>Drag to rotate, scroll to '
+                'zoom, click a legend entry to hide it; the slider and play move the robots.'
+                '</figcaption>'
                 '</figure>'
                 f'<script type="application/json" id="{fid}-spec">{spec}</script>')
 

@@ -88,4 +88,5 @@ def scenes_suite(
         seeds=tuple(range(seeds)),
         tables=("cells",),
         chunk=1,
+        training_logs=(),  # a comparison on your scenes, not a training report
     )
