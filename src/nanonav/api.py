@@ -143,9 +143,12 @@ def suite(name: str, *, episodes: int | None = None, planners: Sequence[str] | N
     """Built-in suite ``name`` (``quick``, ``paper``, ...), with another episode count or
     other navigators (any registered name) if given."""
     from nanonav.bench.suites import get_suite
+    from nanonav.bench.suites.lineups import pick
 
-    return get_suite(name).with_options(
-        episodes=episodes, planners=None if planners is None else list(planners))
+    built = get_suite(name)
+    keys = [p.key for p in built.planners]
+    return built.with_options(
+        episodes=episodes, planners=None if planners is None else pick(keys, planners))
 
 
 def scenes_suite(scenes: PathLike, *, seeds: int = 1, planners: Sequence[str] | None = None

@@ -253,3 +253,33 @@ def test_a_refusing_navigator_is_shown_as_refused_not_as_zero_success(tmp_path):
     with open(out / "tables" / "table5_mixed.csv") as fh:
         (raw,) = [r for r in csv.DictReader(fh) if r["level"] == "difficult"]
     assert raw["refused"] == "1" and not raw.get("delta_success_pp")
+
+
+def test_the_report_says_which_rows_came_from_which_commit(tiny_suite, tmp_path):
+    run_suite(tiny_suite.with_options(planners=["straight"]), tmp_path, workers=1,
+              progress=False)
+    rows = [json.loads(line) for line in (tmp_path / "rows.jsonl").read_text().splitlines()]
+    for i, r in enumerate(rows):  # two versions made these rows, one of them with edits
+        r["code"] = {"version": "0.1.0", "commit": "aaaa" if i % 3 else "bbbb+dirty"}
+    (tmp_path / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    text = report.render(tmp_path, figures=False).read_text()
+    dirty = sum(1 for i in range(len(rows)) if not i % 3)
+    assert f"{len(rows) - dirty} at `aaaa` (straight)" in text
+    assert f"{dirty} at `bbbb+dirty` (straight)" in text
+    assert f"**{dirty} of {len(rows)} rows were made by a checkout with uncommitted" in text
+    for r in rows:
+        r["code"]["commit"] = "aaaa"
+    (tmp_path / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert "uncommitted" not in report.render(tmp_path, figures=False).read_text()
+
+
+def test_results_markdown_shows_each_folders_tables_and_provenance(tiny_suite, tmp_path,
+                                                                   monkeypatch):
+    out = tmp_path / "results" / "tiny"
+    run_suite(tiny_suite.with_options(planners=["straight"]), out, workers=1, progress=False)
+    monkeypatch.chdir(tmp_path)
+    text = report.results_markdown([out.relative_to(tmp_path)])
+    assert text.startswith(report.RESULTS_HEADER)
+    assert "## `tiny`: test suite" in text
+    assert "[results/tiny/report.md](../results/tiny/report.md)" in text
+    assert "Rows by code version:" in text and "| Planner |" in text

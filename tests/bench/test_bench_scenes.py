@@ -11,6 +11,7 @@ import pytest
 from nanonav.bench.rows import RowLog, comparable, row_key
 from nanonav.bench.run import run_suite
 from nanonav.bench.suites import get_suite
+from nanonav.bench.suites.lineups import pick
 from nanonav.bench.suites.scenes import scene_files, scenes_suite
 from nanonav.cli import main
 from nanonav.world.generators import ScenarioSpec, generate
@@ -96,8 +97,13 @@ def test_any_registered_navigator_joins_a_suite():
     picked = quick.with_options(planners=["astar", "gidqn", "dstar"])
     assert [p.key for p in picked.planners] == ["astar", "gidqn", "dstar"]
     assert picked.config_id() == quick.config_id()  # the planners are not the configuration
-    rrt = get_suite("paper").with_options(planners=["rrtstar"]).planners[0]
-    assert dict(rrt.kwargs)["time_budget_s"] is None  # bounded by iterations, not the clock
+    swarm = get_suite("swarm")
+    assert "rrtstar" not in {p.key for p in swarm.planners}
+    rrt = swarm.with_options(planners=pick([p.key for p in swarm.planners], ["rrtstar"]))
+    # a navigator a line-up has flies as there: bounded by iterations, not by the clock
+    assert dict(rrt.planners[0].kwargs)["time_budget_s"] is None
+    with pytest.raises(ValueError, match="'nope' is neither in suite 'quick'"):
+        quick.with_options(planners=["nope"])
 
 
 @pytest.mark.parametrize(

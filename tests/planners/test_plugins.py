@@ -99,6 +99,10 @@ def test_a_broken_entry_point_is_named_and_does_not_stop_the_rest(tmp_path):
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
     assert "plugin ghost = 'no_such_module_here:Ghost' failed to load" in bad.stderr
     assert "ModuleNotFoundError" in bad.stderr
+    listed = subprocess.run([sys.executable, "-m", "nanonav", "navigators"], env=env,
+                            capture_output=True, text=True, timeout=120)
+    assert listed.returncode == 0 and "astar" in listed.stdout
+    assert "plugin ghost = 'no_such_module_here:Ghost' failed to load" in listed.stderr
 
 
 # ------------------------------------------------------------------ in Python

@@ -20,10 +20,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from nanonav.planners.registry import label
+from nanonav.planners.registry import known, label
 from nanonav.world.generators import EVAL_SEED_OFFSET, ScenarioSpec
 from nanonav.world.knowledge import DEFAULT_LEVEL, DEFAULT_SENSE_RANGE, LEVELS
 from nanonav.world.physics import PhysicsParams
@@ -231,11 +232,15 @@ class Suite:
         return range(self.seed_base, self.seed_base + n)
 
     def with_options(
-        self, *, episodes: int | None = None, planners: list[str] | None = None,
+        self, *, episodes: int | None = None,
+        planners: Sequence[str | PlannerEntry] | None = None,
         knowledge: str | None = None, sense_range_mm: float | None = None,
     ) -> Suite:
-        """The suite with another episode count, a subset of its planners, or another
-        knowledge level or sensing range."""
+        """The suite with another episode count, other planners, or another knowledge level or
+        sensing range. ``planners`` picks the suite's own entries by key (its variants such as
+        ``idqn-argmax`` included), in the suite's order, then takes any further entry as given
+        and any other registered navigator's name with its registered defaults
+        (:func:`~nanonav.bench.suites.lineups.pick` gives a line-up's entry instead)."""
         out = self
         if episodes is not None:
             out = replace(out, episodes=int(episodes))
@@ -247,26 +252,21 @@ class Suite:
             out = replace(out, planners=self._entries(planners))
         return out
 
-    def _entries(self, names: list[str]) -> tuple[PlannerEntry, ...]:
-        """The entries ``names`` pick, in the suite's order: the suite's own entries by key
-        (its variants such as ``idqn-argmax`` included), then any other registered navigator
-        as :func:`~nanonav.bench.suites.lineups.entry_for` flies it."""
-        from nanonav.bench.suites.lineups import entry_for
-        from nanonav.planners.registry import RegistryError
-
-        own = [p for p in self.planners if p.key in names]
+    def _entries(self, picked: Sequence[str | PlannerEntry]) -> tuple[PlannerEntry, ...]:
         keys = {p.key for p in self.planners}
-        extra = []
-        for n in dict.fromkeys(names):
-            if n in keys:
-                continue
-            try:
-                extra.append(entry_for(n))
-            except RegistryError:
-                raise ValueError(
-                    f"planners: {n!r} is neither in suite {self.name!r} nor a registered "
-                    f"navigator (choose from {', '.join(sorted(keys))}, or any name "
-                    "`nanonav navigators` lists)") from None
+        names = [p for p in picked if isinstance(p, str)]
+        own = [p for p in self.planners if p.key in names]
+        extra: list[PlannerEntry] = []
+        for p in dict.fromkeys(picked):
+            if isinstance(p, PlannerEntry):
+                extra.append(p)
+            elif p not in keys:
+                if not known(p):
+                    raise ValueError(
+                        f"planners: {p!r} is neither in suite {self.name!r} nor a registered "
+                        f"navigator (choose from {', '.join(sorted(keys))}, or any name "
+                        "`nanonav navigators` lists)")
+                extra.append(PlannerEntry(p))
         return (*own, *extra)
 
     def config(self) -> dict[str, Any]:

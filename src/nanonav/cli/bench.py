@@ -97,14 +97,16 @@ def run(args: argparse.Namespace) -> int:
 def _suite(args: argparse.Namespace) -> Any:
     """The suite the options name: a built-in one, or the suite of ``--scenes``'s files."""
     from nanonav.bench.suites import get_suite
+    from nanonav.bench.suites.lineups import pick
     from nanonav.bench.suites.scenes import scenes_suite
 
     if args.scenes is None:
         if args.seeds is not None:
             raise UsageError("--seeds: only with --scenes (a suite has its own run seeds)")
         suite = get_suite(args.suite or "quick")
-        planners = None if args.planners is None else navigator_names(
-            args.planners, variants=[p.key for p in suite.planners])
+        keys = [p.key for p in suite.planners]
+        planners = None if args.planners is None else pick(
+            keys, navigator_names(args.planners, variants=keys))
         return suite.with_options(episodes=args.episodes, planners=planners,
                                   knowledge=args.knowledge, sense_range_mm=args.sense_range)
     if args.suite is not None:

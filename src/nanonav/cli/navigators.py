@@ -9,6 +9,7 @@ learned model.
 from __future__ import annotations
 
 import argparse
+import sys
 
 from nanonav.cli import json_text
 
@@ -22,8 +23,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from nanonav.planners import navigators
+    from nanonav.planners.registry import plugin_errors
 
     table = navigators()
+    for where, why in plugin_errors().items():  # a broken plugin is named, the rest listed
+        print(f"nanonav navigators: plugin {where} failed to load: {why}", file=sys.stderr)
     if args.json:
         for info in table:
             print(json_text(info.as_dict()))

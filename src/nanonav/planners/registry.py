@@ -200,6 +200,13 @@ def plugin_errors() -> dict[str, str]:
     return dict(_PLUGIN_ERRORS)
 
 
+def known(name: str) -> bool:
+    """Whether ``name`` is a registered navigator (entry points loaded if it is not yet)."""
+    if name not in _TABLE:
+        _load_entry_points()
+    return name in _TABLE
+
+
 def navigators() -> list[NavigatorInfo]:
     """Every registered navigator, in the table's order (the order reports and ``--planners
     all`` use)."""

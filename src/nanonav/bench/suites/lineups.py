@@ -53,3 +53,10 @@ def entry_for(name: str) -> PlannerEntry:
 def entries_for(names: Sequence[str]) -> tuple[PlannerEntry, ...]:
     """:func:`entry_for` of each name, in the given order, duplicates dropped."""
     return tuple(entry_for(n) for n in dict.fromkeys(names))
+
+
+def pick(keys: Sequence[str], names: Sequence[str]) -> list[str | PlannerEntry]:
+    """``names`` for :meth:`~nanonav.bench.grid.Suite.with_options`: a suite's own keys
+    (``keys``) as they are, any other navigator as :func:`entry_for` flies it."""
+    own = set(keys)
+    return [n if n in own else entry_for(n) for n in names]
