@@ -178,3 +178,11 @@ def test_an_existing_view_is_replaced_only_with_force(scene_file, tmp_path, caps
     assert main(["view", str(scene_file), "--planners", "astar", "-o", str(out),
                  "--force"]) == 0
     assert out.read_text().lower().startswith("<!doctype html>")
+
+
+def test_view_takes_the_learned_options_as_plan_does(scene_file, tmp_path, capsys) -> None:
+    out = tmp_path / "v.html"
+    assert main(["view", str(scene_file), "--planners", "astar", "--no-shield", "-o",
+                 str(out)]) == 2
+    assert "--no-shield: planner 'astar' does not take it" in capsys.readouterr().err
+    assert not out.exists()

@@ -168,3 +168,69 @@ def navigator_names(choice: str, variants: Sequence[str] = ()) -> list[str]:
             raise ValueError(f"--planners: unknown planner {name!r} "
                              f"(choose from {', '.join([*known, *variants])}, or all){broken}")
     return list(dict.fromkeys(names))
+
+
+# ------------------------------------------------------------------ learned navigators' options
+
+#: The learned navigators' keywords and the options that set them.
+LEARNED_FLAGS = {"checkpoint": "--checkpoint", "shield": "--no-shield",
+                 "tolerance": "--tolerance"}
+
+
+def add_learned(p: argparse.ArgumentParser) -> None:
+    """``--checkpoint``, ``--no-shield`` and ``--tolerance``: a learned navigator's model and
+    its plan-time rules (``plan`` and ``view`` alike)."""
+    p.add_argument("--checkpoint", default=None,
+                   help="model file for a learned planner (default: the shipped model)")
+    p.add_argument("--no-shield", action="store_true",
+                   help="learned planners: fly without the collision shield")
+    p.add_argument("--tolerance", type=TOLERANCE, default=None, metavar="Q",
+                   help="learned planners: near-greedy goal tie-break in Q units (default "
+                   "0.2; 0 is the plain greedy policy)")
+
+
+def learned_options(args: argparse.Namespace) -> dict[str, object]:
+    """``--checkpoint``, ``--no-shield`` and ``--tolerance`` as planner keyword arguments."""
+    kwargs: dict[str, object] = {}
+    if args.checkpoint:
+        kwargs["checkpoint"] = args.checkpoint
+    if args.no_shield:
+        kwargs["shield"] = False
+    if args.tolerance is not None:
+        if not args.tolerance >= 0.0:
+            raise ValueError(f"--tolerance: must be >= 0 (Q units), got {args.tolerance}")
+        kwargs["tolerance"] = args.tolerance
+    return kwargs
+
+
+def build_navigator(name: str, kwargs: dict[str, object], *, several: bool, skip: bool,
+                    command: str) -> object | None:
+    """Navigator ``name`` built with the learned options ``kwargs``. ``several``: other
+    navigators are flown too, so one that takes no learned option is built without them;
+    ``skip``: one that cannot be built (a missing model) is left out with a note on stderr
+    (None) instead of failing the command."""
+    import sys
+
+    from nanonav.cli import UsageError
+    from nanonav.planners import make_planner
+
+    try:
+        return make_planner(name, **kwargs)
+    except TypeError:
+        if not kwargs:
+            raise
+        if several:
+            return make_planner(name)  # classical planners take no learned options
+        flag = LEARNED_FLAGS[next(iter(kwargs))]
+        raise ValueError(f"{flag}: planner {name!r} does not take it "
+                         "(only learned planners do)") from None
+    except (ValueError, OSError) as exc:
+        if not skip:
+            if "checkpoint" in kwargs:  # a learned planner: torch is loaded already
+                from nanonav.agents.checkpoints import CheckpointError
+
+                if isinstance(exc, CheckpointError):
+                    raise UsageError(f"--checkpoint: {exc}") from None
+            raise
+        print(f"nanonav {command}: skipping {name}: {exc}", file=sys.stderr)
+        return None

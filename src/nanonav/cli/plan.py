@@ -10,25 +10,25 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 from typing import Any
 
 import numpy as np
 
-from nanonav.cli import UsageError, json_text, output_file, writing
+from nanonav.cli import json_text, output_file, writing
 from nanonav.cli.options import (
     BUDGET_S,
     SEED,
-    TOLERANCE,
+    add_learned,
     add_sensing,
+    build_navigator,
+    learned_options,
     navigator_names,
     sensing_of,
 )
 from nanonav.planners import (
     Outcome,
     fly_swarm,
-    make_planner,
     path_length,
     solve,
     warm_up,
@@ -66,13 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planners", "--planner", dest="planner", default="astar", metavar="NAMES",
                    help="a navigator (astar, rrtstar, apf, greedy, dqn, idqn, replan, dstar, "
                    "sipp, ...), a comma-separated list, or 'all' for a comparison")
-    p.add_argument("--checkpoint", default=None,
-                   help="model file for a learned planner (default: the shipped model)")
-    p.add_argument("--no-shield", action="store_true",
-                   help="learned planners: fly without the collision shield")
-    p.add_argument("--tolerance", type=TOLERANCE, default=None, metavar="Q",
-                   help="learned planners: near-greedy goal tie-break in Q units (default "
-                   "0.2; 0 is the plain greedy policy)")
+    add_learned(p)
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planner and the noise")
     p.add_argument("--budget", type=BUDGET_S, default=None,
                    help="planning time budget in seconds (anytime planners such as rrtstar)")
@@ -110,48 +104,6 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
         "plan": np.asarray(plan.path, dtype=float).tolist(),
         "path": np.asarray(ex.trajectory, dtype=float).tolist(),
     }
-
-
-def _learned_options(args: argparse.Namespace) -> dict[str, Any]:
-    """``--checkpoint``, ``--no-shield`` and ``--tolerance`` as planner keyword arguments."""
-    kwargs: dict[str, Any] = {}
-    if args.checkpoint:
-        kwargs["checkpoint"] = args.checkpoint
-    if args.no_shield:
-        kwargs["shield"] = False
-    if args.tolerance is not None:
-        if not args.tolerance >= 0.0:
-            raise ValueError(f"--tolerance: must be >= 0 (Q units), got {args.tolerance}")
-        kwargs["tolerance"] = args.tolerance
-    return kwargs
-
-
-_FLAGS = {"checkpoint": "--checkpoint", "shield": "--no-shield", "tolerance": "--tolerance"}
-
-
-def _build(name: str, kwargs: dict[str, Any], many: bool):
-    """The planner, or None (with a note on stderr) when ``all`` cannot load a learned one.
-    ``kwargs`` are the learned planners' options; with ``all`` the others ignore them."""
-    try:
-        return make_planner(name, **kwargs)
-    except TypeError:
-        if not kwargs:
-            raise
-        if many:
-            return make_planner(name)  # classical planners take no learned options
-        flag = _FLAGS[next(iter(kwargs))]
-        raise ValueError(f"{flag}: planner {name!r} does not take it "
-                         "(only learned planners do)") from None
-    except (ValueError, OSError) as exc:
-        if not many:
-            if "checkpoint" in kwargs:  # a learned planner: torch is loaded already
-                from nanonav.agents.checkpoints import CheckpointError
-
-                if isinstance(exc, CheckpointError):
-                    raise UsageError(f"--checkpoint: {exc}") from None
-            raise
-        print(f"nanonav plan: skipping {name}: {exc}", file=sys.stderr)
-        return None
 
 
 def _table(rows: list[dict[str, Any]], straight: float) -> str:
@@ -232,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         output_file(args.plot, "-o/--out")
     scene = Scene.load(args.scene)
-    learned = _learned_options(args)
+    learned = learned_options(args)
     names = navigator_names(args.planner)
     many = len(names) > 1 or args.planner.strip() == "all"
     sensing = sensing_of(args)
@@ -241,7 +193,7 @@ def run(args: argparse.Namespace) -> int:
     outcomes: list[Outcome] = []
     swarm_rows: list[tuple[str, dict[str, Any]]] = []
     for name in names:
-        planner = _build(name, learned, many)
+        planner = build_navigator(name, learned, several=many, skip=many, command='plan')
         if planner is None:
             continue
         # One unscored flight first: a network's first call and lazy loads are start-up.

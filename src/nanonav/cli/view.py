@@ -19,7 +19,16 @@ from pathlib import Path
 import numpy as np
 
 from nanonav.cli import UsageError, output_file, writing
-from nanonav.cli.options import BUDGET_S, SEED, add_sensing, integer, sensing_of
+from nanonav.cli.options import (
+    BUDGET_S,
+    SEED,
+    add_learned,
+    add_sensing,
+    build_navigator,
+    integer,
+    learned_options,
+    sensing_of,
+)
 
 MAX_FRAMES = integer(2, 2000, unit="frames")
 MAX_POINTS = integer(2, 100_000, unit="points")
@@ -33,6 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="comma-separated navigators (astar,idqn) or all")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planners and the noise")
     add_sensing(p)
+    add_learned(p)
     p.add_argument("--budget", type=BUDGET_S, default=None,
                    help=f"planning time budget for anytime planners, {BUDGET_S.describe()}")
     p.add_argument("-o", "--out", default="view.html",
@@ -72,7 +82,7 @@ def _conditions(scene, end_s: float, dt: float):
 
 
 def run(args: argparse.Namespace) -> int:
-    from nanonav.planners import make_planner, warm_up
+    from nanonav.planners import warm_up
     from nanonav.planners.flight import fly_swarm
     from nanonav.viz.html import PAGE_WARN_BYTES, Flight, ViewConfig, build_view, write_view
     from nanonav.world import PhysicsParams, Scene
@@ -89,13 +99,12 @@ def run(args: argparse.Namespace) -> int:
                      f"obstacles, seed {args.seed}, knowledge {args.knowledge}")
     physics = PhysicsParams()
     planners = {}  # every navigator made (its model loaded) before the first one flies
+    learned = learned_options(args)
     for name in names:
-        try:
-            planners[name] = make_planner(name)
-        except (ValueError, OSError) as exc:
-            if args.planner.strip() != "all":
-                raise
-            print(f"nanonav view: skipping {name}: {exc}", file=sys.stderr)
+        planner = build_navigator(name, learned, several=len(names) > 1,
+                                  skip=args.planner.strip() == "all", command="view")
+        if planner is not None:
+            planners[name] = planner
     warm_up()
     flights = []
     for name, planner in planners.items():
