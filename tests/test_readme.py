@@ -20,6 +20,7 @@ from nanonav.cli import build_parser, main
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 API = ROOT / "docs" / "api.md"
+GUIDE = ROOT / "docs" / "guide.md"
 #: A fenced block: its language and its text.
 FENCE = re.compile(r"^```(\w*)\n(.*?)^```", flags=re.S | re.M)
 
@@ -45,16 +46,17 @@ def structure(text: str) -> list[object]:
 
 
 def console_steps(text: str) -> list[tuple[list[str], str]]:
-    """The ``$ nanonav ...`` commands of a console block, each with the output shown after it."""
-    steps: list[tuple[list[str], str]] = []
+    """The ``$ nanonav ...`` commands of a console block, each with the output shown after it
+    (other ``$`` lines, such as ``$ make bench``, and what follows them are left out)."""
+    steps: list[tuple[list[str] | None, str]] = []
+    text = text.replace("\\\n", " ")  # a command continued on the next line
     for line in text.splitlines():
         if line.startswith("$ "):
             argv = shlex.split(line[2:], comments=True)
-            assert argv[0] == "nanonav", f"a console line that is not nanonav: {line}"
-            steps.append((argv[1:], ""))
+            steps.append((argv[1:] if argv[0] == "nanonav" else None, ""))
         elif steps:
             steps[-1] = (steps[-1][0], steps[-1][1] + line + "\n")
-    return steps
+    return [(argv, shown) for argv, shown in steps if argv is not None]
 
 
 def run_document(path: Path, capsys: pytest.CaptureFixture[str]) -> int:
@@ -94,6 +96,21 @@ def test_the_structure_check_sees_a_changed_output() -> None:
     assert structure("planner success\n-----\nrrtstar yes\n") != structure(shown)
     assert console_steps("$ nanonav plan s.json  # note\nout\n") == [(["plan", "s.json"],
                                                                         "out\n")]
+    assert console_steps("$ nanonav plan \\\n  s.json\n") == [(["plan", "s.json"], "")]
+
+
+def test_the_guides_commands_are_what_the_parser_takes() -> None:
+    """docs/guide.md's commands train, benchmark whole suites and take minutes to hours, so they
+    are parsed here, not run: an option they name that the parser lost fails."""
+    parser = build_parser()
+    commands = [argv for lang, text in blocks(GUIDE) if lang == "console"
+                for argv, _ in console_steps(text)]
+    assert len(commands) >= 10
+    for argv in commands:
+        try:
+            parser.parse_args(argv)
+        except SystemExit:
+            pytest.fail(f"docs/guide.md: `nanonav {' '.join(argv)}` does not parse")
 
 
 def test_the_readme_is_short_and_cites_the_paper() -> None:

@@ -65,6 +65,8 @@ def test_five_scenes_three_seeds_four_navigators_give_60_paired_rows(benched, sc
 def test_scenes_bench_writes_a_report_and_an_html_page(benched):
     report = (benched / "report.md").read_text()
     assert "file/user0" in report and "file/flowing" in report
+    assert "One scene file per cell (`file/<name>`); run seeds per scene: 3" in report
+    assert "**scene file user0**" in report and "Fig. 9" not in report  # no training curves
     page = (benched / "report.html").read_text()
     assert page.startswith("<!DOCTYPE html>") and "file/user3" in page
 

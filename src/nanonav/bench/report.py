@@ -50,7 +50,8 @@ def path_figures(res: Results, folder: Path) -> tuple[list[tuple[str, Path]], li
         fig = plt.figure(figsize=(7, 6))
         ax = fig.add_subplot(projection="3d")
         base = int(res.manifest["config"]["seed_base"])
-        title = f"{cell.replace('/', ' / ')} mm, evaluation scene {seed - base} (seed {seed})"
+        title = (f"scene file {cell.removeprefix('file/')}" if cell.startswith("file/") else
+                 f"{cell.replace('/', ' / ')} mm, evaluation scene {seed - base} (seed {seed})")
         plot_scene(scene, paths=paths[(cell, seed)], title=title, ax=ax)
         path = folder / f"paths_{cell.replace('/', '_')}.png"
         save_figure(fig, path)
@@ -176,7 +177,10 @@ def provenance(rows: Sequence[dict[str, Any]]) -> list[str]:
 def _run_facts(res: Results) -> list[str]:
     m = res.manifest
     code = m.get("code", {})
+    files = all(c.startswith("file/") for c in m.get("cells", []))
     facts = [
+        f"- One scene file per cell (`file/<name>`); run seeds per scene: "
+        f"{len(m['config']['seeds'])}, the same for every planner." if files else
         f"- Episodes per cell: {m['episodes']} (scene seeds from {m['config']['seed_base']}, "
         "the same scenes and run seeds for every planner); run seeds per scene: "
         f"{len(m['config']['seeds'])}.",
