@@ -169,6 +169,20 @@ class BadClosedLoop:
         return BadController()
 
 
+class TwoActionsController(BadController):
+    decision_interval = 1
+
+    def act(self, percept):
+        return np.zeros(len(percept.rows) + 1, dtype=np.int64)
+
+
+class WrongActions(BadClosedLoop):
+    name = "wrongact"
+
+    def controller(self, known, *, physics, sensing):
+        return TwoActionsController()
+
+
 class WrongResult(Segment):
     name = "wrong"
 
@@ -178,7 +192,7 @@ class WrongResult(Segment):
 
 def test_protocol_breaks_are_named(registering):
     scene = generate(ScenarioSpec(size=40.0, kind="sphere", difficulty="simple", seed=3))
-    for cls in (NoPlan, BadClosedLoop, WrongResult):
+    for cls in (NoPlan, BadClosedLoop, WrongResult, WrongActions):
         nanonav.register(cls)
         registering.append(cls.name)
     with pytest.raises(ProtocolError, match=r"'noplan' .*needs a method plan\(scene"):
@@ -187,6 +201,8 @@ def test_protocol_breaks_are_named(registering):
         fly(make_planner("badloop"), [scene], [0])
     with pytest.raises(ProtocolError, match=r"plan\(\) must return a .*PlanResult, got list"):
         fly(make_planner("wrong"), [scene], [0])
+    with pytest.raises(ProtocolError, match=r"'wrongact': its controller's act\(\) must"):
+        fly(make_planner("wrongact"), [scene], [0])
     with pytest.raises(RegistryError, match="family: 'x' has no bool 'closed_loop'"):
         nanonav.register(lambda: None, name="x", knowledge=("full",))
     with pytest.raises(RegistryError, match="name: give the navigator a name"):

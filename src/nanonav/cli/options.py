@@ -213,9 +213,12 @@ def build_navigator(name: str, kwargs: dict[str, object], *, several: bool, skip
 
     from nanonav.cli import UsageError
     from nanonav.planners import make_planner
+    from nanonav.planners.api import ProtocolError
 
     try:
         return make_planner(name, **kwargs)
+    except ProtocolError:  # a plugin's bug, whatever the options: said as it is
+        raise
     except TypeError:
         if not kwargs:
             raise

@@ -27,6 +27,7 @@ from nanonav.planners.api import (
     Execution,
     Outcome,
     PlanResult,
+    ProtocolError,
     check_controller,
     check_plan,
 )
@@ -40,7 +41,7 @@ from nanonav.world.physics import Event, PhysicsParams
 from nanonav.world.scenes import Scene
 from nanonav.world.seeds import noise_rng, swarm_seed
 from nanonav.world.sensing import DEFAULT_SENSING, Perception, Sensing
-from nanonav.world.simulator import SceneEntry, Simulator
+from nanonav.world.simulator import SceneEntry, Simulator, SimulatorError
 
 FloatArray = NDArray[np.float64]
 
@@ -170,7 +171,7 @@ def _fly(navigator: Any, scenes: list[Scene], seeds: list[int | None], params: P
     elif scenes:
         sim.start(np.arange(len(scenes)), entries)
     sim.leave(np.flatnonzero(~flying))
-    rec = _run(sim, controller, perception, flying)
+    rec = _run(sim, controller, perception, flying, navigator.name)
     out = []
     for k, sc in enumerate(scenes):
         plan = plans[k]
@@ -219,8 +220,9 @@ def _max_counts(entries: Sequence[SceneEntry]) -> tuple[int, int]:
 
 
 def _run(sim: Simulator, controller: Controller, perception: Perception,
-         flying: NDArray[np.bool_]) -> _Flight:
-    """Perceive, decide and fly until every flying robot's episode has ended."""
+         flying: NDArray[np.bool_], name: str) -> _Flight:
+    """Perceive, decide and fly until every flying robot's episode has ended (``name``: the
+    navigator, which an action outside the protocol is blamed on)."""
     rec = _Flight(sim.n, int(sim.limit.max()) if sim.n else 0)
     rec.traj[:, 0] = sim.pos
     running = flying.copy()
@@ -232,6 +234,11 @@ def _run(sim: Simulator, controller: Controller, perception: Perception,
         actions = controller.act(perception.perceive(sim, rows, senses))
         if controller.timed:  # a batch's decision time is shared by its robots
             rec.think[rows] += (time.perf_counter() - tic) / len(rows)
+        try:  # checked outside the timed decision
+            actions = sim.check_actions(actions, len(rows))
+        except SimulatorError as exc:
+            raise ProtocolError(f"navigator {name!r}: its controller's act() must return one "
+                                f"action per robot of percept.rows ({exc})") from None
         before = sim.steps[rows].copy()
         adv = sim.advance(actions, rows, interval=interval, record=True)
         for j in range(interval):
