@@ -4,7 +4,7 @@ results folder, then render its report."""
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING
 
 from nanonav.bench.suites import SUITES
 from nanonav.bench.suites.scenes import DEFAULT_SEEDS
@@ -17,6 +17,9 @@ from nanonav.cli.options import (
     add_sensing,
     navigator_names,
 )
+
+if TYPE_CHECKING:
+    from nanonav.bench.grid import Suite
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -94,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _suite(args: argparse.Namespace) -> Any:
+def _suite(args: argparse.Namespace) -> Suite:
     """The suite the options name: a built-in one, or the suite of ``--scenes``'s files."""
     from nanonav.bench.suites import get_suite
     from nanonav.bench.suites.lineups import pick
