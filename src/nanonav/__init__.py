@@ -11,8 +11,6 @@ as soon as Gymnasium itself is imported (:mod:`nanonav.gym_registration`)::
     outcome = nanonav.solve("astar", scene, seed=0)
 """
 
-from __future__ import annotations
-
 from nanonav.gym_registration import ENV_ID, register_lazily
 
 #: The names ``nanonav.<name>`` resolves, each from :mod:`nanonav.api`.

@@ -9,8 +9,6 @@ that never touches Gymnasium (the CLI) pays nothing. The registration names the 
 ``"module:attribute"`` strings: the environment itself is imported at ``gymnasium.make``.
 """
 
-from __future__ import annotations
-
 import sys
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (checkers read it so)
@@ -38,8 +36,8 @@ class _AfterGymnasium:
     ``gymnasium`` package so that :func:`register_env` runs right after Gymnasium has been
     imported, then steps aside."""
 
-    def find_spec(self, name: str, path: Sequence[str] | None,
-                  target: ModuleType | None = None) -> ModuleSpec | None:
+    def find_spec(self, name: str, path: "Sequence[str] | None",
+                  target: "ModuleType | None" = None) -> "ModuleSpec | None":
         if name != "gymnasium":
             return None
         sys.meta_path.remove(self)
@@ -53,10 +51,10 @@ class _AfterGymnasium:
         loader = spec.loader
 
         class _Loader:  # a loader by duck type, as the import system reads it
-            def create_module(self, spec: ModuleSpec) -> ModuleType | None:
+            def create_module(self, spec: "ModuleSpec") -> "ModuleType | None":
                 return loader.create_module(spec)
 
-            def exec_module(self, module: ModuleType) -> None:
+            def exec_module(self, module: "ModuleType") -> None:
                 loader.exec_module(module)  # type: ignore[attr-defined]
                 register_env()
 
