@@ -20,10 +20,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from nanonav.planners.registry import label
+from nanonav.planners.registry import known, label
 from nanonav.world.generators import EVAL_SEED_OFFSET, ScenarioSpec
 from nanonav.world.knowledge import DEFAULT_LEVEL, DEFAULT_SENSE_RANGE, LEVELS
 from nanonav.world.physics import PhysicsParams
@@ -80,6 +81,9 @@ class Cell:
         label: the cell's name in the report (None: the key).
         episodes: at most this many scenes of this cell (None: the suite's count), for cells
             too costly to fly as often as the rest (the swarm suite's 128-robot cells).
+        scene_file: a scene file (``nanonav.scene/1`` or ``/2``) to fly instead of generating
+            scenes: the cell is that one scene (``nanonav bench --scenes``), its key
+            ``file/<label>``.
     """
 
     kind: str
@@ -90,11 +94,15 @@ class Cell:
     knowledge: str | None = None
     label: str | None = None
     episodes: int | None = None
+    scene_file: str | None = None
 
     @property
     def key(self) -> str:
         """Stable name of the cell, e.g. ``mixed/difficult/100`` (options, conditions and a
-        knowledge level other than the suite's appended if any)."""
+        knowledge level other than the suite's appended if any); ``file/<label>`` for a scene
+        file's cell."""
+        if self.scene_file is not None:
+            return f"file/{self.label}"
         opts = "".join(f",{k}={v}" for k, v in self.options)
         cond = "".join(f"+{k}={v}" for k, v in self.conditions)
         know = f"@{self.knowledge}" if self.knowledge else ""
@@ -109,7 +117,10 @@ class Cell:
         return ConditionsSpec(**dict(self.conditions))
 
     def spec(self, seed: int) -> ScenarioSpec:
-        """The scenario of scene ``seed`` (raises ValueError for an unregistered kind)."""
+        """The scenario of scene ``seed`` (raises ValueError for an unregistered kind, or for
+        a scene file's cell, which generates nothing)."""
+        if self.scene_file is not None:
+            raise ValueError(f"cell {self.key}: a scene file's cell has no scenario")
         return ScenarioSpec(
             size=float(self.size), kind=self.kind, difficulty=self.difficulty, seed=int(seed),
             **dict(self.options),
@@ -221,11 +232,15 @@ class Suite:
         return range(self.seed_base, self.seed_base + n)
 
     def with_options(
-        self, *, episodes: int | None = None, planners: list[str] | None = None,
+        self, *, episodes: int | None = None,
+        planners: Sequence[str | PlannerEntry] | None = None,
         knowledge: str | None = None, sense_range_mm: float | None = None,
     ) -> Suite:
-        """The suite with another episode count, a subset of its planners, or another
-        knowledge level or sensing range."""
+        """The suite with another episode count, other planners, or another knowledge level or
+        sensing range. ``planners`` picks the suite's own entries by key (its variants such as
+        ``idqn-argmax`` included), in the suite's order, then takes any further entry as given
+        and any other registered navigator's name with its registered defaults
+        (:func:`~nanonav.bench.suites.lineups.pick` gives a line-up's entry instead)."""
         out = self
         if episodes is not None:
             out = replace(out, episodes=int(episodes))
@@ -234,15 +249,25 @@ class Suite:
         if sense_range_mm is not None:
             out = replace(out, sense_range_mm=float(sense_range_mm))
         if planners is not None:
-            known = {p.key for p in self.planners}
-            bad = [p for p in planners if p not in known]
-            if bad:
-                raise ValueError(
-                    f"planners: {', '.join(bad)} not in suite {self.name!r} "
-                    f"(choose from {', '.join(sorted(known))})"
-                )
-            out = replace(out, planners=tuple(p for p in self.planners if p.key in planners))
+            out = replace(out, planners=self._entries(planners))
         return out
+
+    def _entries(self, picked: Sequence[str | PlannerEntry]) -> tuple[PlannerEntry, ...]:
+        keys = {p.key for p in self.planners}
+        names = [p for p in picked if isinstance(p, str)]
+        own = [p for p in self.planners if p.key in names]
+        extra: list[PlannerEntry] = []
+        for p in dict.fromkeys(picked):
+            if isinstance(p, PlannerEntry):
+                extra.append(p)
+            elif p not in keys:
+                if not known(p):
+                    raise ValueError(
+                        f"planners: {p!r} is neither in suite {self.name!r} nor a registered "
+                        f"navigator (choose from {', '.join(sorted(keys))}, or any name "
+                        "`nanonav navigators` lists)")
+                extra.append(PlannerEntry(p))
+        return (*own, *extra)
 
     def config(self) -> dict[str, Any]:
         """The settings every row of the suite shares (JSON-safe).

@@ -14,15 +14,14 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from nanonav.world.generators import MAX_GENERATE_SIZE_MM
 from nanonav.world.knowledge import LEVELS
 from nanonav.world.physics import D_SAFE
+from nanonav.world.seeds import MAX_SEED
 from nanonav.world.sensing import DEFAULT_SENSING, Sensing
-
-#: Largest seed a command accepts (seeds also name scenes; 2^32 - 1 fits every RNG here).
-MAX_SEED = 2**32 - 1
 
 
 def _fmt(x: float) -> str:
@@ -112,6 +111,8 @@ def _short(text: str) -> str:
 SEED = integer(0, MAX_SEED)
 GENERATE_SIZE = finite_number(0.0, MAX_GENERATE_SIZE_MM, lo_open=True, unit="mm")
 EPISODES = integer(1, 1_000_000)
+#: Run seeds per scene of ``bench --scenes``.
+RUN_SEEDS = integer(1, 10_000)
 TOLERANCE = finite_number(0.0, 1000.0, unit="Q units")
 WORKERS = integer(1, 1024)
 STEPS = integer(1, 10**12, unit="transitions")
@@ -143,3 +144,96 @@ def add_sensing(p: argparse.ArgumentParser, *, suite_default: bool = False) -> N
 def sensing_of(args: argparse.Namespace) -> Sensing:
     """The :class:`~nanonav.world.sensing.Sensing` of ``--knowledge`` and ``--sense-range``."""
     return Sensing(args.knowledge, args.sense_range)
+
+
+def navigator_names(choice: str, variants: Sequence[str] = ()) -> list[str]:
+    """The navigators ``--planners`` names: one, a comma-separated list (duplicates dropped),
+    or ``all`` (every registered navigator, in the table's order). ``variants`` are further
+    names a command accepts (a suite's own entries, such as ``idqn-argmax``). An unknown name
+    is refused with the choices and any plugin that failed to load."""
+    from nanonav.planners import available_planners
+    from nanonav.planners.registry import plugin_errors
+
+    known = available_planners()
+    names = [c.strip() for c in choice.split(",") if c.strip()]
+    if names == ["all"]:
+        return known  # the navigator table's order
+    if "all" in names:
+        raise ValueError("--planners: 'all' cannot be combined with other names (give all "
+                         "alone, or a comma-separated list of navigators)")
+    for name in names or [choice]:
+        if name not in known and name not in variants:
+            broken = "".join(f"; plugin {k} failed to load: {v}"
+                             for k, v in plugin_errors().items())
+            raise ValueError(f"--planners: unknown planner {name!r} "
+                             f"(choose from {', '.join([*known, *variants])}, or all){broken}")
+    return list(dict.fromkeys(names))
+
+
+# ------------------------------------------------------------------ learned navigators' options
+
+#: The learned navigators' keywords and the options that set them.
+LEARNED_FLAGS = {"checkpoint": "--checkpoint", "shield": "--no-shield",
+                 "tolerance": "--tolerance"}
+
+
+def add_learned(p: argparse.ArgumentParser) -> None:
+    """``--checkpoint``, ``--no-shield`` and ``--tolerance``: a learned navigator's model and
+    its plan-time rules (``plan`` and ``view`` alike)."""
+    p.add_argument("--checkpoint", default=None,
+                   help="model file for a learned planner (default: the shipped model)")
+    p.add_argument("--no-shield", action="store_true",
+                   help="learned planners: fly without the collision shield")
+    p.add_argument("--tolerance", type=TOLERANCE, default=None, metavar="Q",
+                   help="learned planners: near-greedy goal tie-break in Q units (default "
+                   "0.2; 0 is the plain greedy policy)")
+
+
+def learned_options(args: argparse.Namespace) -> dict[str, object]:
+    """``--checkpoint``, ``--no-shield`` and ``--tolerance`` as planner keyword arguments."""
+    kwargs: dict[str, object] = {}
+    if args.checkpoint:
+        kwargs["checkpoint"] = args.checkpoint
+    if args.no_shield:
+        kwargs["shield"] = False
+    if args.tolerance is not None:
+        if not args.tolerance >= 0.0:
+            raise ValueError(f"--tolerance: must be >= 0 (Q units), got {args.tolerance}")
+        kwargs["tolerance"] = args.tolerance
+    return kwargs
+
+
+def build_navigator(name: str, kwargs: dict[str, object], *, several: bool, skip: bool,
+                    command: str) -> object | None:
+    """Navigator ``name`` built with the learned options ``kwargs``. ``several``: other
+    navigators are flown too, so one that takes no learned option is built without them;
+    ``skip``: one that cannot be built (a missing model) is left out with a note on stderr
+    (None) instead of failing the command."""
+    import sys
+
+    from nanonav.cli import UsageError
+    from nanonav.planners import make_planner
+    from nanonav.planners.api import ProtocolError
+
+    try:
+        return make_planner(name, **kwargs)
+    except ProtocolError:  # a plugin's bug, whatever the options: said as it is
+        raise
+    except TypeError:
+        if not kwargs:
+            raise
+        if several:
+            return make_planner(name)  # classical planners take no learned options
+        flag = LEARNED_FLAGS[next(iter(kwargs))]
+        raise ValueError(f"{flag}: planner {name!r} does not take it "
+                         "(only learned planners do)") from None
+    except (ValueError, OSError) as exc:
+        if not skip:
+            if "checkpoint" in kwargs:  # a learned planner: torch is loaded already
+                from nanonav.agents.checkpoints import CheckpointError
+
+                if isinstance(exc, CheckpointError):
+                    raise UsageError(f"--checkpoint: {exc}") from None
+            raise
+        print(f"nanonav {command}: skipping {name}: {exc}", file=sys.stderr)
+        return None

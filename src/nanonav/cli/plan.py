@@ -1,8 +1,8 @@
-"""``nanonav plan SCENE --planner NAME``: plan a scene, fly the plan under the physics, report.
+"""``nanonav plan SCENE --planners NAME``: plan a scene, fly the plan under the physics, report.
 
 Every planner goes through :func:`nanonav.planners.solve`: classical plans are executed by the
 tracking controller, learned planners fly closed-loop. ``--json`` prints the docs/design.md object
-(one line per planner with ``--planner all``); otherwise a table. ``--plot`` draws the scene
+(one line per planner with ``--planners all``); otherwise a table. ``-o`` draws the scene
 with each plan and its executed trajectory.
 """
 
@@ -10,19 +10,25 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 from typing import Any
 
 import numpy as np
 
-from nanonav.cli import UsageError, json_text, output_file, writing
-from nanonav.cli.options import BUDGET_S, SEED, TOLERANCE, add_sensing, sensing_of
+from nanonav.cli import json_text, output_file, writing
+from nanonav.cli.options import (
+    BUDGET_S,
+    SEED,
+    add_learned,
+    add_sensing,
+    build_navigator,
+    learned_options,
+    navigator_names,
+    sensing_of,
+)
 from nanonav.planners import (
     Outcome,
-    available_planners,
     fly_swarm,
-    make_planner,
     path_length,
     solve,
     warm_up,
@@ -57,23 +63,18 @@ _LOADED_SHIFT = [0.0]  # time spent in scored flights, not start-up
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan a scene and execute the plan under the physics")
     p.add_argument("scene", help="scene JSON file (nanonav.scene/1)")
-    p.add_argument("--planner", default="astar",
+    p.add_argument("--planners", "--planner", dest="planner", default="astar", metavar="NAMES",
                    help="a navigator (astar, rrtstar, apf, greedy, dqn, idqn, replan, dstar, "
                    "sipp, ...), a comma-separated list, or 'all' for a comparison")
-    p.add_argument("--checkpoint", default=None,
-                   help="model file for a learned planner (default: the shipped model)")
-    p.add_argument("--no-shield", action="store_true",
-                   help="learned planners: fly without the collision shield")
-    p.add_argument("--tolerance", type=TOLERANCE, default=None, metavar="Q",
-                   help="learned planners: near-greedy goal tie-break in Q units (default "
-                   "0.2; 0 is the plain greedy policy)")
+    add_learned(p)
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planner and the noise")
     p.add_argument("--budget", type=BUDGET_S, default=None,
                    help="planning time budget in seconds (anytime planners such as rrtstar)")
     add_sensing(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--plot", default=None, metavar="PNG",
-                   help="draw the scene with the plan and the executed path")
+    p.add_argument("-o", "--out", "--plot", dest="plot", default=None, metavar="PNG",
+                   help="PNG file to write: the scene with the plan and the executed path "
+                   "(default: none drawn)")
     p.set_defaults(func=run)
 
 
@@ -103,64 +104,6 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
         "plan": np.asarray(plan.path, dtype=float).tolist(),
         "path": np.asarray(ex.trajectory, dtype=float).tolist(),
     }
-
-
-def planner_names(choice: str) -> list[str]:
-    """The navigators ``--planner`` names: one, a comma-separated list, or ``all``."""
-    known = available_planners()
-    names = [c.strip() for c in choice.split(",") if c.strip()]
-    if names == ["all"]:
-        return known  # the navigator table's order
-    if "all" in names:
-        raise ValueError("--planner: 'all' cannot be combined with other names (give all "
-                         "alone, or a comma-separated list of navigators)")
-    for name in names or [choice]:
-        if name not in known:
-            raise ValueError(f"--planner: unknown planner {name!r} "
-                             f"(choose from {', '.join(known)}, or all)")
-    return list(dict.fromkeys(names))
-
-
-def _learned_options(args: argparse.Namespace) -> dict[str, Any]:
-    """``--checkpoint``, ``--no-shield`` and ``--tolerance`` as planner keyword arguments."""
-    kwargs: dict[str, Any] = {}
-    if args.checkpoint:
-        kwargs["checkpoint"] = args.checkpoint
-    if args.no_shield:
-        kwargs["shield"] = False
-    if args.tolerance is not None:
-        if not args.tolerance >= 0.0:
-            raise ValueError(f"--tolerance: must be >= 0 (Q units), got {args.tolerance}")
-        kwargs["tolerance"] = args.tolerance
-    return kwargs
-
-
-_FLAGS = {"checkpoint": "--checkpoint", "shield": "--no-shield", "tolerance": "--tolerance"}
-
-
-def _build(name: str, kwargs: dict[str, Any], many: bool):
-    """The planner, or None (with a note on stderr) when ``all`` cannot load a learned one.
-    ``kwargs`` are the learned planners' options; with ``all`` the others ignore them."""
-    try:
-        return make_planner(name, **kwargs)
-    except TypeError:
-        if not kwargs:
-            raise
-        if many:
-            return make_planner(name)  # classical planners take no learned options
-        flag = _FLAGS[next(iter(kwargs))]
-        raise ValueError(f"{flag}: planner {name!r} does not take it "
-                         "(only learned planners do)") from None
-    except (ValueError, OSError) as exc:
-        if not many:
-            if "checkpoint" in kwargs:  # a learned planner: torch is loaded already
-                from nanonav.agents.checkpoints import CheckpointError
-
-                if isinstance(exc, CheckpointError):
-                    raise UsageError(f"--checkpoint: {exc}") from None
-            raise
-        print(f"nanonav plan: skipping {name}: {exc}", file=sys.stderr)
-        return None
 
 
 def _table(rows: list[dict[str, Any]], straight: float) -> str:
@@ -211,7 +154,7 @@ def _print_swarm(rows: list[dict[str, Any]], summaries: list[tuple[str, dict[str
 
 def _plot(scene: Scene, name: str, outcomes: list[Outcome],
           swarm_rows: list[tuple[str, dict[str, Any]]], out: str) -> None:
-    """``--plot``: the scene with each plan and flown path (a swarm: the flights alone, the
+    """``-o``: the scene with each plan and flown path (a swarm: the flights alone, the
     swarm summaries in the title, no legend)."""
     from nanonav.viz.plots import plot_scene, save_figure
 
@@ -239,10 +182,10 @@ def run(args: argparse.Namespace) -> int:
     if args.budget is not None and not args.budget > 0:
         raise ValueError(f"--budget: must be > 0 seconds, got {args.budget}")
     if args.plot:
-        output_file(args.plot, "--plot")
+        output_file(args.plot, "-o/--out")
     scene = Scene.load(args.scene)
-    learned = _learned_options(args)
-    names = planner_names(args.planner)
+    learned = learned_options(args)
+    names = navigator_names(args.planner)
     many = len(names) > 1 or args.planner.strip() == "all"
     sensing = sensing_of(args)
     warm_up()  # numba's one-off start-up is not planning time
@@ -250,7 +193,7 @@ def run(args: argparse.Namespace) -> int:
     outcomes: list[Outcome] = []
     swarm_rows: list[tuple[str, dict[str, Any]]] = []
     for name in names:
-        planner = _build(name, learned, many)
+        planner = build_navigator(name, learned, several=many, skip=many, command='plan')
         if planner is None:
             continue
         # One unscored flight first: a network's first call and lazy loads are start-up.
@@ -280,7 +223,7 @@ def run(args: argparse.Namespace) -> int:
             if "refused" in o.plan.info:
                 print(f"{o.plan.planner} refused: {o.plan.info['refused']}")
     if args.plot:
-        with writing("--plot"):
+        with writing("-o/--out"):
             _plot(scene, args.scene, outcomes, swarm_rows, args.plot)
         if not args.json:
             print(f"wrote {args.plot}")

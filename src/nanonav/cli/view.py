@@ -1,4 +1,4 @@
-"""``nanonav view SCENE [--planner all|astar,idqn] -o view.html``: fly a scene, write a 3D view.
+"""``nanonav view SCENE [--planners all|astar,idqn] -o view.html``: fly a scene, write a 3D view.
 
 Each named navigator plans the scene and flies it under the physics
 (:func:`nanonav.planners.solve`, as ``nanonav plan`` does), and the flights are drawn by
@@ -19,7 +19,16 @@ from pathlib import Path
 import numpy as np
 
 from nanonav.cli import UsageError, output_file, writing
-from nanonav.cli.options import BUDGET_S, SEED, add_sensing, integer, sensing_of
+from nanonav.cli.options import (
+    BUDGET_S,
+    SEED,
+    add_learned,
+    add_sensing,
+    build_navigator,
+    integer,
+    learned_options,
+    sensing_of,
+)
 
 MAX_FRAMES = integer(2, 2000, unit="frames")
 MAX_POINTS = integer(2, 100_000, unit="points")
@@ -29,13 +38,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("view", help="fly a scene with some navigators and write an "
                        "interactive 3D view (one HTML file, works offline)")
     p.add_argument("scene", help="scene JSON file (nanonav.scene/1)")
-    p.add_argument("--planner", default="all",
-                   help="comma-separated navigators (astar,idqn) or 'all' (default)")
+    p.add_argument("--planners", "--planner", dest="planner", default="all", metavar="NAMES",
+                   help="comma-separated navigators (astar,idqn) or all")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the planners and the noise")
     add_sensing(p)
+    add_learned(p)
     p.add_argument("--budget", type=BUDGET_S, default=None,
                    help=f"planning time budget for anytime planners, {BUDGET_S.describe()}")
-    p.add_argument("-o", "--out", default="view.html", help="HTML file to write")
+    p.add_argument("-o", "--out", default="view.html",
+                   help="HTML file to write (an existing one only with --force)")
+    p.add_argument("--force", action="store_true", help="replace an existing -o/--out file")
     p.add_argument("--max-frames", type=MAX_FRAMES, default=200,
                    help=f"animation frames at most, {MAX_FRAMES.describe()}")
     p.add_argument("--max-points", type=MAX_POINTS, default=800,
@@ -45,12 +57,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _selected(choice: str) -> list[str]:
-    """The navigators named by ``--planner`` (``all``, or a comma-separated list)."""
-    from nanonav.cli.plan import planner_names
+    """The navigators named by ``--planners`` (``all``, or a comma-separated list)."""
+    from nanonav.cli.options import navigator_names
 
     if not any(c.strip() for c in choice.split(",")):
-        raise UsageError("--planner: give at least one navigator name, or all")
-    return planner_names(choice)
+        raise UsageError("--planners: give at least one navigator name, or all")
+    return navigator_names(choice)
 
 
 def _conditions(scene, end_s: float, dt: float):
@@ -70,12 +82,15 @@ def _conditions(scene, end_s: float, dt: float):
 
 
 def run(args: argparse.Namespace) -> int:
-    from nanonav.planners import make_planner, warm_up
+    from nanonav.planners import warm_up
     from nanonav.planners.flight import fly_swarm
     from nanonav.viz.html import PAGE_WARN_BYTES, Flight, ViewConfig, build_view, write_view
     from nanonav.world import PhysicsParams, Scene
 
     out = output_file(args.out, "-o/--out")
+    if out.exists() and not args.force:
+        raise UsageError(f"-o/--out: {str(out)!r} exists; give --force to replace it, or "
+                         "another -o")
     scene = Scene.load(args.scene)
     names = _selected(args.planner)
     # Every setting is checked before the flights, which may take minutes.
@@ -84,13 +99,12 @@ def run(args: argparse.Namespace) -> int:
                      f"obstacles, seed {args.seed}, knowledge {args.knowledge}")
     physics = PhysicsParams()
     planners = {}  # every navigator made (its model loaded) before the first one flies
+    learned = learned_options(args)
     for name in names:
-        try:
-            planners[name] = make_planner(name)
-        except (ValueError, OSError) as exc:
-            if args.planner.strip() != "all":
-                raise
-            print(f"nanonav view: skipping {name}: {exc}", file=sys.stderr)
+        planner = build_navigator(name, learned, several=len(names) > 1,
+                                  skip=args.planner.strip() == "all", command="view")
+        if planner is not None:
+            planners[name] = planner
     warm_up()
     flights = []
     for name, planner in planners.items():
