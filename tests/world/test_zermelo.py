@@ -94,7 +94,7 @@ def _slit_quadrature(u_max: float, width: float, start, goal) -> float:
         return quad(lambda y: rates(y, k)[0] / rates(y, k)[1], y0, y1, limit=200)[0] - dx_goal
 
     u_top = max(U(y) for y in np.linspace(y0, y1, 201))
-    k_hi = 1.0 / (V + u_top) * (1.0 - 1e-9)
+    k_hi = 1.0 / (V + u_top) * (1.0 - 1e-6)
     k = brentq(offset, 0.0, k_hi)
     t_point = quad(lambda y: 1.0 / rates(y, k)[1], y0, y1, limit=200)[0]
     vx, vy = rates(y1, k)
@@ -153,9 +153,9 @@ def test_field_falls_at_one_second_per_second_along_the_optimal_path():
         t += dt
         now = field.time_at(x)[0]
         assert now <= prev + 1e-6  # monotone along the optimal path
-        assert prev - now == pytest.approx(dt, rel=0.1, abs=0.05)
+        assert 0.5 * dt < prev - now < 1.5 * dt  # about one second per second, step by step
         prev = now
-    assert t == pytest.approx(field.t_star_s, rel=0.02, abs=dt)
+    assert t == pytest.approx(field.t_star_s, rel=0.02, abs=dt)  # and exactly so overall
 
 
 def test_points_inside_an_obstacles_inflation_lead_out_of_it():

@@ -24,9 +24,10 @@ within the CFL bound ``dt (v sqrt 3 + max |u|_1) <= h``; the scheme is monotone 
 starts as the signed distance to the goal ball, clipped to +-``band_cells`` steps: nodes far from
 the front then have equal neighbours and are left alone, so a step costs what the front costs.
 T at a node is the time its phi crosses zero (linear in the step). The marching stops when no
-node moves or at ``horizon_s``.
+node moves, when no node has been reached for a while (``stall_speed``), at ``overshoot`` times
+T* or at ``horizon_s``.
 
-The compiled step :func:`_advance` is the only implementation (a NumPy version would take
+The compiled stage :func:`_stage` is the only implementation of the step (a NumPy version would take
 minutes on a 128^3 grid); it is tested against exact answers instead (tests/world/
 test_zermelo.py): uniform flow's closed form, a slit Poiseuille flow by quadrature of Zermelo's
 navigation formula, the still-water shortest path, a current that seals the goal off.
@@ -83,6 +84,9 @@ class ZermeloConfig:
             as uniform there); the front starts from its edge, where it is no longer curved
             on the grid's scale (a front a cell or two across is where a grid scheme errs
             most). Limited by the goal's clearance, so no obstacle lies inside it.
+        stall_speed: the march ends when no node has been reached for as long as a front at
+            this fraction of v takes to cross two grid steps (a front held by a current as
+            strong as the robot creeps on for ever); slower fronts count as stopped.
     """
 
     cells: int = whole(64, low=8)
@@ -91,6 +95,7 @@ class ZermeloConfig:
     horizon_s: float | None = real(None, low=0.0, low_open=True, optional=True)
     overshoot: float = real(1.5, low=1.0)
     goal_cells: float = real(4.0, low=1.0)
+    stall_speed: float = real(0.05, low=0.0, high=1.0, low_open=True)
 
     def __post_init__(self) -> None:
         check_settings(self, "ZermeloConfig.")
@@ -179,8 +184,9 @@ def _stage(src, base, dst, w_base, free, fixed, ux, uy, uz, speed, h, dt, band, 
 @numba.njit(parallel=True, cache=True)
 def _arrivals(old, new, t, dt, arrival, tiles):
     """Arrival times of the nodes of ``tiles`` whose phi crossed zero in the step from
-    ``t``."""
+    ``t``; returns how many did."""
     nx, ny, nz = old.shape
+    count = 0
     for m in numba.prange(tiles.shape[0]):
         for i in range(tiles[m, 0] * TILE, min(tiles[m, 0] * TILE + TILE, nx)):
             for j in range(tiles[m, 1] * TILE, min(tiles[m, 1] * TILE + TILE, ny)):
@@ -189,6 +195,8 @@ def _arrivals(old, new, t, dt, arrival, tiles):
                     b = new[i, j, k]
                     if a > 0.0 and b <= 0.0:
                         arrival[i, j, k] = t + dt * a / (a - b)
+                        count += 1
+    return count
 
 
 def _dilate(live: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -411,7 +419,11 @@ def compute_field(scene: Scene, speed: float, *, d_safe: float, goal_radius: flo
     live = np.zeros(n_tiles, dtype=bool)
     for idx in zip(*np.nonzero(fixed), strict=True):
         live[tuple(i // TILE for i in idx)] = True
-    t, steps = 0.0, 0
+    # A front held by a current as strong as the robot creeps on for ever: once no node has
+    # been reached for as long as a front at stall_speed takes to cross two steps, the rest is
+    # out of reach (T = inf).
+    stall_s = 2.0 * h / (cfg.stall_speed * speed)
+    t, steps, quiet = 0.0, 0, 0
     start_nodes = _corners(np.asarray(scene.start, dtype=np.float64), h, shape)
     stop = horizon
     while t < stop:
@@ -424,7 +436,7 @@ def compute_field(scene: Scene, speed: float, *, d_safe: float, goal_radius: flo
         _stage(mid, phi, out, 0.5, free, fixed, ux, uy, uz, float(speed), h, dt, band,
                active, flags)
         set_goal(out, t + dt)
-        _arrivals(phi, out, t, dt, arrival, active)
+        arrived = _arrivals(phi, out, t, dt, arrival, active)
         live[:] = False
         live[tuple(active[flags].T)] = True
         phi, out = out, phi
@@ -433,7 +445,8 @@ def compute_field(scene: Scene, speed: float, *, d_safe: float, goal_radius: flo
         if stop == horizon and np.isfinite(arrival[start_nodes]).any():
             # The start is reached: march on to the overshoot, for the navigator's detours.
             stop = min(horizon, cfg.overshoot * t + band / speed)
-        if moved == 0 and not live.any():
+        quiet = 0 if arrived else quiet + 1
+        if (moved == 0 and not live.any()) or quiet * dt > stall_s:
             break
     start = np.asarray(scene.start, dtype=np.float64)[None]
     t_star = float(ArrivalField(arrival, h, float(speed), free, math.inf, 0.0, 0).time_at(
