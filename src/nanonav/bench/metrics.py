@@ -1,4 +1,4 @@
-"""Benchmark metrics: from raw per-episode rows to the figures a table prints.
+r"""Benchmark metrics: from raw per-episode rows to the figures a table prints.
 
 Definitions (every one computed from the rows alone):
 
@@ -16,10 +16,16 @@ Definitions (every one computed from the rows alone):
 - **Nodes** (all episodes) and **waypoints** (successful episodes): as the planner reports them.
 - **Ratios to physical bounds**, on successful episodes, against ``L*``, the best path known
   for the scene: the shortest obstacle-free geometric plan or successful executed trajectory
-  of any planner on that scene (:func:`best_lengths`). Length ratio ``L / L*``; time ratio
-  ``T / T_min`` with ``T_min = L* / v_max``; energy ratio ``E / E_min`` where ``E_min`` is
-  the least energy that covers ``L*`` in the time ``T`` the robot took (constant speed
-  ``L*/T`` minimises the quadratic drag cost): ``E_min = (k_d L*^2 / T + P_idle T) / E_0``.
+  of any planner on that scene (:func:`best_lengths`). Length ratio ``L / L*``; energy ratio
+  ``E / E_min`` where ``E_min`` is the least energy that covers ``L*`` in the time ``T`` the
+  robot took (constant speed ``L*/T`` minimises the quadratic drag cost): ``E_min = (k_d L*^2
+  / T + P_idle T) / E_0``.
+- **T / T\***, on successful episodes: the flown time over the time-optimal limit. In a flow,
+  T* is the row's ``t_star_s`` (the arrival-time field, :mod:`nanonav.world.zermelo`); a
+  flow row without it (a run from before T* existed) has none. In still water T* = ``L* /
+  v_max``. Reported as the median and as the share of successes within 1.10 T*. A scene from
+  which the goal cannot be reached at all (``t_star_reachable`` false) is *unreachable*: it
+  is counted apart, and its episodes are not a navigator's failures.
 """
 
 from __future__ import annotations
@@ -109,15 +115,34 @@ def bound_ratios(
     if not row.get("success") or l_star is None or not l_star > 0:
         return nan
     t = float(row["steps"]) * physics.dt
-    t_min = l_star / physics.v_max
+    t_star = t_star_of(row, l_star, physics)
     e0 = physics.energy_budget(float(row["size"]))
     e_min = (physics.k_d * l_star**2 / t + physics.idle_power * t) / e0 if t > 0 else math.nan
     used = float(row["energy_used"])
     return {
         "length_ratio": float(row["path_length_mm"]) / l_star,
-        "time_ratio": t / t_min,
+        "time_ratio": t / t_star if t_star > 0 else math.nan,
         "energy_ratio": used / e_min if e_min > 0 else math.nan,
     }
+
+
+def in_flow(row: Mapping[str, Any]) -> bool:
+    """Whether a row's scene had a flow (it carries T*, or its cell adds a flow)."""
+    return "t_star_s" in row or "+flow=" in str(row.get("cell", ""))
+
+
+def t_star_of(row: Mapping[str, Any], l_star: float | None, physics: PhysicsParams) -> float:
+    """The T* a row is measured against (s; NaN when there is none, see the module
+    docstring): its own ``t_star_s`` in a flow, ``L* / v_max`` in still water."""
+    if in_flow(row):
+        t = row.get("t_star_s")
+        return float(t) if _finite(t) else math.nan
+    return l_star / physics.v_max if l_star is not None and l_star > 0 else math.nan
+
+
+def unreachable(row: Mapping[str, Any]) -> bool:
+    """Whether the row's goal cannot be reached from its start at all (T* infinite)."""
+    return row.get("t_star_reachable") is False
 
 
 def _finite(x: Any) -> bool:
@@ -150,6 +175,11 @@ class CellStats:
     min_clearance_mm: float
     #: Episodes the navigator refused (a knowledge level it cannot use: ``info["refused"]``).
     refused: int = 0
+    #: Median T / T* over successes, and their share within 1.10 T* (module docstring).
+    time_ratio_median: float = math.nan
+    within_110: float = math.nan
+    #: Episodes on scenes whose goal cannot be reached at all (T* infinite); left out of ``n``.
+    unreachable: int = 0
 
     @property
     def all_refused(self) -> bool:
@@ -169,7 +199,12 @@ class CellStats:
 def aggregate(
     rows: Sequence[Mapping[str, Any]], ratios: Sequence[Mapping[str, float]]
 ) -> CellStats:
-    """Metrics of a group of rows (one planner, one cell); ``ratios`` parallel to ``rows``."""
+    """Metrics of a group of rows (one planner, one cell); ``ratios`` parallel to ``rows``.
+    Rows on unreachable scenes are counted apart (``unreachable``), not as failures."""
+    keep = [i for i, r in enumerate(rows) if not unreachable(r)]
+    n_unreachable = len(rows) - len(keep)
+    rows = [rows[i] for i in keep]
+    ratios = [ratios[i] for i in keep]
     ok = [i for i, r in enumerate(rows) if r.get("success")]
     steps = np.array([float(r.get("steps") or 0) for r in rows])
     feas = np.array([float(r.get("feasible_fraction") or 0.0) for r in rows])
@@ -183,6 +218,7 @@ def aggregate(
     # An error row's time is null (NaN in the rows file): it planned nothing, so it is left out.
     times = [float(t) for r in rows if (t := r["timing"].get("planning_time_s")) is not None]
     lr = [ratios[i]["length_ratio"] for i in ok]
+    tr = [ratios[i]["time_ratio"] for i in range(len(rows))]
     clear = [r.get("min_clearance_mm") for r in rows]
     return CellStats(
         n=n,
@@ -197,6 +233,11 @@ def aggregate(
         length_ratio_median=percentile(lr, 50),
         time_ratio=mean(ratios[i]["time_ratio"] for i in ok),
         energy_ratio=mean(ratios[i]["energy_ratio"] for i in ok),
+        time_ratio_median=percentile([tr[i] for i in ok if _finite(tr[i])], 50),
+        within_110=(sum(tr[i] <= 1.10 for i in ok if _finite(tr[i]))
+                    / max(sum(_finite(tr[i]) for i in ok), 1)
+                    if any(_finite(tr[i]) for i in ok) else math.nan),
+        unreachable=n_unreachable,
         energy_used=mean(rows[i]["energy_used"] for i in ok),
         planning_time_median_s=percentile(times, 50),
         planning_time_p95_s=percentile(times, 95),

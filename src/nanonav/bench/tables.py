@@ -111,6 +111,26 @@ def label(planner: str) -> str:
     return registry_label(planner)
 
 
+def t_star_text(s: CellStats | None) -> str:
+    """T/T* of one cell x planner as the tables print it: the median over successes and, in
+    brackets, their share within 1.10 T* (n/a where no success has a T*)."""
+    if s is None:
+        return "missing"
+    if not finite(s.time_ratio_median):
+        return NA
+    return f"{s.time_ratio_median:.2f} ({100 * s.within_110:.0f}%)"
+
+
+#: The note every table with a T/T* column carries.
+T_STAR_NOTE = (
+    "T/T*: flown time over the time-optimal limit, the median over successes with the share "
+    "within 1.10 T* in brackets. In a flow T* is the arrival-time field's (Zermelo's problem, "
+    "the robot at v_max in any direction, obstacles inflated by d_safe, acceleration "
+    "ignored); in still water T* = L*/v_max. Scenes whose goal cannot be reached at all are "
+    "unreachable and left out."
+)
+
+
 def raw_fields(s: CellStats) -> dict[str, Any]:
     """The raw figures of one cell x planner, as a table's CSV carries them."""
     return {
@@ -119,6 +139,8 @@ def raw_fields(s: CellStats) -> dict[str, Any]:
         "collision_rate": s.collision_rate, "path_length_mm": s.path_length_mm,
         "plan_length_mm": s.plan_length_mm, "length_ratio": s.length_ratio,
         "length_ratio_median": s.length_ratio_median, "time_ratio": s.time_ratio,
+        "time_ratio_median": s.time_ratio_median, "within_110": s.within_110,
+        "unreachable": s.unreachable,
         "energy_used": s.energy_used, "energy_ratio": s.energy_ratio,
         "planning_time_median_s": s.planning_time_median_s,
         "planning_time_p95_s": s.planning_time_p95_s, "nodes": s.nodes,
@@ -134,9 +156,9 @@ def definitions_note() -> str:
         "Success is the executed trajectory reaching the goal (TAR), with a Wilson 95% "
         "interval. Lengths, waypoints, energy and ratios are over successful episodes; "
         "planning time and nodes over all. L* is the best path known for the scene; "
-        "T_min = L*/v_max; E_min is the least energy covering L* in the time taken. PFR: "
-        "share of proposed actions within the drive limit; CR: share of steps within d_safe "
-        "of an obstacle or wall."
+        "E_min is the least energy covering L* in the time taken. PFR: share of proposed "
+        "actions within the drive limit; CR: share of steps within d_safe of an obstacle or "
+        "wall. " + T_STAR_NOTE
     )
 
 
@@ -148,7 +170,7 @@ def cells_table(res: Results) -> Table:
     t = Table("all_cells", "All cells", [
         "Cell", "Planner", "Success % [95% CI]", "Executed length mm", "L/L*",
         "Plan time median ms", "p95 ms", "Nodes", "Waypoints", "Energy used %", "E/E_min",
-        "T/T_min", "PFR %", "CR %", "Outcomes",
+        "T/T* (≤1.10)", "PFR %", "CR %", "Outcomes",
     ])
     cells = {c: i for i, c in enumerate(res.manifest.get("cells", []))}
     planners = {p: i for i, p in enumerate(res.planners)}
@@ -163,7 +185,7 @@ def cells_table(res: Results) -> Table:
             key, label(p), success_text(s), num(s.path_length_mm), num(s.length_ratio, 3),
             ms(s.planning_time_median_s), ms(s.planning_time_p95_s), num(s.nodes, 0),
             num(s.waypoints, 1), pct(s.energy_used), num(s.energy_ratio, 2),
-            num(s.time_ratio, 2), pct(s.pfr), pct(s.cr), outcomes,
+            t_star_text(s), pct(s.pfr), pct(s.cr), outcomes,
         ])
         t.raw.append({"cell": key, "planner": p, **raw_fields(s)})
     return t

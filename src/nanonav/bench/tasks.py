@@ -82,6 +82,8 @@ def run_task(task: Task) -> list[dict[str, Any]]:
     if is_swarm_cell(task.cell):
         return run_swarm_task(task)
     scenes = {s: scene_or_error(task.cell, s) for s in task.scene_seeds}
+    t_stars = {s: t_star_fields(sc, task.physics) for s, sc in scenes.items()
+               if isinstance(sc, Scene)}
     rows: list[dict[str, Any]] = []
     for entry in task.planners:
         planner = planner_for(entry, task.physics, warm=True)
@@ -90,7 +92,8 @@ def run_task(task: Task) -> list[dict[str, Any]]:
             pairs = [(s, scenes[s]) for s in wanted if isinstance(scenes[s], Scene)]
             outcomes = _solve_all(planner, entry, pairs, seed, task) if pairs else []
             for (s, scene), outcome in zip(pairs, outcomes, strict=True):
-                rows.append(_row(task, entry, planner, s, seed, scene, outcome))
+                rows.append({**_row(task, entry, planner, s, seed, scene, outcome),
+                             **t_stars[s]})
             for s in wanted:  # a scene that could not be generated is an error row per planner
                 if not isinstance(scenes[s], Scene):
                     rows.append(_row(task, entry, planner, s, seed, None, scenes[s]))
@@ -119,6 +122,20 @@ def _solve_all(
         except Exception as exc:  # one failing scene is a row, not a lost run
             out.append(exc)
     return out
+
+
+def t_star_fields(scene: Scene, physics: PhysicsParams) -> dict[str, Any]:
+    """The time-optimal limit a row of ``scene`` is measured against: for a scene with a flow,
+    ``t_star_s`` (the arrival-time field's T*, :func:`nanonav.world.zermelo.field_for`; None
+    when the goal cannot be reached within the episode) and ``t_star_reachable``. A still
+    scene's T* is its best-known path over v_max, which the report takes from all the
+    planners' rows (:func:`nanonav.bench.metrics.best_lengths`), so it costs nothing here."""
+    if scene.flow is None:
+        return {}
+    from nanonav.world.zermelo import field_for
+
+    t = field_for(scene, physics).t_star_s
+    return {"t_star_s": t if math.isfinite(t) else None, "t_star_reachable": math.isfinite(t)}
 
 
 def _info_fields(info: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:

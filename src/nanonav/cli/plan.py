@@ -9,6 +9,7 @@ with each plan and its executed trajectory.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 from typing import Any
@@ -79,11 +80,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def result_object(outcome: Outcome, *, startup_s: float = 0.0,
-                  knowledge: str = DEFAULT_KNOWLEDGE) -> dict[str, Any]:
+                  knowledge: str = DEFAULT_KNOWLEDGE, t_star_s: float | None = None,
+                  dt: float = PhysicsParams().dt) -> dict[str, Any]:
     """The ``nanonav plan --json`` object of one outcome (docs/design.md): ``planning_time_s``
     is the planning itself, ``startup_s`` the process's one-time costs before it (imports,
     kernel loading, the navigator's unscored first flight), to the millisecond (the process
-    clock it comes from ticks in hundredths)."""
+    clock it comes from ticks in hundredths); ``time_s`` the flown time to the episode's end
+    and ``t_star_s`` the scene's time-optimal limit (None where unreachable or not
+    computed: :func:`scene_t_star`)."""
     plan, ex = outcome.plan, outcome.execution
     swarm = {k: plan.info[k] for k in ("robot", "robot_contact") if k in plan.info}
     return {
@@ -100,10 +104,26 @@ def result_object(outcome: Outcome, *, startup_s: float = 0.0,
         "energy_left": float(ex.energy_left),
         "startup_s": round(float(startup_s), 3),
         "knowledge": knowledge,
+        "robot": "point",
+        "time_s": int(ex.steps) * dt,
+        "t_star_s": t_star_s,
         **({"refused": str(plan.info["refused"])} if "refused" in plan.info else {}),
         "plan": np.asarray(plan.path, dtype=float).tolist(),
         "path": np.asarray(ex.trajectory, dtype=float).tolist(),
     }
+
+
+def scene_t_star(scene: Scene) -> float | None:
+    """T* of a scene with a flow (its arrival-time field's, :mod:`nanonav.world.zermelo`;
+    None when the goal cannot be reached). A still scene's T* is the shortest path over
+    v_max, which a benchmark takes from the best of its navigators' plans: one navigator's
+    run does not know it, so it is None here."""
+    if scene.flow is None or scene.robots:
+        return None
+    from nanonav.world.zermelo import field_for
+
+    t = field_for(scene, PhysicsParams()).t_star_s
+    return t if math.isfinite(t) else None
 
 
 def _table(rows: list[dict[str, Any]], straight: float) -> str:
@@ -211,6 +231,10 @@ def run(args: argparse.Namespace) -> int:
             outcomes.append(outcome)
             rows.append(result_object(outcome, startup_s=startup, knowledge=args.knowledge))
         _LOADED_SHIFT[0] += time.perf_counter() - tic  # later planners' start-up excludes it
+    if args.json:  # after the flights: the field is no navigator's start-up
+        t_star = scene_t_star(scene)
+        for r in rows:
+            r["t_star_s"] = t_star
     if scene.robots:
         _print_swarm(rows, swarm_rows, args.json)
     elif args.json:

@@ -140,7 +140,7 @@ def _axis(phi, free, i, j, k, di, dj, dk, n, c, u, h):
 
 
 @numba.njit(parallel=True, cache=True)
-def _stage(src, base, dst, w_base, free, fixed, ux, uy, uz, speed, h, dt, band,  # noqa: C901
+def _stage(src, base, dst, w_base, free, fixed, ux, uy, uz, speed, h, dt, band,
            tiles, live):
     """One explicit Euler stage of the growing front over the listed ``tiles`` (``(M, 3)``
     tile indices, :data:`TILE` nodes a side): ``dst = w_base * base + (1 - w_base) * (src + dt
@@ -228,7 +228,7 @@ def _value(T, h, x, y, z):
     when none is finite or the point is off the grid."""
     nx, ny, nz = T.shape
     fx, fy, fz = x / h, y / h, z / h
-    i, j, k = int(math.floor(fx)), int(math.floor(fy)), int(math.floor(fz))
+    i, j, k = math.floor(fx), math.floor(fy), math.floor(fz)
     if i < 0 or j < 0 or k < 0 or i >= nx - 1 or j >= ny - 1 or k >= nz - 1:
         return math.inf
     tx, ty, tz = fx - i, fy - j, fz - k
@@ -288,9 +288,9 @@ def _read(T, free, h, points, values, directions, inside):
         x, y, z = points[n, 0], points[n, 1], points[n, 2]
         c = _value(T, h, x, y, z)
         values[n] = c
-        i = min(max(int(math.floor(x / h)), 0), nx - 2)
-        j = min(max(int(math.floor(y / h)), 0), ny - 2)
-        k = min(max(int(math.floor(z / h)), 0), nz - 2)
+        i = min(max(math.floor(x / h), 0), nx - 2)
+        j = min(max(math.floor(y / h), 0), ny - 2)
+        k = min(max(math.floor(z / h), 0), nz - 2)
         inside[n] = not (free[i, j, k] and free[i + 1, j, k] and free[i, j + 1, k]
                          and free[i, j, k + 1] and free[i + 1, j + 1, k]
                          and free[i + 1, j, k + 1] and free[i, j + 1, k + 1]
@@ -451,7 +451,7 @@ def compute_field(scene: Scene, speed: float, *, d_safe: float, goal_radius: flo
     start = np.asarray(scene.start, dtype=np.float64)[None]
     t_star = float(ArrivalField(arrival, h, float(speed), free, math.inf, 0.0, 0).time_at(
         start)[0])  # before the extension: T* is the free space's
-    times = _extend(arrival, free, h, float(speed), int(math.ceil(d_safe / h)) + 1)
+    times = _extend(arrival, free, h, float(speed), math.ceil(d_safe / h) + 1)
     return ArrivalField(times, h, float(speed), free, t_star, time.perf_counter() - tic, steps)
 
 

@@ -7,7 +7,16 @@ from __future__ import annotations
 from nanonav.bench.grid import Cell, PlannerEntry, Suite
 from nanonav.bench.results import Results
 from nanonav.bench.suites.lineups import classical, guided, learned
-from nanonav.bench.tables import Table, label, num, raw_fields, renders, success_text
+from nanonav.bench.tables import (
+    T_STAR_NOTE,
+    Table,
+    label,
+    num,
+    raw_fields,
+    renders,
+    success_text,
+    t_star_text,
+)
 
 #: The scene families where local decisions fail (issue 6).
 HARD_FAMILIES = ("porous", "fibre", "maze", "trap")
@@ -54,19 +63,23 @@ def hard_tables(res: Results) -> list[Table]:
     ratio = Table("hard_length_ratio",
                   "Hard families: executed length / best known path (median, successes)",
                   list(header))
+    time = Table("hard_time", "Hard families: flown time / T*", list(header))
     for key in cells:
         family = key.split("/")[0]
-        srow, rrow = [family], [family]
+        srow, rrow, trow = [family], [family], [family]
         for p in res.planners:
             s = res.cell(key, p)
             srow.append(success_text(s) if s else "missing")
             rrow.append(num(s.length_ratio_median, 3) if s else "missing")
+            trow.append(t_star_text(s))
             if s:
                 succ.raw.append({"family": family, "planner": p, **raw_fields(s)})
         succ.rows.append(srow)
         ratio.rows.append(rrow)
+        time.rows.append(trow)
     ratio.notes.append(
         "Best known path L*: the shortest successful geometric plan or flown trajectory of any "
         "planner on that scene, so the best planner on a scene scores about 1."
     )
-    return [succ, ratio]
+    time.notes.append(T_STAR_NOTE)
+    return [succ, ratio, time]

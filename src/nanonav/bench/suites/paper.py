@@ -32,6 +32,7 @@ from nanonav.bench.tables import (
     raw_fields,
     renders,
     success_text,
+    t_star_text,
 )
 
 #: The paper's obstacle kinds (Tables 3-5) and difficulty levels, in its order.
@@ -93,7 +94,7 @@ KIND_HEADER = [
     "Level", "Planner", "Success % [95% CI]", "Paper success %", "Δ success pp",
     "Executed length mm", "Geometric length mm", "L/L*", "Paper length mm", "Δ length mm",
     "Plan time median ms", "p95 ms", "Paper time ms", "Δ time ms", "Nodes", "Waypoints",
-    "Energy used %", "E/E_min", "T/T_min", "PFR %", "CR %", "Collisions %",
+    "Energy used %", "E/E_min", "T/T* (≤1.10)", "PFR %", "CR %", "Collisions %",
 ]
 
 
@@ -132,7 +133,7 @@ def _kind_row(res: Results, s: CellStats | None, pub: published_figures.Publishe
         fig(c["paper_path_mm"]), delta(comparable_length(s, p), c["paper_path_mm"]),
         ms(s.planning_time_median_s), ms(s.planning_time_p95_s), fig(c["paper_time_ms"], 0),
         delta(1000 * s.planning_time_median_s, c["paper_time_ms"], 0), num(s.nodes, 0),
-        num(s.waypoints, 1), pct(s.energy_used), num(s.energy_ratio, 2), num(s.time_ratio, 2),
+        num(s.waypoints, 1), pct(s.energy_used), num(s.energy_ratio, 2), t_star_text(s),
         pct(s.pfr), pct(s.cr), pct(s.collision_rate),
     ]
 

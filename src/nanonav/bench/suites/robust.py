@@ -10,7 +10,16 @@ from nanonav.bench.grid import Cell, PlannerEntry, Suite
 from nanonav.bench.metrics import FAILURES
 from nanonav.bench.results import Results
 from nanonav.bench.suites.lineups import classical, guided, learned
-from nanonav.bench.tables import Table, label, num, raw_fields, renders, success_text
+from nanonav.bench.tables import (
+    T_STAR_NOTE,
+    Table,
+    label,
+    num,
+    raw_fields,
+    renders,
+    success_text,
+    t_star_text,
+)
 from nanonav.world.conditions.menu import pick
 
 #: The robust suite's conditions (issue 11), each ``(label, ConditionsSpec fields)``: its
@@ -22,8 +31,10 @@ ROBUST_CONDITIONS: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = tuple(
         "disturbance Pe 20", "6 movers 0.3", "3 gates")))
 
 
-#: Conditions the robust suite also flies at ``full`` knowledge.
-ROBUST_FULL = ("Taylor-Green 0.8", "6 movers 0.3", "3 gates")
+#: Conditions the robust suite also flies at ``full`` knowledge: every flow (where ``zermelo``
+#: flies the time-optimal law) and the movers.
+ROBUST_FULL = ("uniform 0.5", "ABC 0.6", "Taylor-Green 0.8", "Poiseuille pipe 0.8",
+               "6 movers 0.3", "3 gates")
 
 
 def robust_suite() -> Suite:
@@ -42,7 +53,8 @@ def robust_suite() -> Suite:
         description="Success by condition: flow, disturbance and moving obstacles on difficult "
                     "mixed 100 mm scenes, and mazes with local knowledge",
         planners=(*classical(), PlannerEntry("astar-ff"), PlannerEntry("replan"),
-                  PlannerEntry("dstar"), PlannerEntry("sipp"), PlannerEntry("greedy"),
+                  PlannerEntry("dstar"), PlannerEntry("sipp"), PlannerEntry("zermelo"),
+                  PlannerEntry("greedy"),
                   *learned(), *guided()),
         cells=(*cells, *known, maze),
         episodes=100,
@@ -76,35 +88,49 @@ def robust_tables(res: Results) -> list[Table]:
                  "episodes)", list(header))
     length = Table("robust_length", "Executed length / best known path (median, successes)",
                    list(header))
+    time = Table("robust_time", "Flown time / T* (median over successes; share within "
+                 "1.10 T*)", list(header))
     levels = {r["cell"]: r.get("knowledge", "map") for r in res.rows}
     for key in cells:
         name = labels.get(key, key)
         row_s, row_f, row_l = [name, levels[key]], [name, levels[key]], [name, levels[key]]
+        row_t = [name, levels[key]]
         for p in res.planners:
             st = res.cell(key, p)
             if st is None:
                 row_s.append("missing")
                 row_f.append("missing")
                 row_l.append("missing")
+                row_t.append("missing")
                 continue
             if st.reasons.get("no_path", 0) == st.n and _refused(res, key, p):
                 row_s.append("refuses")  # it cannot fly at this knowledge level
                 row_f.append("refuses")
                 row_l.append("refuses")
+                row_t.append("refuses")
                 continue
             row_s.append(success_text(st))
             row_f.append(" / ".join(str(st.reasons.get(k, 0))
                                     for k in shown))
             row_l.append(num(st.length_ratio_median, 3))
+            row_t.append(t_star_text(st))
             succ.raw.append({"condition": name, "knowledge": levels[key], "planner": p,
                              **raw_fields(st)})
         succ.rows.append(row_s)
         fail.rows.append(row_f)
         length.rows.append(row_l)
+        time.rows.append(row_t)
     succ.notes.append(
         "Flow strengths are in units of v_max (uniform and Poiseuille flow across the "
         "start-goal line; ABC and Taylor-Green at their RMS speed); the disturbance is quoted "
         "as the Peclet number Pe = v_max * 1 mm / D. At map knowledge navigators know the "
         "obstacles only: flow and movers are felt, not known. A navigator that cannot fly at a "
         "level refuses (no_path).")
-    return [succ, fail, length]
+    unreach = {labels.get(k, k): max((s.unreachable for (c, _), s in res.stats.items()
+                                      if c == k), default=0) for k in cells}
+    time.notes.append(T_STAR_NOTE)
+    time.notes.append(
+        "The four formula flows (uniform, Poiseuille, ABC, Taylor-Green) ignore the obstacles: "
+        "the fluid passes through solids. Unreachable scenes (T* infinite) by condition: "
+        + (", ".join(f"{k} {v}" for k, v in unreach.items() if v) or "none") + ".")
+    return [succ, fail, length, time]

@@ -11,12 +11,14 @@ a lag behind the optimal path is corrected at the next decision, from wherever t
 there is no path to fall behind.
 
 Time-optimal paths graze the inflated obstacles, and a robot that changes its velocity only by
-``dv`` per step cannot hold such an edge in a cross-current: the navigator's own field keeps
-``margin_mm`` more than ``d_safe`` (T* itself is computed at ``d_safe``). Pushed inside that
-inflation anyway, the robot reads T = inf there and heads for the best free node near it
-(:meth:`nanonav.world.zermelo.ArrivalField.read`), its command then compensating the drift it
-measures, so the current does not carry it further in. Where no way is known at all (swept
-beyond the region the field was marched over) it heads straight for the goal.
+``dv`` per step overshoots such an edge in a cross-current. The field continues into the
+inflation (the time to get out onto the field and follow it,
+:meth:`nanonav.world.zermelo.ArrivalField.read`), so there its gradient leads out and on; and
+there the command also holds off the drift the robot measures, so the current does not carry
+it further in. ``margin_mm`` can widen the inflation the navigator's own field keeps (0 by
+default: it flies the very field T* is read from, so a benchmark computes one field per
+scene). Where no way is known at all (swept beyond the region the field was marched over) it
+heads straight for the goal.
 It needs the flow, so it refuses ``map`` and ``local`` knowledge with the reason. The field is
 computed on the first decision of each flight (that time counts as planning time) and shared
 by every flight of the same scene in the process (:data:`nanonav.world.zermelo.FIELDS`).
@@ -77,7 +79,7 @@ class ZermeloController:
         actions = np.empty(len(percept.rows), dtype=np.int64)
         for k, i in enumerate(percept.rows):
             p = percept.position[k]
-            t, direction, inside = self.field(int(i)).read(p[None])
+            _t, direction, inside = self.field(int(i)).read(p[None])
             d = direction[0]
             if not d.any():  # no way known from here: straight for the goal
                 to_goal = percept.goal[k] - p
@@ -128,7 +130,7 @@ class ZermeloNavigator:
 
     config: ZermeloConfig = field(default_factory=ZermeloConfig)
     cross_weight: float = 4.0
-    margin_mm: float = 1.0
+    margin_mm: float = 0.0
     allow_infeasible: bool = True
     name: str = "zermelo"
     closed_loop: bool = True
@@ -144,7 +146,7 @@ class ZermeloNavigator:
     "zermelo", "closed-loop", "Zermelo", ZermeloNavigator.knowledge,
     "steers down the time-optimal arrival-time field of the known flow (T*'s feedback law)"))
 def make_zermelo(*, cells: int = ZermeloConfig.cells, cross_weight: float = 4.0,
-                 margin_mm: float = 1.0, allow_infeasible: bool = True) -> ZermeloNavigator:
+                 margin_mm: float = 0.0, allow_infeasible: bool = True) -> ZermeloNavigator:
     """Registry factory: ``make_planner("zermelo", cells=128)`` (the field's grid steps across
     the workspace's largest side, as in :class:`~nanonav.world.zermelo.ZermeloConfig`, whose
     default the benchmark's T* uses too; the rest as in :class:`ZermeloNavigator`)."""
