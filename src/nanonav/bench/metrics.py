@@ -22,7 +22,8 @@ Definitions (every one computed from the rows alone):
   / T + P_idle T) / E_0``.
 - **T / T\***, on successful episodes: the flown time over the time-optimal limit. In a flow,
   T* is the row's ``t_star_s`` (the arrival-time field, :mod:`nanonav.world.zermelo`); a
-  flow row without it (a run from before T* existed) has none. In still water T* = ``L* /
+  flow row without it (flown before T* existed) takes another row's on the same scene
+  (:func:`share_t_star`), or has none. In still water T* = ``L* /
   v_max``. Reported as the median and as the share of successes within 1.10 T*. A scene from
   which the goal cannot be reached at all (``t_star_reachable`` false) is *unreachable*: it
   is counted apart, and its episodes are not a navigator's failures.
@@ -138,6 +139,20 @@ def t_star_of(row: Mapping[str, Any], l_star: float | None, physics: PhysicsPara
         t = row.get("t_star_s")
         return float(t) if _finite(t) else math.nan
     return l_star / physics.v_max if l_star is not None and l_star > 0 else math.nan
+
+
+def share_t_star(rows: Sequence[dict[str, Any]]) -> int:
+    """Give every flow row without a T* the T* of another row on the same scene content
+    (``scene_id``): T* is the scene's, not the flight's, so rows flown before T* existed take
+    it from a later run's rows on the same scenes. In place; returns the rows filled."""
+    known = {r["scene_id"]: (r["t_star_s"], r.get("t_star_reachable"))
+             for r in rows if "t_star_s" in r and r.get("scene_id")}
+    filled = 0
+    for r in rows:
+        if "t_star_s" not in r and in_flow(r) and r.get("scene_id") in known:
+            r["t_star_s"], r["t_star_reachable"] = known[r["scene_id"]]
+            filled += 1
+    return filled
 
 
 def unreachable(row: Mapping[str, Any]) -> bool:

@@ -58,6 +58,7 @@ def load_results(out: str | os.PathLike[str]) -> Results:
         raise ValueError(f"{out}: its physics has a uniform flow, which nanonav no longer has "
                          "(a flow is a scene's)")
     physics = PhysicsParams(**phys)
+    metrics.share_t_star(rows)
     best = metrics.best_lengths(rows)
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
