@@ -31,6 +31,9 @@ def _worker_init(parent: int | None = None) -> None:
     if parent is not None:
         die_with_parent(parent)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import numba
+
+    numba.set_num_threads(1)  # a kernel's threads would only contend with the other workers'
     try:
         import torch
 

@@ -141,15 +141,18 @@ def _axis(phi, free, i, j, k, di, dj, dk, n, c, u, h):
 
 @numba.njit(parallel=True, cache=True)
 def _stage(src, base, dst, w_base, free, fixed, ux, uy, uz, speed, h, dt, band,
-           tiles, live):
+           tiles, live, t, arrival):
     """One explicit Euler stage of the growing front over the listed ``tiles`` (``(M, 3)``
     tile indices, :data:`TILE` nodes a side): ``dst = w_base * base + (1 - w_base) * (src + dt
     * L(src))`` with L = min(0, u . grad phi - v |grad phi|) (phi never rises), never below
     -band. ``fixed`` nodes (the goal's, set by the caller) and blocked ones are copied.
     ``live[m]`` is set when tile ``m`` still holds a node strictly inside the band (the front
-    is there). Returns the number of nodes whose value went down."""
+    is there). The last stage of a step (``w_base > 0``) also gives the nodes whose phi
+    crossed zero since ``base`` (the step from ``t``) their arrival time. Returns the number
+    of nodes whose value went down (and how many arrived)."""
     nx, ny, nz = src.shape
     moved = 0
+    arrived = 0
     for m in numba.prange(tiles.shape[0]):
         i0 = max(tiles[m, 0] * TILE, 1)
         j0 = max(tiles[m, 1] * TILE, 1)
@@ -177,26 +180,12 @@ def _stage(src, base, dst, w_base, free, fixed, ux, uy, uz, speed, h, dt, band,
                     dst[i, j, k] = new
                     if free[i, j, k] and -band < new < band:
                         inside = True
+                    old = base[i, j, k]
+                    if w_base > 0.0 and old > 0.0 and new <= 0.0 and not fixed[i, j, k]:
+                        arrival[i, j, k] = t + dt * old / (old - new)
+                        arrived += 1
         live[m] = inside
-    return moved
-
-
-@numba.njit(parallel=True, cache=True)
-def _arrivals(old, new, t, dt, arrival, tiles):
-    """Arrival times of the nodes of ``tiles`` whose phi crossed zero in the step from
-    ``t``; returns how many did."""
-    nx, ny, nz = old.shape
-    count = 0
-    for m in numba.prange(tiles.shape[0]):
-        for i in range(tiles[m, 0] * TILE, min(tiles[m, 0] * TILE + TILE, nx)):
-            for j in range(tiles[m, 1] * TILE, min(tiles[m, 1] * TILE + TILE, ny)):
-                for k in range(tiles[m, 2] * TILE, min(tiles[m, 2] * TILE + TILE, nz)):
-                    a = old[i, j, k]
-                    b = new[i, j, k]
-                    if a > 0.0 and b <= 0.0:
-                        arrival[i, j, k] = t + dt * a / (a - b)
-                        count += 1
-    return count
+    return moved, arrived
 
 
 def _dilate(live: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -430,13 +419,12 @@ def compute_field(scene: Scene, speed: float, *, d_safe: float, goal_radius: flo
         active = np.argwhere(_dilate(live))
         flags = np.zeros(len(active), dtype=bool)
         # Heun's method (TVD Runge-Kutta 2): second order in time, as ENO2 is in space.
-        moved = _stage(phi, phi, mid, 0.0, free, fixed, ux, uy, uz, float(speed), h, dt, band,
-                       active, flags)
+        moved, _ = _stage(phi, phi, mid, 0.0, free, fixed, ux, uy, uz, float(speed), h, dt,
+                          band, active, flags, t, arrival)
         set_goal(mid, t + dt)
-        _stage(mid, phi, out, 0.5, free, fixed, ux, uy, uz, float(speed), h, dt, band,
-               active, flags)
+        _, arrived = _stage(mid, phi, out, 0.5, free, fixed, ux, uy, uz, float(speed), h, dt,
+                            band, active, flags, t, arrival)
         set_goal(out, t + dt)
-        arrived = _arrivals(phi, out, t, dt, arrival, active)
         live[:] = False
         live[tuple(active[flags].T)] = True
         phi, out = out, phi
