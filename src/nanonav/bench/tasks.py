@@ -82,8 +82,6 @@ def run_task(task: Task) -> list[dict[str, Any]]:
     if is_swarm_cell(task.cell):
         return run_swarm_task(task)
     scenes = {s: scene_or_error(task.cell, s) for s in task.scene_seeds}
-    t_stars = {s: t_star_fields(sc, task.physics) for s, sc in scenes.items()
-               if isinstance(sc, Scene)}
     rows: list[dict[str, Any]] = []
     for entry in task.planners:
         planner = planner_for(entry, task.physics, warm=True)
@@ -92,12 +90,30 @@ def run_task(task: Task) -> list[dict[str, Any]]:
             pairs = [(s, scenes[s]) for s in wanted if isinstance(scenes[s], Scene)]
             outcomes = _solve_all(planner, entry, pairs, seed, task) if pairs else []
             for (s, scene), outcome in zip(pairs, outcomes, strict=True):
-                rows.append({**_row(task, entry, planner, s, seed, scene, outcome),
-                             **t_stars[s]})
+                rows.append(_row(task, entry, planner, s, seed, scene, outcome))
             for s in wanted:  # a scene that could not be generated is an error row per planner
                 if not isinstance(scenes[s], Scene):
                     rows.append(_row(task, entry, planner, s, seed, None, scenes[s]))
+    _add_t_star(rows, scenes, task.physics)
     return rows
+
+
+def _add_t_star(rows: list[dict[str, Any]], scenes: Mapping[int, Any],
+                physics: PhysicsParams) -> None:
+    """T* on the rows of every scene with a flow that some navigator flew (a row that refused
+    or failed to build flew nothing to measure; another row on the same scene gives it T* in
+    the report, :func:`nanonav.bench.metrics.share_t_star`). ``zermelo``'s flights leave the
+    scene's field in the process's cache, so T* then costs nothing more."""
+    flown = {r["scene_seed"] for r in rows
+             if "refused" not in (r.get("info") or {}) and r.get("reason") != "error"}
+    for s in flown:
+        scene = scenes.get(s)
+        if not isinstance(scene, Scene) or scene.flow is None:
+            continue
+        fields = t_star_fields(scene, physics)
+        for r in rows:
+            if r["scene_seed"] == s and r.get("reason") != "error":
+                r.update(fields)
 
 
 def _solve_all(
