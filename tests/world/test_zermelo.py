@@ -176,3 +176,26 @@ def test_config_is_checked():
         ZermeloConfig(horizon_s=-1.0)
     with pytest.raises(ValueError, match="speed"):
         compute_field(_maze(), 0.0, d_safe=D_SAFE, goal_radius=R_GOAL)
+
+
+def test_compiled_stage_equals_the_numpy_reference_on_random_grids():
+    from nanonav.world.zermelo import TILE, _stage, stage_reference
+
+    rng = np.random.default_rng(5)
+    shape = (17, 12, 14)
+    h, band, dt, speed = 0.7, 2.8, 0.2, 1.0
+    for w_base in (0.0, 0.5):
+        free = rng.random(shape) > 0.15
+        fixed = free & (rng.random(shape) > 0.97)
+        src = np.clip(rng.normal(0.0, 2.0, shape), -band, band)
+        src[~free] = band
+        base = np.maximum(src, np.clip(src + rng.normal(0.0, 0.3, shape), -band, band))
+        u = rng.normal(0.0, 0.6, (*shape, 3))
+        want = stage_reference(src, base, w_base, free, fixed, u, speed, h, dt, band)
+        tiles = np.argwhere(np.ones([-(-n // TILE) for n in shape], dtype=bool))
+        got = src.copy()
+        arrival = np.full(shape, math.inf)
+        _stage(src, base, got, w_base, free, fixed, *(np.ascontiguousarray(u[..., k])
+                                                       for k in range(3)),
+               speed, h, dt, band, tiles, np.zeros(len(tiles), dtype=bool), 0.0, arrival)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

@@ -27,10 +27,11 @@ T at a node is the time its phi crosses zero (linear in the step). The marching 
 node moves, when no node has been reached for a while (``stall_speed``), at ``overshoot`` times
 T* or at ``horizon_s``.
 
-The compiled stage :func:`_stage` is the only implementation of the step (a NumPy version would take
-minutes on a 128^3 grid); it is tested against exact answers instead (tests/world/
-test_zermelo.py): uniform flow's closed form, a slit Poiseuille flow by quadrature of Zermelo's
-navigation formula, the still-water shortest path, a current that seals the goal off.
+:func:`stage_reference` is the NumPy reference of one stage of the march and :func:`_stage`
+its compiled form (tested equal on random grids); the march itself is tested against exact
+answers (tests/world/test_zermelo.py): uniform flow's closed form, a slit Poiseuille flow by
+quadrature of Zermelo's navigation formula, the still-water shortest path, a current that seals
+the goal off.
 
 :class:`ArrivalField` reads T anywhere (trilinear over the finite corners) and the time-optimal
 drive direction ``-grad T / |grad T|`` (Zermelo's feedback law: the optimal control of the value
@@ -137,6 +138,61 @@ def _axis(phi, free, i, j, k, di, dj, dk, n, c, u, h):
     b = min(dp, 0.0)
     d = dp if u > 0.0 else dm  # information comes from downstream: phi_t = u . grad phi
     return max(a * a, b * b), u * d
+
+
+def stage_reference(src: FloatArray, base: FloatArray, w_base: float, free: NDArray[np.bool_],
+                    fixed: NDArray[np.bool_], u: FloatArray, speed: float, h: float, dt: float,
+                    band: float) -> FloatArray:
+    """NumPy reference of one stage of the march (:func:`_stage` over every tile, without its
+    arrival times): ``w_base * base + (1 - w_base) * (src + dt * L(src))`` at the interior
+    nodes, L as there, the outer layer copied. ``u``: ``(nx, ny, nz, 3)`` mm/s."""
+    inner = (slice(1, -1),) * 3
+    c = src[inner]
+
+    def at(axis: int, off: int) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.bool_]]:
+        """Values and freeness of the neighbour ``off`` along ``axis``, and whether it is on
+        the grid (a second neighbour of the outermost interior node is not)."""
+        shifted_v = np.roll(src, -off, axis=axis)[inner]
+        shifted_f = np.roll(free, -off, axis=axis)[inner]
+        index = np.arange(1, src.shape[axis] - 1) + off
+        on = (index >= 0) & (index < src.shape[axis])
+        shape = [1, 1, 1]
+        shape[axis] = -1
+        return shifted_v, shifted_f, np.broadcast_to(on.reshape(shape), c.shape)
+
+    g2 = np.zeros_like(c)
+    adv = np.zeros_like(c)
+    lower = np.zeros(c.shape, dtype=bool)
+    for axis in range(3):
+        lo, lo_free, _ = at(axis, -1)
+        hi, hi_free, _ = at(axis, 1)
+        lo2, lo2_free, lo2_on = at(axis, -2)
+        hi2, hi2_free, hi2_on = at(axis, 2)
+        lower |= (lo < c) | (hi < c)
+        dm = np.where(lo_free, (c - lo) / h, 0.0)
+        dp = np.where(hi_free, (hi - c) / h, 0.0)
+        both = lo_free & hi_free
+        mid = (hi - 2.0 * c + lo) / h
+        left = (c - 2.0 * lo + lo2) / h
+        right = (hi2 - 2.0 * hi + c) / h
+        dm = dm + np.where(both & lo2_on & lo2_free, 0.5 * _minmod_array(left, mid), 0.0)
+        dp = dp - np.where(both & hi2_on & hi2_free, 0.5 * _minmod_array(mid, right), 0.0)
+        g2 += np.maximum(np.maximum(dm, 0.0) ** 2, np.minimum(dp, 0.0) ** 2)
+        uk = u[inner][..., axis]
+        adv += uk * np.where(uk > 0.0, dp, dm)
+    active = free[inner] & ~fixed[inner] & (c > -band) & lower
+    rate = np.where(active, np.minimum(0.0, adv - speed * np.sqrt(g2)), 0.0)
+    b = base[inner]
+    new = np.where(rate == 0.0, w_base * b + (1.0 - w_base) * c,
+                   np.maximum(np.minimum(w_base * b + (1.0 - w_base) * (c + dt * rate), b),
+                              -band))
+    out = src.copy()
+    out[inner] = new
+    return out
+
+
+def _minmod_array(a: FloatArray, b: FloatArray) -> FloatArray:
+    return np.where(a * b <= 0.0, 0.0, np.where(np.abs(a) < np.abs(b), a, b))
 
 
 @numba.njit(parallel=True, cache=True)
