@@ -52,7 +52,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanonav.world.conditions.flows import flow_velocity
-from nanonav.world.geometry import clearance
+from nanonav.world.geometry import clearance, occupancy_grid
 from nanonav.world.grids import inflated_grid
 from nanonav.world.physics import PhysicsParams
 from nanonav.world.scenes import Scene, scene_physics
@@ -61,6 +61,9 @@ from nanonav.world.validate import check_settings, positive, real, whole
 FloatArray = NDArray[np.float64]
 #: Nodes per side of the tiles the march skips where the front is not.
 TILE = 8
+#: Inside an obstacle's inflation the continued field (:func:`extend_field`) charges this many
+#: times the time per mm: getting out is cheaper than moving on inside.
+INFLATION_COST = 4.0
 
 
 @dataclass(frozen=True)
@@ -296,29 +299,46 @@ def _value(T, h, x, y, z):
 
 
 @numba.njit(parallel=True, cache=True)
-def _extend(T, free, h, speed, reach):
-    """T continued into the blocked nodes within ``reach`` nodes of a reached free one, as
-    ``min_y T(y) + |x - y| / speed`` over those free nodes ``y``: the time to get out onto the
-    field and follow it. A robot pushed into an obstacle's inflation then reads a gradient
-    that leads out and on, not a cliff. Returns the extended copy."""
-    nx, ny, nz = T.shape
-    out = T.copy()
+def _extend_pass(src, dst, free, solid, h, cost):
+    """One Jacobi pass of :func:`extend_field`: each blocked node outside the obstacles takes
+    the least of its 26 neighbours' values plus ``cost`` per mm of the move."""
+    nx, ny, nz = src.shape
+    changed = 0
     for i in numba.prange(nx):
         for j in range(ny):
             for k in range(nz):
-                if free[i, j, k]:
-                    continue
-                best = math.inf
-                for a in range(max(i - reach, 0), min(i + reach + 1, nx)):
-                    for b in range(max(j - reach, 0), min(j + reach + 1, ny)):
-                        for c in range(max(k - reach, 0), min(k + reach + 1, nz)):
-                            v = T[a, b, c]
-                            if free[a, b, c] and math.isfinite(v):
+                best = src[i, j, k]
+                if not free[i, j, k] and not solid[i, j, k]:
+                    for a in range(max(i - 1, 0), min(i + 2, nx)):
+                        for b in range(max(j - 1, 0), min(j + 2, ny)):
+                            for c in range(max(k - 1, 0), min(k + 2, nz)):
+                                v = src[a, b, c]
+                                if solid[a, b, c] or not math.isfinite(v):
+                                    continue
                                 d = math.sqrt(float((a - i) ** 2 + (b - j) ** 2
                                                     + (c - k) ** 2)) * h
-                                best = min(best, v + d / speed)
-                out[i, j, k] = best
-    return out
+                                if v + cost * d < best:
+                                    best = v + cost * d
+                    if best < src[i, j, k]:
+                        changed += 1
+                dst[i, j, k] = best
+    return changed
+
+
+def extend_field(times: FloatArray, free: NDArray[np.bool_], solid: NDArray[np.bool_],
+                 h: float, speed: float, passes: int) -> FloatArray:
+    """T continued into the obstacles' ``d_safe`` inflation (the blocked nodes outside the
+    obstacles themselves): flooded from the free nodes through the inflation only, never
+    through an obstacle, at ``INFLATION_COST`` times the time per mm at ``speed``. A robot
+    pushed into an inflation then reads a gradient that leads out first (moving on inside it
+    costs more) and never one through the obstacle. ``passes``: the flood's reach in nodes."""
+    a = times.copy()
+    b = times.copy()
+    for _ in range(passes):
+        if _extend_pass(a, b, free, solid, h, INFLATION_COST / speed) == 0:
+            break
+        a, b = b, a
+    return a
 
 
 @numba.njit(cache=True)
@@ -366,9 +386,9 @@ class ArrivalField:
 
     Attributes:
         times: ``(nx, ny, nz)`` T at node ``(i, j, k)`` (at ``resolution * (i, j, k)`` mm), s;
-            inf where the goal cannot be reached (or not within the horizon); at the blocked
-            nodes within ``d_safe`` of a free one, the time to get out onto the field and
-            follow it (:func:`_extend`), inf deeper in.
+            inf where the goal cannot be reached (or not within the horizon); in the
+            obstacles' inflation, the field continued through it (:func:`extend_field`); inf
+            inside the obstacles.
         resolution: node spacing h, mm.
         speed: the robot's speed relative to the fluid the field was computed for, mm/s.
         free: ``(nx, ny, nz)`` the nodes outside every obstacle's and wall's inflation.
@@ -495,7 +515,8 @@ def compute_field(scene: Scene, speed: float, *, d_safe: float, goal_radius: flo
     start = np.asarray(scene.start, dtype=np.float64)[None]
     t_star = float(ArrivalField(arrival, h, float(speed), free, math.inf, 0.0, 0).time_at(
         start)[0])  # before the extension: T* is the free space's
-    times = _extend(arrival, free, h, float(speed), math.ceil(d_safe / h) + 1)
+    solid = occupancy_grid(scene.obstacles(), size, h).blocked  # inside the obstacles
+    times = extend_field(arrival, free, solid, h, float(speed), math.ceil(d_safe / h) + 2)
     return ArrivalField(times, h, float(speed), free, t_star, time.perf_counter() - tic, steps)
 
 
