@@ -150,10 +150,21 @@ def test_eval_of_a_shipped_model_flies_its_registered_navigator(
     rep = json.loads(capsys.readouterr().out)
     assert rep["planner"] == planner
     assert (rep["setting"]["shield"], rep["setting"]["tolerance"]) == (shield, tolerance)
+    if shield or tolerance:  # with rules: the bare network is flown and reported beside it
+        assert rep["bare"]["planner"] == f"{planner} bare" and rep["bare"]["episodes"] == 2
+        assert (rep["bare"]["setting"]["shield"], rep["bare"]["setting"]["tolerance"]) == (
+            False, 0.0)
+    else:  # already bare: nothing to add
+        assert "bare" not in rep
     assert main(["eval", spec, "--size", "50", "--episodes", "2", "--no-shield",
                  "--tolerance", "0", "--json"]) == 0
-    bare = json.loads(capsys.readouterr().out)["setting"]
-    assert (bare["shield"], bare["tolerance"]) == (False, 0.0)
+    flown = json.loads(capsys.readouterr().out)
+    assert (flown["setting"]["shield"], flown["setting"]["tolerance"]) == (False, 0.0)
+    assert "bare" not in flown
+    assert main(["eval", spec, "--size", "50", "--episodes", "2"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [ln.split(":")[0] for ln in lines] == (
+        [planner, f"{planner} bare"] if shield or tolerance else [planner])
 
 
 def test_cli_bad_input_exits_2_with_one_line(tmp_path: Path,

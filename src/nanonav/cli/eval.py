@@ -13,9 +13,12 @@ from nanonav.world.generators import DIFFICULTIES, families
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("eval", help="evaluate a trained agent on unseen scenes",
-                       description="Greedy rollouts on scenes whose seeds are disjoint from "
-                       "every training seed; success with its Wilson 95% interval, failure "
-                       "reasons, executed path length and planning time per path.")
+                       description="Rollouts on scenes whose seeds are disjoint from every "
+                       "training seed: the navigator as registered (its action filters: the "
+                       "collision shield, the near-greedy tie-break) and, beside it, the bare "
+                       "network (greedy argmax, no shield), so what the rules add is visible; "
+                       "success with its Wilson 95% interval, failure reasons, executed path "
+                       "length and planning time per path.")
     p.add_argument("checkpoint", help="a shipped model's name (dqn, idqn, gidqn, ...: that "
                    "navigator as registered, its action filters included) or a model file "
                    "(model.pt / checkpoint.pt: flown as its algorithm's navigator)")
@@ -72,8 +75,13 @@ def _eval(args: argparse.Namespace) -> int:
                   ("tolerance", planner.tolerance))
     seeds = eval_seeds(args.episodes, args.seed, args.split)
     entry = PlannerEntry(name, kwargs=kwargs)
+    entries = [entry]
+    if planner.shield or planner.tolerance:  # it flies with rules: the bare network beside it
+        bare_kwargs = {**dict(kwargs), "shield": False, "tolerance": 0.0}
+        entries.append(PlannerEntry(name, kwargs=tuple(bare_kwargs.items()),
+                                    alias=f"{name}-bare"))
     suite = Suite(name="eval", description=f"{name} on unseen {args.kind} scenes",
-                  planners=(entry,), cells=(Cell(args.kind, args.difficulty, args.size),),
+                  planners=tuple(entries), cells=(Cell(args.kind, args.difficulty, args.size),),
                   episodes=args.episodes, seed_base=seeds[0], split=args.split,
                   figure_episodes=0, chunk=args.batch)
     with tempfile.TemporaryDirectory(prefix="nanonav-eval-") as out:
@@ -85,20 +93,35 @@ def _eval(args: argparse.Namespace) -> int:
     setting = {"size": args.size, "kind": args.kind, "difficulty": args.difficulty,
                "seed": args.seed, "split": args.split, "checkpoint": args.checkpoint,
                "shield": planner.shield, "tolerance": planner.tolerance}
-    report = eval_summary(name, rows, batch=min(args.batch, args.episodes), setting=setting)
+    batch = min(args.batch, args.episodes)
+    report = eval_summary(name, [r for r in rows if r["planner"] == entry.key], batch=batch,
+                          setting=setting)
+    bare = None
+    if len(entries) > 1:
+        bare = eval_summary(f"{name} bare", [r for r in rows if r["planner"] == entries[1].key],
+                            batch=batch, setting={**setting, "shield": False,
+                                                  "tolerance": 0.0})
+        report["bare"] = bare
     if args.json:
         print(json_text(report))
     else:
-        lo, hi = report["success_ci95"]
-        path_mm = report["mean_path_mm"]
-        print(f"{name}: success {100 * report['success']:.1f}% (95% CI {100 * lo:.1f}-"
-              f"{100 * hi:.1f}) over {report['episodes']} scenes | collision "
-              f"{100 * report['collision']:.1f}% timeout {100 * report['timeout']:.1f}% energy "
-              f"{100 * report['energy']:.1f}%{_other_failures(report)} | path "
-              f"{'n/a' if path_mm is None else f'{path_mm:.1f} mm'} | "
-              f"{1e3 * report['planning_time_per_path_s']:.2f} ms/path "
-              f"(batch {report['batch_size']})")
+        print(_line(report))
+        if bare is not None:
+            print(_line(bare))
     return 0
+
+
+def _line(report: dict[str, Any]) -> str:
+    """One navigator's evaluation in one line, labelled by its name."""
+    lo, hi = report["success_ci95"]
+    path_mm = report["mean_path_mm"]
+    return (f"{report['planner']}: success {100 * report['success']:.1f}% (95% CI "
+            f"{100 * lo:.1f}-{100 * hi:.1f}) over {report['episodes']} scenes | collision "
+            f"{100 * report['collision']:.1f}% timeout {100 * report['timeout']:.1f}% energy "
+            f"{100 * report['energy']:.1f}%{_other_failures(report)} | path "
+            f"{'n/a' if path_mm is None else f'{path_mm:.1f} mm'} | "
+            f"{1e3 * report['planning_time_per_path_s']:.2f} ms/path "
+            f"(batch {report['batch_size']})")
 
 
 def _shipped_navigator(spec: str) -> str | None:
