@@ -94,7 +94,26 @@ def run_task(task: Task) -> list[dict[str, Any]]:
             for s in wanted:  # a scene that could not be generated is an error row per planner
                 if not isinstance(scenes[s], Scene):
                     rows.append(_row(task, entry, planner, s, seed, None, scenes[s]))
+    _add_t_star(rows, scenes, task.physics)
     return rows
+
+
+def _add_t_star(rows: list[dict[str, Any]], scenes: Mapping[int, Any],
+                physics: PhysicsParams) -> None:
+    """T* on the rows of every scene with a flow that some navigator flew (a row that refused
+    or failed to build flew nothing to measure; another row on the same scene gives it T* in
+    the report, :func:`nanonav.bench.metrics.share_t_star`). ``zermelo``'s flights leave the
+    scene's field in the process's cache, so T* then costs nothing more."""
+    flown = {r["scene_seed"] for r in rows
+             if "refused" not in (r.get("info") or {}) and r.get("reason") != "error"}
+    for s in flown:
+        scene = scenes.get(s)
+        if not isinstance(scene, Scene) or scene.flow is None:
+            continue
+        fields = t_star_fields(scene, physics)
+        for r in rows:
+            if r["scene_seed"] == s and r.get("reason") != "error":
+                r.update(fields)
 
 
 def _solve_all(
@@ -119,6 +138,20 @@ def _solve_all(
         except Exception as exc:  # one failing scene is a row, not a lost run
             out.append(exc)
     return out
+
+
+def t_star_fields(scene: Scene, physics: PhysicsParams) -> dict[str, Any]:
+    """The time-optimal limit a row of ``scene`` is measured against: for a scene with a flow,
+    ``t_star_s`` (the arrival-time field's T*, :func:`nanonav.world.zermelo.field_for`; None
+    when the goal cannot be reached within the episode) and ``t_star_reachable``. A still
+    scene's T* is its best-known path over v_max, which the report takes from all the
+    planners' rows (:func:`nanonav.bench.metrics.best_lengths`), so it costs nothing here."""
+    if scene.flow is None:
+        return {}
+    from nanonav.world.zermelo import field_for
+
+    t = field_for(scene, physics).t_star_s
+    return {"t_star_s": t if math.isfinite(t) else None, "t_star_reachable": math.isfinite(t)}
 
 
 def _info_fields(info: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
