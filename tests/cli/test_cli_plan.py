@@ -12,7 +12,8 @@ from nanonav.world.geometry import path_clearance
 from nanonav.world.scenes import Scene, Sphere
 
 KEYS = ["planner", "success", "reason", "path_length_mm", "plan_length_mm", "planning_time_s",
-        "nodes", "waypoints", "steps", "energy_left", "startup_s", "knowledge", "plan", "path"]
+        "nodes", "waypoints", "steps", "energy_left", "startup_s", "knowledge", "time_s",
+        "t_star_s", "plan", "path"]
 
 
 def _length(p: np.ndarray) -> float:
@@ -38,6 +39,7 @@ def test_json_is_the_design_object(scene_file, sphere_scene, capsys):
     out = json.loads(capsys.readouterr().out)
     assert list(out) == KEYS
     assert out["planner"] == "astar" and out["success"] is True and out["reason"] == "goal"
+    assert out["time_s"] == out["steps"] * 1.0 and out["t_star_s"] is None  # still water
     plan, path = np.array(out["plan"]), np.array(out["path"])
     np.testing.assert_allclose(plan[0], sphere_scene.start)
     np.testing.assert_allclose(path[0], sphere_scene.start)
