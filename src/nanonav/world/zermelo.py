@@ -73,8 +73,8 @@ class ZermeloConfig:
     Attributes:
         cells: grid steps across the workspace's largest side (the node spacing is
             ``max(size) / cells`` mm): what the benchmark's T* and the ``zermelo`` navigator
-            use. The validation tests hold at it; ``benchmarks/zermelo.py`` reports T* at it
-            and at twice it.
+            use. The validation tests run at it across a 60 mm cube (a finer step than the
+            suites' 100 mm); ``benchmarks/zermelo.py`` reports T* at it and at twice it.
         cfl: share of the explicit scheme's stability bound each time step uses (< 1).
         band_cells: half-width of the band phi is kept in, in grid steps: wide enough for the
             upwind differences to see a straight profile across the front.
