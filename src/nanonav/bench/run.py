@@ -157,7 +157,8 @@ def _run_suite(suite: Suite, out: Path, executor: str, workers: int, address: st
                 **dict(extra or {})}
     if previous is not None:
         manifest = _merge(previous, manifest, ran={p.key for p in planners})
-    write_manifest(out, {**manifest, "status": "running"})
+    # The runs so far stay in the manifest while this one runs: a killed run must not lose them.
+    write_manifest(out, {**manifest, "status": "running", "runs": _previous_runs(previous)})
     runner = executor_for(executor, tasks, workers, address)
     written = 0
     with _progress(total, suite.name, progress) as bar:
